@@ -97,9 +97,10 @@ class FWMAVConfig:
                 raise ValueError(f"FWMAVConfig.{name} must be an integer >= {minimum}, got {value!r}")
         if len(self.action_low) != 3 or len(self.action_high) != 3:
             raise ValueError(
-                f"action bounds must have 3 entries [A_phi, beta, A_off], got {self.action_low} / {self.action_high}"
+                "action bounds must have 3 entries [A_phi, beta, A_off], "
+                f"got {self.action_low} / {self.action_high}"
             )
-        if not all(lo < hi for lo, hi in zip(self.action_low, self.action_high)):
+        if not all(lo < hi for lo, hi in zip(self.action_low, self.action_high, strict=True)):
             raise ValueError(f"action_low must be < action_high, got {self.action_low} / {self.action_high}")
         if len(self.target) != 6:
             raise ValueError(f"target must have 6 entries [xd, zd, thd, x, z, th], got {self.target}")

@@ -41,7 +41,8 @@ class Trajectories:
             self.actions = self.actions[None]
         if self.states.ndim != 3 or self.actions.ndim != 3:
             raise ValueError(
-                f"states must be (n, N+1, ds) and actions (n, N, da), got {self.states.shape} / {self.actions.shape}"
+                "states must be (n, N+1, ds) and actions (n, N, da), "
+                f"got {self.states.shape} / {self.actions.shape}"
             )
         n, n1, _ = self.states.shape
         if self.actions.shape[:2] != (n, n1 - 1):
@@ -98,7 +99,12 @@ class LinearTanhPolicy:
         self.low = np.array(self.low, dtype=np.float64).reshape(-1)
         self.high = np.array(self.high, dtype=np.float64).reshape(-1)
         da = self.bias.shape[0]
-        if self.weight.ndim != 2 or self.weight.shape[0] != da or self.low.shape != (da,) or self.high.shape != (da,):
+        if (
+            self.weight.ndim != 2
+            or self.weight.shape[0] != da
+            or self.low.shape != (da,)
+            or self.high.shape != (da,)
+        ):
             raise ValueError(
                 f"inconsistent policy shapes: W {self.weight.shape}, b {self.bias.shape}, "
                 f"low {self.low.shape}, high {self.high.shape}"
