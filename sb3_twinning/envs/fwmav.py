@@ -68,7 +68,9 @@ class FWMAVEnv(gym.Env):
         self.action_space = spaces.Box(
             self._low.astype(np.float32), self._high.astype(np.float32), dtype=np.float32
         )
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float32)
+        # A state beyond max_abs_state ends the episode, so the error e_k stays within these bounds.
+        bound = self.config.max_abs_state + float(np.max(np.abs(self._target)))
+        self.observation_space = spaces.Box(-bound, bound, shape=(6,), dtype=np.float32)
         self._no_trace = np.zeros((0, 6))
         self._body = np.zeros(6)
         self._obs = np.zeros(6, dtype=np.float32)

@@ -1,0 +1,217 @@
+"""Physics invariants of FWMAV-v0 (paper eqs. 16–22, DESIGN §2)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sb3_twinning.envs.aerodynamics import element_force, wing_loads
+from sb3_twinning.envs.config import DEG, FWMAVConfig
+from sb3_twinning.envs.database import generate_database
+from sb3_twinning.envs.dynamics import PhysicsParams, integrate_cycle, integrate_open_loop
+from sb3_twinning.envs.fwmav import FWMAVEnv
+from sb3_twinning.envs.kinematics import flapping_angles
+
+CFG = FWMAVConfig()
+
+
+def mean_loads_at_rest(cfg: FWMAVConfig, amp: float, beta: float = 0.0, offset: float = 0.0, n: int = 400):
+    """Cycle-mean (F_x, F_z, T_y) with the body held at rest (midpoint rule in time)."""
+    p = PhysicsParams(cfg)
+    omega = 2 * math.pi * cfg.flap_frequency
+    total = np.zeros(3)
+    for t in (np.arange(n) + 0.5) / n * cfg.dt:
+        phi, phi_dot, alpha = flapping_angles(t, omega, amp, offset, cfg.pitch_amplitude)
+        total += wing_loads(
+            0.0, 0.0, 0.0, phi, phi_dot, alpha, beta, p.radii, p.weights, 0.5 * cfg.air_density,
+            cfg.lift_slope, cfg.drag_base, cfg.drag_slope, cfg.r2, cfg.cop_shift,
+        )  # fmt: skip
+    return total / n
+
+
+def open_loop(cfg: FWMAVConfig, action, n_cycles: int | None = None):
+    """Cycle averages and end-of-cycle body states for a constant action."""
+    p = PhysicsParams(cfg)
+    actions = np.tile(np.asarray(action, dtype=float), (1, n_cycles or cfg.n_cycles, 1))
+    averages, ends = integrate_open_loop(actions, p.vector, p.radii, p.weights, cfg.substeps)
+    return averages[0], ends[0]
+
+
+def hover_amplitude(cfg: FWMAVConfig) -> float:
+    """A_φ at which the at-rest mean lift balances the weight (β = A_off = 0), by bisection."""
+    lo, hi = 50 * DEG, 88 * DEG
+    weight = cfg.mass * cfg.gravity
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if -mean_loads_at_rest(cfg, mid)[1] > weight:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
+
+
+def test_free_fall_matches_parabola():
+    cfg = CFG.replace(air_density=0.0)
+    env = FWMAVEnv(config=cfg, record_trajectory=True)
+    env.reset(seed=0)
+    g, dt = cfg.gravity, cfg.dt
+    for k in range(1, cfg.n_cycles + 1):
+        _, _, _, _, info = env.step(np.array([70 * DEG, 0.2, 0.0]))
+        t = info["trajectory_time"]
+        np.testing.assert_allclose(info["trajectory"][:, 4], -0.5 * g * t**2, atol=1e-10)
+        np.testing.assert_allclose(info["trajectory"][:, 1], -g * t, atol=1e-10)
+        np.testing.assert_allclose(info["trajectory"][:, [0, 2, 3, 5]], 0.0, atol=1e-12)
+        # Cycle average of −g t²/2 over [t_{k-1}, t_k] (eq. 1).
+        expected = -g * (k**3 - (k - 1) ** 3) * dt**3 / (6 * dt)
+        assert info["state"][4] == pytest.approx(expected, abs=1e-10)
+
+
+def test_lift_upward_and_grows_with_amplitude():
+    lifts = [-mean_loads_at_rest(CFG, a * DEG)[1] for a in (50, 60, 70, 80, 88)]
+    assert lifts[0] > 0
+    assert np.all(np.diff(lifts) > 0)
+
+
+def test_opposite_pitch_sign_pushes_down():
+    # The sign convention of α matters: with the opposite sign both half-strokes push the drone down.
+    assert -mean_loads_at_rest(CFG.replace(pitch_amplitude=-45 * DEG), 70 * DEG)[1] < 0
+
+
+def test_hover_amplitude_is_63_degrees():
+    assert hover_amplitude(CFG) / DEG == pytest.approx(63.0, abs=2.0)
+
+
+def test_climb_at_full_amplitude():
+    averages, ends = open_loop(CFG, [88 * DEG, 0.0, 0.0])
+    # Mean vertical acceleration over the first cycle from rest: ≈ 0.87 g (DESIGN §2).
+    zdot_end = ends[1, 0] * math.sin(ends[1, 5]) - ends[1, 1] * math.cos(ends[1, 5])
+    assert zdot_end / CFG.dt / CFG.gravity == pytest.approx(0.87, abs=0.05)
+    first_above = int(np.argmax(averages[:, 4] > 1.0))
+    assert 0 < first_above <= CFG.n_cycles // 2  # passes 1 m well inside the episode
+    assert ends[-1, 4] == pytest.approx(5.0, abs=0.5)  # ≈ 5 m after 1.5 s
+
+
+def test_symmetric_kinematics_drift_is_bounded():
+    """β = A_off = 0 at the hover amplitude: drift only from the start-up transient.
+
+    Starting at rest at stroke reversal, the first half-stroke's horizontal drag is not cancelled
+    by a preceding one, so the body keeps a horizontal velocity of at most â_x / ω, where â_x is the
+    peak horizontal acceleration over the cycle; hence |x(T0)| ≤ T0 · â_x / ω. The pitch moment of a
+    symmetric stroke averages to zero; its within-cycle peak T̂ gives |θ(T0)| ≤ T0² T̂ / (2 I ω T0)
+    = T0 T̂ / (2 I ω) by the same argument.
+    """
+    cfg = CFG
+    amp = hover_amplitude(cfg)
+    p = PhysicsParams(cfg)
+    omega = 2 * math.pi * cfg.flap_frequency
+    peak = np.zeros(3)
+    for t in np.linspace(0, cfg.dt, 201):
+        phi, phi_dot, alpha = flapping_angles(t, omega, amp, 0.0, cfg.pitch_amplitude)
+        loads = wing_loads(0.0, 0.0, 0.0, phi, phi_dot, alpha, 0.0, p.radii, p.weights, 0.5 * cfg.air_density,
+                           cfg.lift_slope, cfg.drag_base, cfg.drag_slope, cfg.r2, 0.0)  # fmt: skip
+        peak = np.maximum(peak, np.abs(loads))
+    t0 = cfg.episode_duration
+    x_bound = t0 * peak[0] / cfg.mass / omega
+    averages, _ = open_loop(cfg, [amp, 0.0, 0.0])
+    assert np.max(np.abs(averages[:, 3])) < x_bound
+    assert np.max(np.abs(averages[:, 4])) < 0.05  # hovering: stays within 5 cm of the start height
+    assert np.max(np.abs(averages[:, 5])) < 2 * DEG  # and within 2° of level flight
+    assert x_bound < 0.5  # the bound itself is meaningful at this scale
+
+
+def test_drag_never_does_positive_work_and_lift_is_perpendicular():
+    rng = np.random.default_rng(0)
+    for vn, vc in rng.normal(size=(200, 2)) * 5:
+        drag = np.array(element_force(vn, vc, 0.0, CFG.drag_base, CFG.drag_slope))
+        lift = np.array(element_force(vn, vc, CFG.lift_slope, 0.0, 0.0))
+        v = np.array([vn, vc])
+        speed = np.linalg.norm(v)
+        alpha_e = math.asin(abs(vn) / speed)
+        assert drag @ v <= 0
+        assert drag @ v == pytest.approx(-np.linalg.norm(drag) * speed)
+        assert abs(lift @ v) < 1e-9 * speed**3
+        # Magnitudes are U² C_D(α_e) and U² C_L(α_e) (eqs. 21–22).
+        cd = CFG.drag_base + CFG.drag_slope * (1 - math.cos(2 * alpha_e))
+        assert np.linalg.norm(drag) == pytest.approx(speed**2 * cd, rel=1e-12)
+        assert np.linalg.norm(lift) == pytest.approx(
+            speed**2 * CFG.lift_slope * math.sin(2 * alpha_e), rel=1e-9
+        )
+        # Lift is on the side of the chord normal opposing the motion: ≥ 0 along −sign(v_n) n.
+        assert -np.sign(vn) * lift[0] >= 0
+
+
+def test_stroke_plane_tilt_gives_forward_force():
+    assert mean_loads_at_rest(CFG, 70 * DEG, beta=20 * DEG)[0] > 0
+    assert mean_loads_at_rest(CFG, 70 * DEG, beta=-20 * DEG)[0] < 0
+    assert abs(mean_loads_at_rest(CFG, 70 * DEG)[0]) < 1e-12
+
+
+def test_cop_shift_gives_nose_up_moment():
+    base = mean_loads_at_rest(CFG, 63 * DEG)
+    shifted = mean_loads_at_rest(CFG.replace(cop_shift=0.003), 63 * DEG)
+    assert abs(base[2]) < 1e-12
+    # Lift (≈ weight) applied 3 mm ahead of the body centre: T_y ≈ +0.003 m × W.
+    assert shifted[2] == pytest.approx(0.003 * CFG.mass * CFG.gravity, rel=0.02)
+    _, ends = open_loop(CFG.replace(cop_shift=0.003), [63 * DEG, 0.0, 0.0], n_cycles=10)
+    assert ends[-1, 5] > 5 * DEG
+
+
+def test_positive_offset_gives_nose_up_moment():
+    assert mean_loads_at_rest(CFG, 63 * DEG, offset=0.5 * DEG)[2] > 0
+    assert mean_loads_at_rest(CFG, 63 * DEG, offset=-0.5 * DEG)[2] < 0
+
+
+def test_heavier_drone_climbs_less():
+    action = [80 * DEG, 0.0, 0.0]
+    _, ends = open_loop(CFG, action)
+    _, ends_heavy = open_loop(CFG.replace(mass_scale=1.33), action)
+    assert ends_heavy[-1, 4] < ends[-1, 4] - 0.5
+
+
+def test_substep_convergence():
+    """The default sub-steps agree with a 4× finer RK4 integration to 1 mm (mm/s, mrad) on GP episodes.
+
+    Those episodes travel up to ~6 m at several m/s; the error is ~3e-4 at the default of 24 sub-steps.
+    """
+    data = generate_database(8, seed=3)
+    fine = CFG.replace(substeps=4 * CFG.substeps)
+    p = PhysicsParams(fine)
+    states_fine, _ = integrate_open_loop(data.actions, p.vector, p.radii, p.weights, fine.substeps)
+    err = np.max(np.abs(states_fine - data.states))
+    assert err < 1e-3
+    coarse = CFG.replace(substeps=CFG.substeps // 4)
+    pc = PhysicsParams(coarse)
+    states_coarse, _ = integrate_open_loop(data.actions, pc.vector, pc.radii, pc.weights, coarse.substeps)
+    assert np.max(np.abs(states_coarse - states_fine)) > err  # the check can see a coarser grid
+
+
+def test_batched_matches_env_stepping():
+    data = generate_database(3, seed=11)
+    env = FWMAVEnv()
+    for j in range(3):
+        env.reset()
+        for k in range(CFG.n_cycles):
+            _, _, _, _, info = env.step(data.actions[j, k])
+            np.testing.assert_allclose(info["state"], data.states[j, k + 1], rtol=0, atol=1e-12)
+
+
+def test_cycle_average_is_time_average_of_trajectory():
+    env = FWMAVEnv(record_trajectory=True)
+    env.reset()
+    for _ in range(5):
+        _, _, _, _, info = env.step(np.array([80 * DEG, 0.1, 0.002]))
+    traj, t = info["trajectory"], info["trajectory_time"]
+    trapezoid = np.trapezoid(traj, t, axis=0) / CFG.dt
+    tolerance = 2e-3 * np.max(np.abs(traj), axis=0) + 1e-9
+    assert np.all(np.abs(info["state"] - trapezoid) <= tolerance)
+
+
+def test_single_cycle_kernel_records_trace():
+    p = PhysicsParams(CFG)
+    trace = np.zeros((CFG.substeps + 1, 6))
+    end, avg = integrate_cycle(np.zeros(6), np.array([70 * DEG, 0.0, 0.0]), p.vector, p.radii, p.weights,
+                               CFG.substeps, trace)  # fmt: skip
+    assert np.all(trace[0] == 0) and trace[-1, 4] == pytest.approx(end[4])
+    assert np.all(np.isfinite(avg))
