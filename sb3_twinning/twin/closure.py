@@ -1,0 +1,156 @@
+"""The polynomial closure library of the NLTI twin and its model sets M1–M5 (paper eq. 25, DESIGN §3).
+
+The closure ḡ1 (eq. 24) adds cycle-averaged aerodynamic accelerations to the first three rows
+(u̇, ẇ, q̇) of the body-frame state equation:
+
+    ḡ1_i(s̄, a; w_p) = o_i Σ_j W_ij φ_j(â, v̂),   i = 0, 1, 2,
+
+with monomial features φ_j of the **scaled** variables â = a / a_ref (actions) and
+v̂ = [u/U, w/U, q/Q] (body velocities). The scaling is a pure multiplication (no shift), so every
+model set spans exactly the same functions as the authors' unscaled library; it only conditions the
+fit (all features are O(1) on the admissible action box). The weights are stored row-major:
+``w_p[i * n_features + j] = W_ij``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from sb3_twinning.envs.config import FWMAVConfig
+
+#: Names of the closure variables, in the order of a monomial's exponent tuple.
+VARIABLES = ("A_phi", "beta", "A_off", "u", "w", "q")
+
+
+def _mono(**powers: int) -> tuple[int, ...]:
+    return tuple(powers.get(name, 0) for name in VARIABLES)
+
+
+#: DESIGN §3 control monomials (10).
+CONTROL = (
+    _mono(A_phi=1),
+    _mono(beta=1),
+    _mono(A_off=1),
+    _mono(A_phi=2),
+    _mono(beta=2),
+    _mono(A_off=2),
+    _mono(A_phi=1, A_off=1),
+    _mono(A_phi=1, beta=1),
+    _mono(A_off=1, beta=1),
+    _mono(A_phi=1, beta=1, A_off=1),
+)
+#: Linear state monomials u, w, q.
+STATE_LINEAR = (_mono(u=1), _mono(w=1), _mono(q=1))
+#: Quadratic state monomials u², w², q², uw, uq, qw.
+STATE_QUADRATIC = (_mono(u=2), _mono(w=2), _mono(q=2), _mono(u=1, w=1), _mono(u=1, q=1), _mono(q=1, w=1))
+#: State–control cross monomials A_φ·(u, w, q), β·(u, w, q), A_off·(u, w, q).
+CROSS = tuple(_mono(**{act: 1, vel: 1}) for act in ("A_phi", "beta", "A_off") for vel in ("u", "w", "q"))
+
+#: The five model sets of paper §4.2/§5.1 as tuples of monomials (DESIGN §3).
+MODEL_SETS: dict[str, tuple[tuple[int, ...], ...]] = {
+    "M1": CONTROL,
+    "M2": CONTROL[:3] + STATE_LINEAR,
+    "M3": CONTROL + STATE_LINEAR,
+    "M4": CONTROL + STATE_LINEAR + STATE_QUADRATIC,
+    "M5": CONTROL + STATE_LINEAR + STATE_QUADRATIC + CROSS,
+}
+
+
+def monomial_name(exponents: tuple[int, ...]) -> str:
+    """Readable name of a monomial, e.g. ``"A_phi^2"`` or ``"A_phi*u"``.
+
+    :param exponents: one non-negative power per entry of :data:`VARIABLES`.
+    """
+    parts = [name if p == 1 else f"{name}^{p}" for name, p in zip(VARIABLES, exponents, strict=True) if p > 0]
+    return "*".join(parts)
+
+
+@dataclass(frozen=True)
+class ClosureModel:
+    """One closure model set: a name and its monomial features (3 outputs × features weights).
+
+    :param name: e.g. ``"M3"``.
+    :param monomials: exponent tuples over :data:`VARIABLES`.
+    """
+
+    name: str
+    monomials: tuple[tuple[int, ...], ...]
+
+    def __post_init__(self) -> None:
+        if not self.monomials:
+            raise ValueError(f"closure model {self.name!r} needs at least one feature")
+        for mono in self.monomials:
+            if len(mono) != len(VARIABLES) or any(int(p) != p or p < 0 for p in mono) or sum(mono) == 0:
+                raise ValueError(
+                    f"monomial {mono!r} of model {self.name!r} must give a non-negative integer power "
+                    f"to each of {VARIABLES} and not be constant"
+                )
+        if len(set(self.monomials)) != len(self.monomials):
+            raise ValueError(f"closure model {self.name!r} has duplicate features")
+
+    @property
+    def feature_names(self) -> tuple[str, ...]:
+        """Monomial names in weight-column order."""
+        return tuple(monomial_name(m) for m in self.monomials)
+
+    @property
+    def n_features(self) -> int:
+        """Number of monomials."""
+        return len(self.monomials)
+
+    @property
+    def n_weights(self) -> int:
+        """3 × n_features (one row per accelerated velocity u̇, ẇ, q̇)."""
+        return 3 * len(self.monomials)
+
+
+def get_model(name: str | ClosureModel) -> ClosureModel:
+    """The closure model set called ``name`` (M1–M5), or ``name`` itself if it is already a model.
+
+    :param name: ``"M1"`` … ``"M5"`` or a :class:`ClosureModel`.
+    """
+    if isinstance(name, ClosureModel):
+        return name
+    if name not in MODEL_SETS:
+        raise ValueError(f"unknown closure model {name!r}; allowed: {sorted(MODEL_SETS)}")
+    return ClosureModel(name, MODEL_SETS[name])
+
+
+@dataclass(frozen=True)
+class FeatureScaling:
+    """Constant (shift-free) scales of the closure variables and outputs.
+
+    :param action: a_ref = [A_φ, β, A_off] reference magnitudes [rad]; â = a / a_ref.
+    :param velocity: [U, U, Q] for û = u/U, ŵ = w/U [m/s] and q̂ = q/Q [rad/s].
+    :param output: o = [o_u, o_w, o_q], the acceleration of one unit of W φ [m/s², m/s², rad/s²].
+    """
+
+    action: tuple[float, float, float]
+    velocity: tuple[float, float, float]
+    output: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        for name in ("action", "velocity", "output"):
+            values = tuple(float(v) for v in getattr(self, name))
+            if len(values) != 3 or not all(math.isfinite(v) and v > 0 for v in values):
+                raise ValueError(f"FeatureScaling.{name} must be 3 finite positive numbers, got {values!r}")
+            object.__setattr__(self, name, values)
+
+    @classmethod
+    def from_config(cls, config: FWMAVConfig) -> FeatureScaling:
+        """Defaults: a_ref = max(|a_min|, |a_max|) per channel (so â ∈ [−1, 1]), U = 1 m/s,
+        Q = 10 rad/s, o = [g, g, m g R₂ / I] (the pitch acceleration of the weight acting at the wings'
+        centre of pressure R₂, ≈ 112 rad/s² for the default drone).
+
+        :param config: the drone whose bounds and gravity set the scales.
+        """
+        a_ref = tuple(
+            max(abs(lo), abs(hi)) for lo, hi in zip(config.action_low, config.action_high, strict=True)
+        )
+        g = config.gravity if config.gravity > 0 else 9.81
+        return cls(a_ref, (1.0, 1.0, 10.0), (g, g, config.mass * g * config.r2 / config.pitch_inertia))
+
+    def as_tuple(self) -> tuple[float, ...]:
+        """[a_ref (3), velocity (3), output (3)], the order of the compiled kernels' constants."""
+        return self.action + self.velocity + self.output

@@ -1,0 +1,344 @@
+"""The flapping-wing drone's NLTI digital twin: polynomial closure M1–M5 with adjoint gradients.
+
+State equation (paper eq. 23): ds̄^b/dt = ḡ1(s̄^b, a; w_p) + g2(s̄^b) on s^b = [u, w, q, x, z, θ], with the
+closure of eq. (25) (:mod:`~sb3_twinning.twin.closure`) and g2 shared with ``FWMAV-v0``. Actions are
+piecewise constant per cycle; each cycle is integrated with M RK4 sub-steps and the reported state of
+a cycle is the Simpson average of [ẋ, ż, θ̇, x, z, θ] over it, like the real environment's cycle average
+(see :mod:`~sb3_twinning.twin.integrator`). Costs (lower is better):
+
+- J_p = (1/n) Σ_i Σ_{k=1..N} Δt ‖ȳ_ik − š_ik‖² + α_p T0 ‖w_p‖²  (eq. 10 on the cycle grid),
+- J_a = −Σ_{k=1..N} r(ȳ_k − s̃) for the policy of eq. (6) run closed-loop from s_0 (eq. 13).
+
+Gradients come from the adjoint of eqs. (11)–(12) and (14), exact for these discrete costs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sb3_twinning.envs.config import FWMAVConfig
+from sb3_twinning.envs.frames import body_velocity
+from sb3_twinning.envs.reward import TrackingReward
+from sb3_twinning.twin.adam import Adam
+from sb3_twinning.twin.base import DigitalTwin, FitReport, LinearTanhPolicy, PolicyReport, Trajectories
+from sb3_twinning.twin.closure import ClosureModel, FeatureScaling, get_model
+from sb3_twinning.twin.codegen import compiled
+
+
+class TwinDivergenceError(RuntimeError):
+    """A twin rollout left the admissible state box or stopped being finite."""
+
+
+def simpson_weights(substeps: int) -> np.ndarray:
+    """Composite Simpson weights c_m (Σ c_m = 1) of the cycle average over M + 1 sub-step nodes.
+
+    :param substeps: M, even and ≥ 2.
+    """
+    if int(substeps) != substeps or substeps < 2 or substeps % 2:
+        raise ValueError(f"substeps must be an even integer >= 2 (Simpson cycle average), got {substeps!r}")
+    weights = np.ones(substeps + 1)
+    weights[1:-1:2] = 4.0
+    weights[2:-1:2] = 2.0
+    return weights / (3.0 * substeps)
+
+
+class PolynomialTwin(DigitalTwin):
+    """NLTI surrogate of the drone (paper §4.2) implementing :class:`~sb3_twinning.twin.base.DigitalTwin`.
+
+    :param model: closure model set ``"M1"`` … ``"M5"`` (default M3, the paper's choice) or a ClosureModel.
+    :param config: the drone's constants (gravity, Δt, N_c, bounds, target, reward); default FWMAVConfig().
+    :param weights: initial w_p (length ``3 × n_features``); default N(0, init_scale²) entries.
+    :param init_scale: standard deviation of the default "near-zero" initial weights.
+    :param seed: seed of the default initial weights.
+    :param substeps: M, RK4 sub-steps per cycle (even; the cycle average is Simpson's rule).
+    :param alpha_p: α_p ≥ 0, the weight regularisation of eq. (10).
+    :param lr: ADAM learning rate of :meth:`fit` (on the scaled weights).
+    :param policy_lr: ADAM learning rate of :meth:`optimize_policy`.
+    :param scaling: feature scaling; default :meth:`FeatureScaling.from_config`.
+    :param initial_state: s_0 of policy episodes in the reported order (default: at rest at the origin).
+    :param max_abs_state: a state entry beyond this magnitude marks a rollout as diverged.
+    """
+
+    state_dim = 6
+    action_dim = 3
+
+    def __init__(
+        self,
+        model: str | ClosureModel = "M3",
+        config: FWMAVConfig | None = None,
+        *,
+        weights: np.ndarray | None = None,
+        init_scale: float = 1e-3,
+        seed: int | None = None,
+        substeps: int = 2,
+        alpha_p: float = 1e-6,
+        lr: float = 0.02,
+        policy_lr: float = 0.02,
+        scaling: FeatureScaling | None = None,
+        initial_state: np.ndarray | None = None,
+        max_abs_state: float | None = None,
+    ) -> None:
+        self.model = get_model(model)
+        self.config = config if config is not None else FWMAVConfig()
+        self.scaling = scaling if scaling is not None else FeatureScaling.from_config(self.config)
+        if not (math.isfinite(alpha_p) and alpha_p >= 0):
+            raise ValueError(f"alpha_p must be finite and >= 0, got {alpha_p!r}")
+        self.alpha_p = float(alpha_p)
+        self.substeps = int(substeps)
+        self._quad = simpson_weights(substeps)
+        self.n_steps = self.config.n_cycles
+        self.dt = self.config.dt
+        self._h = self.dt / self.substeps
+        self._c = np.array((self.config.gravity, *self.scaling.as_tuple()), dtype=np.float64)
+        bound = self.config.max_abs_state if max_abs_state is None else max_abs_state
+        if not (math.isfinite(bound) and bound > 0):
+            raise ValueError(f"max_abs_state must be finite and > 0, got {bound!r}")
+        self.max_abs_state = float(bound)
+        s0 = np.zeros(6) if initial_state is None else np.asarray(initial_state, dtype=np.float64)
+        if s0.shape != (6,) or not np.all(np.isfinite(s0)):
+            raise ValueError(
+                f"initial_state must be 6 finite numbers [xd, zd, thd, x, z, th], got {initial_state!r}"
+            )
+        self.initial_state = s0
+        self._target = np.array(self.config.target, dtype=np.float64)
+        self._reward = TrackingReward(self.config.reward_eta, self.config.reward_sigma)
+        self._kernels = compiled(self.model)
+        if weights is None:
+            if not (math.isfinite(init_scale) and init_scale >= 0):
+                raise ValueError(f"init_scale must be finite and >= 0, got {init_scale!r}")
+            weights = np.random.default_rng(seed).normal(0.0, init_scale, self.model.n_weights)
+        self._weights = self._check_weights(weights)
+        self._adam = Adam(self.model.n_weights, lr)
+        self.policy_lr = float(policy_lr)
+        Adam(1, self.policy_lr)  # validates policy_lr
+
+    # weights and state --------------------------------------------------------------------------
+    def _check_weights(self, weights: np.ndarray) -> np.ndarray:
+        w = np.array(weights, dtype=np.float64).reshape(-1)
+        if w.shape != (self.model.n_weights,) or not np.all(np.isfinite(w)):
+            raise ValueError(
+                f"closure weights for {self.model.name} must be {self.model.n_weights} finite numbers, "
+                f"got shape {np.shape(weights)}"
+            )
+        return w
+
+    def get_weights(self) -> np.ndarray:
+        """w_p as a flat copy (row-major W, see :mod:`~sb3_twinning.twin.closure`)."""
+        return self._weights.copy()
+
+    def set_weights(self, weights: np.ndarray) -> None:
+        """Replace w_p.
+
+        :param weights: flat vector of length ``3 × n_features``, finite.
+        """
+        self._weights = self._check_weights(weights)
+
+    def get_state(self) -> dict:
+        """Model name, weights and the ADAM state of :meth:`fit` (picklable)."""
+        return {"model": self.model.name, "weights": self.get_weights(), "adam": self._adam.state_dict()}
+
+    def set_state(self, state: dict) -> None:
+        """Restore :meth:`get_state`.
+
+        :param state: a dict from :meth:`get_state` of a twin with the same model set.
+        """
+        if state.get("model") != self.model.name:
+            raise ValueError(
+                f"state is for closure model {state.get('model')!r}, this twin is {self.model.name!r}"
+            )
+        self.set_weights(state["weights"])
+        self._adam.load_state_dict(state["adam"])
+
+    # open loop: J_p -------------------------------------------------------------------------------
+    def _check_data(self, data: Trajectories) -> None:
+        if data.states.shape[2] != self.state_dim or data.actions.shape[2] != self.action_dim:
+            raise ValueError(
+                f"trajectories must have {self.state_dim} state and {self.action_dim} action entries, "
+                f"got states {data.states.shape}, actions {data.actions.shape}"
+            )
+
+    def _forward_open(self, data: Trajectories, weights: np.ndarray) -> tuple:
+        self._check_data(data)
+        s0 = np.ascontiguousarray(data.states[:, 0])
+        sin_th, cos_th = np.sin(s0[:, 5]), np.cos(s0[:, 5])
+        s0[:, 0], s0[:, 1] = body_velocity(s0[:, 0].copy(), s0[:, 1].copy(), sin_th, cos_th)
+        actions = np.ascontiguousarray(data.actions)
+        out = self._kernels.forward_open(
+            s0, actions, weights, self._c, self.substeps, self._h, self._quad, self.max_abs_state
+        )
+        return (*out, actions)
+
+    def simulate(self, data: Trajectories) -> Trajectories:
+        """Open-loop replay of the recorded actions from the recorded initial states (reported convention).
+
+        :param data: recorded trajectories.
+        :raises TwinDivergenceError: if a replay diverges.
+        """
+        _, _, ybar, status, actions = self._forward_open(data, self._weights)
+        if np.any(status):
+            bad = int(np.flatnonzero(status)[0])
+            raise TwinDivergenceError(f"open-loop replay of trajectory {bad} diverged in cycle {status[bad]}")
+        return Trajectories(ybar, actions)
+
+    def _assimilation(self, data: Trajectories, weights: np.ndarray, gradient: bool) -> tuple:
+        nodes, stages, ybar, status, actions = self._forward_open(data, weights)
+        if np.any(status):
+            return math.inf, None
+        n = len(data)
+        resid = ybar[:, 1:] - data.states[:, 1:]
+        n_cycles = actions.shape[1]
+        cost = self.dt * float(np.sum(resid * resid)) / n + self.alpha_p * n_cycles * self.dt * float(
+            weights @ weights
+        )
+        if not math.isfinite(cost):
+            return math.inf, None
+        if not gradient:
+            return cost, None
+        ybar_bar = np.zeros_like(ybar)
+        ybar_bar[:, 1:] = (2.0 * self.dt / n) * resid
+        grad = self._kernels.backward_open(
+            nodes, stages, actions, weights, self._c, self.substeps, self._h, self._quad, ybar_bar
+        )
+        grad += (2.0 * self.alpha_p * n_cycles * self.dt) * weights
+        return cost, grad
+
+    def assimilation_cost(self, data: Trajectories) -> float:
+        """J_p (eq. 10) of the current weights on ``data`` (inf if a replay diverges).
+
+        :param data: recorded trajectories.
+        """
+        return self._assimilation(data, self._weights, False)[0]
+
+    def assimilation_gradient(self, data: Trajectories, weights: np.ndarray | None = None) -> tuple:
+        """J_p and dJ_p/dw_p by the adjoint of eqs. (11)–(12); (inf, None) if a replay diverges.
+
+        :param data: recorded trajectories.
+        :param weights: w_p to evaluate at (default: the current weights).
+        """
+        w = self._weights if weights is None else self._check_weights(weights)
+        return self._assimilation(data, w, True)
+
+    def fit(self, data: Trajectories, n_iter: int) -> FitReport:
+        """``n_iter`` ADAM iterations on w_p with adjoint gradients of J_p (eqs. 10–12).
+
+        A step whose rollout diverges (or gives a non-finite gradient) is rejected: weights and moments
+        stay, the step size of the rest of the call is halved, and ``n_rejected`` counts it. If the
+        starting weights already diverge they are halved towards 0 (free fall, always finite) until
+        the cost is finite, each halving counted as a rejection. The ADAM moments persist across calls.
+
+        :param data: recorded trajectories (the assimilation buffer).
+        :param n_iter: n_G ≥ 0.
+        """
+        if int(n_iter) != n_iter or n_iter < 0:
+            raise ValueError(f"n_iter must be an integer >= 0, got {n_iter!r}")
+        w = self._weights
+        cost, grad = self._assimilation(data, w, True)
+        rejected = 0
+        while grad is None and n_iter > 0 and rejected < 64:
+            w = 0.5 * w
+            rejected += 1
+            cost, grad = self._assimilation(data, w, True)
+        if grad is None:
+            return FitReport(np.array([cost]), rejected, True)
+        costs, lr_scale = [cost], 1.0
+        for _ in range(int(n_iter)):
+            proposal, pending = self._adam.propose(w, grad, lr_scale)
+            new_cost, new_grad = self._assimilation(data, proposal, True)
+            if new_grad is None or not np.all(np.isfinite(new_grad)):
+                rejected += 1
+                lr_scale *= 0.5
+                continue
+            self._adam.commit(pending)
+            w, cost, grad = proposal, new_cost, new_grad
+            costs.append(cost)
+        self._weights = w
+        return FitReport(np.array(costs), rejected, False)
+
+    # closed loop: J_a -----------------------------------------------------------------------------
+    def _check_policy(self, policy: LinearTanhPolicy) -> None:
+        if policy.weight.shape != (self.action_dim, self.state_dim):
+            raise ValueError(f"policy weight must be (3, 6), got {policy.weight.shape}")
+
+    def _s0_body(self) -> np.ndarray:
+        s0 = self.initial_state.copy()
+        s0[0], s0[1] = body_velocity(s0[0], s0[1], math.sin(s0[5]), math.cos(s0[5]))
+        return s0
+
+    def _forward_closed(self, policy: LinearTanhPolicy) -> tuple:
+        self._check_policy(policy)
+        return self._kernels.forward_closed(
+            self._s0_body(), np.ascontiguousarray(policy.weight), policy.bias, policy.low, policy.high,
+            self._target, self.n_steps, self._weights, self._c, self.substeps, self._h, self._quad,
+            self.max_abs_state,
+        )  # fmt: skip
+
+    def policy_gradient(self, policy: LinearTanhPolicy) -> tuple:
+        """J_a (eq. 13) and dJ_a/dw_a (eq. 14, w_a = ``policy.params``); (inf, None) if it diverges.
+
+        :param policy: the policy of eq. (6).
+        """
+        nodes, stages, ybar, actions, tanh, status = self._forward_closed(policy)
+        if status:
+            return math.inf, None
+        e = ybar[1:] - self._target
+        cost = -float(np.sum(self._reward(e)))
+        if not math.isfinite(cost):
+            return math.inf, None
+        ybar_bar = np.zeros_like(ybar)
+        ybar_bar[1:] = -self._reward.gradient(e)
+        w_bar, b_bar = self._kernels.backward_closed(
+            nodes, stages, actions, tanh, ybar, np.ascontiguousarray(policy.weight), policy.low, policy.high,
+            self._target, self._weights, self._c, self.substeps, self._h, self._quad, ybar_bar,
+        )  # fmt: skip
+        return cost, np.concatenate([w_bar.ravel(), b_bar])
+
+    def policy_cost(self, policy: LinearTanhPolicy) -> float:
+        """J_a = −Σ_k r(e_k) of one closed-loop twin episode (inf if it diverges).
+
+        :param policy: the policy of eq. (6).
+        """
+        _, _, ybar, _, _, status = self._forward_closed(policy)
+        if status:
+            return math.inf
+        cost = -float(np.sum(self._reward(ybar[1:] - self._target)))
+        return cost if math.isfinite(cost) else math.inf
+
+    def optimize_policy(self, policy: LinearTanhPolicy, n_iter: int) -> tuple[LinearTanhPolicy, PolicyReport]:
+        """``n_iter`` ADAM iterations on w_a with adjoint gradients of J_a (eqs. 13–14), fresh moments.
+
+        Diverging steps are rejected like in :meth:`fit`. Returns the last accepted policy.
+
+        :param policy: the starting policy (not modified).
+        :param n_iter: n_mb ≥ 0.
+        """
+        if int(n_iter) != n_iter or n_iter < 0:
+            raise ValueError(f"n_iter must be an integer >= 0, got {n_iter!r}")
+        params = policy.params
+        cost, grad = self.policy_gradient(policy)
+        if grad is None:
+            return policy.with_params(params), PolicyReport(np.array([cost]), 0, True)
+        adam, costs, rejected, lr_scale = Adam(params.size, self.policy_lr), [cost], 0, 1.0
+        for _ in range(int(n_iter)):
+            proposal, pending = adam.propose(params, grad, lr_scale)
+            new_cost, new_grad = self.policy_gradient(policy.with_params(proposal))
+            if new_grad is None or not np.all(np.isfinite(new_grad)):
+                rejected += 1
+                lr_scale *= 0.5
+                continue
+            adam.commit(pending)
+            params, cost, grad = proposal, new_cost, new_grad
+            costs.append(cost)
+        return policy.with_params(params), PolicyReport(np.array(costs), rejected, False)
+
+    def rollout(self, policy: LinearTanhPolicy) -> Trajectories:
+        """One closed-loop twin episode in the real environment's reporting convention.
+
+        :param policy: the policy of eq. (6).
+        :raises TwinDivergenceError: if the episode diverges.
+        """
+        _, _, ybar, actions, _, status = self._forward_closed(policy)
+        if status:
+            raise TwinDivergenceError(f"closed-loop twin episode diverged in cycle {status}")
+        return Trajectories(ybar, actions)
