@@ -35,9 +35,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=7)
     args = parser.parse_args()
     cfg = FWMAVConfig()
-    actions = gp_action_sequences(
-        np.random.default_rng(0), args.episodes, cfg.n_cycles, np.array(cfg.action_low), np.array(cfg.action_high)
-    )
+    low, high = np.array(cfg.action_low), np.array(cfg.action_high)
+    actions = gp_action_sequences(np.random.default_rng(0), args.episodes, cfg.n_cycles, low, high)
     n_cycles = args.episodes * cfg.n_cycles
     env = gym.make("FWMAV-v0")
 
@@ -55,8 +54,8 @@ def main() -> None:
     rate_scalar = median_rate(scalar, n_cycles, args.repeats)
     rate_batched = median_rate(batched, n_cycles, args.repeats)
     print(f"substeps per cycle: {cfg.substeps}, blade elements per wing: {cfg.n_blade}")
-    print(f"gym.make('FWMAV-v0').step : {rate_scalar:10.0f} cycles/s  ({rate_scalar / cfg.n_cycles:7.1f} episodes/s)")
-    print(f"batched integrate_open_loop: {rate_batched:10.0f} cycles/s  ({rate_batched / cfg.n_cycles:7.1f} episodes/s)")
+    for label, rate in (("gym.make('FWMAV-v0').step ", rate_scalar), ("batched integrate_open_loop", rate_batched)):
+        print(f"{label}: {rate:10.0f} cycles/s  ({rate / cfg.n_cycles:7.1f} episodes/s)")
     print(f"speed-up batched / scalar  : {rate_batched / rate_scalar:10.2f}x")
     physics_s = 25 * 250 * cfg.n_cycles / rate_scalar
     print(f"physics time of 25 seeds x 250 episodes through env.step: {physics_s:.1f} s")

@@ -1,1 +1,1 @@
-"""Digital twins: the generic interface RT uses and the drone's NLTI polynomial surrogate (paper §3.3, §4.2)."""
+"""Digital twins: the interface RT uses and the drone's NLTI polynomial surrogate (paper §3.3, §4.2)."""
