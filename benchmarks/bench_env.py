@@ -54,7 +54,8 @@ def main() -> None:
     rate_scalar = median_rate(scalar, n_cycles, args.repeats)
     rate_batched = median_rate(batched, n_cycles, args.repeats)
     print(f"substeps per cycle: {cfg.substeps}, blade elements per wing: {cfg.n_blade}")
-    for label, rate in (("gym.make('FWMAV-v0').step ", rate_scalar), ("batched integrate_open_loop", rate_batched)):
+    rows = (("gym.make('FWMAV-v0').step ", rate_scalar), ("batched integrate_open_loop", rate_batched))
+    for label, rate in rows:
         print(f"{label}: {rate:10.0f} cycles/s  ({rate / cfg.n_cycles:7.1f} episodes/s)")
     print(f"speed-up batched / scalar  : {rate_batched / rate_scalar:10.2f}x")
     physics_s = 25 * 250 * cfg.n_cycles / rate_scalar

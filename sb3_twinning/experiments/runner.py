@@ -126,8 +126,9 @@ def run_jobs(
         raise ValueError(f"workers must be >= 1, got {workers}")
     todo = pending_jobs(jobs, out)
     resolved = "ray" if address else _resolve_backend(backend, workers)
-    seeds_bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc="seeds", disable=not progress, position=0)
-    episodes_bar = tqdm(total=sum(j.episodes for j in todo), desc="episodes", disable=not progress, position=1)
+    hide = not progress
+    seeds_bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc="seeds", disable=hide, position=0)
+    episodes_bar = tqdm(total=sum(j.episodes for j in todo), desc="episodes", disable=hide, position=1)
 
     def finished(job: Job, arrays: dict[str, np.ndarray]) -> None:
         write_npz_atomic(job.path(out), arrays)
@@ -200,7 +201,7 @@ def _run_ray(
         import ray
         from ray.util.queue import Queue
     except ImportError as exc:
-        raise ImportError("the Ray backend needs the optional extra: pip install 'sb3-twinning[ray]'") from exc
+        raise ImportError("the Ray backend needs the extra: pip install 'sb3-twinning[ray]'") from exc
     started_here = not ray.is_initialized()
     if started_here:
         kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
