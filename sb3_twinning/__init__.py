@@ -7,4 +7,6 @@ __version__ = "0.1.0"
 if "FWMAV-v0" not in registry:
     register(id="FWMAV-v0", entry_point="sb3_twinning.envs.fwmav:FWMAVEnv")
 
-__all__ = ["__version__"]
+from sb3_twinning.rtddpg import RTDDPG, RTPolicy  # noqa: E402
+
+__all__ = ["RTDDPG", "RTPolicy", "__version__"]

@@ -1,0 +1,43 @@
+"""Model-based policy update callback: Algorithm 1 steps 5–6 after each real episode (``on_rollout_end``).
+
+Runs after the twin assimilation: the model-based actor π_mb is rolled out in the twin and updated with
+n_mb ADAM iterations on the adjoint gradient of J_a (eqs. 13–14). Paused while the referee's RVET fail is
+active (§3.4) and after a failed twin fit. A result with non-finite weights or a diverged report is
+discarded, so the actor's weights are never corrupted. Logs ``twin/mb_cost`` (J_a after the update),
+``twin/mb_paused`` and ``twin/mb_rejected``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sb3_twinning.rtddpg.policies import MODEL_BASED
+
+
+class ModelBasedUpdateCallback(BaseCallback):
+    """Steps 5–6 of Algorithm 1 for an :class:`~sb3_twinning.rtddpg.RTDDPG` model.
+
+    :param verbose: SB3 verbosity.
+    """
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        model = self.model
+        pending = model.pending_episode
+        if pending is None:
+            return
+        paused = model.referee.rvet_fail or pending.twin_failed or len(model.assimilation_buffer) == 0
+        self.logger.record("twin/mb_paused", float(paused))
+        if paused or model.n_mb_iterations == 0:
+            return
+        policy = model.policy.get_linear_policy(MODEL_BASED)
+        updated, report = model.twin.optimize_policy(policy, model.n_mb_iterations)
+        accepted = not report.diverged and bool(np.all(np.isfinite(updated.params)))
+        if accepted:
+            model.policy.set_linear_policy(MODEL_BASED, updated)
+        self.logger.record("twin/mb_rejected", float(not accepted))
+        cost = float(report.costs[-1]) if len(report.costs) else float("inf")
+        self.logger.record("twin/mb_cost", cost if accepted and np.isfinite(cost) else float("inf"))

@@ -1,0 +1,87 @@
+"""Referee callback: Algorithm 1 step 7 once both policies are updated, and the per-episode log row.
+
+Runs at ``on_rollout_start`` (SB3 calls it after ``train()``, i.e. after step 2 of the previous episode) and
+at ``on_training_end`` (after the last episode's ``train()``), when an episode is pending. It evaluates both
+actors for one twin episode (J_a,live, J_a,idle, eq. 13), computes the idle actor's normalised update
+dw_a = ‖w_after − w_before‖ / max(‖w_before‖, 1e-12) over the episode, feeds the referee
+(:class:`~sb3_twinning.rtddpg.referee.Referee`), applies its switch/clone through the
+:class:`~sb3_twinning.rtddpg.policies.RTPolicy`, and writes one TensorBoard row (step = ``num_timesteps``).
+In ``mode="model_based"`` it only evaluates and logs (the model-based actor stays live).
+
+Tags: ``rt/live_model_based``, ``rt/switch``, ``rt/clone``, ``rt/clone_into_model_based``, ``rt/rvet``
+(only when defined), ``rt/rvet_fail``, ``rt/model_failure``, ``rt/real_cost``, ``rt/bootstrap``,
+``rt/dw_idle``, ``rt/switch_count``, ``rt/clone_count``, ``twin/j_live``, ``twin/j_idle``,
+``twin/j_model_free``, ``twin/j_model_based``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sb3_twinning.rtddpg.policies import MODEL_BASED, MODEL_FREE
+
+
+def normalised_update(before: np.ndarray, after: np.ndarray) -> float:
+    """dw_a = ‖w_after − w_before‖ / max(‖w_before‖, 1e-12) (referee mechanism 3).
+
+    :param before: flat weights at the end of the real episode.
+    :param after: flat weights after the episode's updates.
+    """
+    return float(np.linalg.norm(after - before) / max(float(np.linalg.norm(before)), 1e-12))
+
+
+class RefereeCallback(BaseCallback):
+    """Step 7 of Algorithm 1 for an :class:`~sb3_twinning.rtddpg.RTDDPG` model.
+
+    :param verbose: SB3 verbosity.
+    """
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_start(self) -> None:
+        self._close_episode()
+
+    def _on_training_end(self) -> None:
+        self._close_episode()
+
+    def _close_episode(self) -> None:
+        model = self.model
+        pending = model.pending_episode
+        if pending is None:
+            return
+        model.pending_episode = None
+        policy, record, log = model.policy, pending.record, self.logger.record
+        costs = {
+            w: model.twin_cost(model.twin, policy.get_linear_policy(w)) for w in (MODEL_FREE, MODEL_BASED)
+        }
+        live, idle = policy.live, policy.idle
+        real = None if record is None or record.bootstrap else record.cost
+        log("rt/bootstrap", float(record is not None and record.bootstrap))
+        if record is not None:
+            log("rt/real_cost", record.cost)
+        log("twin/j_model_free", costs[MODEL_FREE])
+        log("twin/j_model_based", costs[MODEL_BASED])
+        log("twin/j_live", costs[live])
+        log("twin/j_idle", costs[idle])
+        if model.mode == "rt":
+            dw_idle = normalised_update(pending.weights_before[idle], policy.flat_weights(idle))
+            decision = model.referee.step(live, real, costs[live], costs[idle], dw_idle, pending.twin_failed)
+            if decision.live != live:
+                policy.set_live(decision.live)
+            if decision.cloned_into is not None:
+                policy.clone(source=decision.live)
+            log("rt/dw_idle", dw_idle)
+            log("rt/switch", float(decision.switched))
+            log("rt/clone", float(decision.cloned_into is not None))
+            log("rt/clone_into_model_based", float(decision.cloned_into == MODEL_BASED))
+            if decision.rvet is not None:
+                log("rt/rvet", decision.rvet)
+            log("rt/rvet_fail", float(decision.rvet_fail))
+            log("rt/model_failure", float(decision.model_failure))
+            log("rt/switch_count", decision.switch_count)
+            log("rt/clone_count", decision.clone_count)
+        log("rt/live_model_based", float(policy.live == MODEL_BASED))
+        log("rt/episode", model.n_real_episodes)
+        self.logger.dump(step=model.num_timesteps)

@@ -1,0 +1,51 @@
+"""Twin assimilation callback: Algorithm 1 steps 3–4 after each real episode (``on_rollout_end``).
+
+Step 3 offers the finished episode to the assimilation buffer D_A (max-variance eq. 7 or min-error rule);
+step 4 runs n_G ADAM iterations of the twin's closure weights w_p on D_A (adjoint gradient, eqs. 10–12).
+A fit that diverges or leaves non-finite weights is undone (the twin's state before the fit is restored)
+and flagged as a model failure for the referee. Logs ``twin/assimilation_cost``, ``twin/buffer_changed``,
+``twin/buffer_size``, ``twin/fit_rejected`` and ``twin/fit_diverged``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+
+class TwinAssimilationCallback(BaseCallback):
+    """Steps 3–4 of Algorithm 1 for an :class:`~sb3_twinning.rtddpg.RTDDPG` model.
+
+    :param verbose: SB3 verbosity.
+    """
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        model = self.model
+        pending = model.pending_episode
+        if pending is None or pending.record is None:
+            return
+        record, buffer, twin = pending.record, model.assimilation_buffer, model.twin
+        changed = False
+        if record.trajectory.actions.shape[1] == twin.n_steps:
+            changed = buffer.add(record.trajectory, record.cost)
+        self.logger.record("twin/buffer_changed", float(changed))
+        self.logger.record("twin/buffer_size", len(buffer))
+        if len(buffer) == 0:
+            return
+        data = buffer.trajectories()
+        before = twin.get_state()
+        report = twin.fit(data, model.n_twin_iterations)
+        weights = twin.get_weights()
+        failed = bool(report.diverged) or not np.all(np.isfinite(weights))
+        if failed:
+            twin.set_state(before)
+        pending.twin_failed = failed
+        cost = float(report.costs[-1]) if len(report.costs) else twin.assimilation_cost(data)
+        self.logger.record(
+            "twin/assimilation_cost", cost if np.isfinite(cost) and not failed else float("inf")
+        )
+        self.logger.record("twin/fit_rejected", int(report.n_rejected))
+        self.logger.record("twin/fit_diverged", float(failed))

@@ -1,0 +1,71 @@
+"""Recording of one real episode (Algorithm 1 step 1): state–action pairs for D_A and the real cost J̌_a."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sb3_twinning.twin.base import Trajectories
+
+
+@dataclass
+class EpisodeRecord:
+    """A finished real episode.
+
+    :param trajectory: states (1, N + 1, ds) incl. the initial one, physical actions (1, N, da).
+    :param cost: J̌_a = −Σ_k ř_k, the real episode cost (eq. 4 with the sign flipped).
+    :param bootstrap: the actions came from a GP bootstrap sequence, not from the live policy.
+    :param live: policy type that was live (and acted unless ``bootstrap``).
+    """
+
+    trajectory: Trajectories
+    cost: float
+    bootstrap: bool
+    live: str
+
+
+class EpisodeRecorder:
+    """Accumulates the cycle-averaged states, applied actions and rewards of the running episode."""
+
+    def __init__(self) -> None:
+        self.states: list[np.ndarray] = []
+        self.actions: list[np.ndarray] = []
+        self.rewards: list[float] = []
+
+    def __len__(self) -> int:
+        return len(self.actions)
+
+    def clear(self) -> None:
+        """Forget the running episode (the environment was reset)."""
+        self.states, self.actions, self.rewards = [], [], []
+
+    def add(self, state: np.ndarray, action: np.ndarray, reward: float, next_state: np.ndarray) -> None:
+        """Record one step.
+
+        :param state: state before the step (used only for the first step of an episode).
+        :param action: physical action applied.
+        :param reward: ř_k.
+        :param next_state: state after the step.
+        """
+        if not self.states:
+            self.states.append(np.array(state, dtype=np.float64))
+        self.actions.append(np.array(action, dtype=np.float64))
+        self.rewards.append(float(reward))
+        self.states.append(np.array(next_state, dtype=np.float64))
+
+    def finish(self, bootstrap: bool, live: str) -> EpisodeRecord | None:
+        """Close the episode and clear the recorder; None if its data are not finite (never stored then).
+
+        :param bootstrap: the episode used GP bootstrap actions.
+        :param live: policy type live during the episode.
+        """
+        states, actions, rewards = np.array(self.states), np.array(self.actions), np.array(self.rewards)
+        self.clear()
+        if not (
+            np.all(np.isfinite(states)) and np.all(np.isfinite(actions)) and np.all(np.isfinite(rewards))
+        ):
+            return None
+        return EpisodeRecord(
+            Trajectories(states[None], actions[None]), float(-rewards.sum()), bootstrap, live
+        )

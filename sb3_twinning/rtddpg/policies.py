@@ -1,0 +1,152 @@
+"""RTPolicy: SB3's ``TD3Policy`` holding the model-free and the model-based actor of RT (paper §3.1).
+
+- ``actor`` / ``actor_target``: the model-free policy π_mf (eq. 6) trained by DDPG (eq. 5) with its target.
+- ``mb_actor``: the model-based policy π_mb, same form, trained by the adjoint loop (eq. 14) through the twin.
+- ``critic`` / ``critic_target``: q(e, a; w_q), two hidden layers of 256 ReLU units (§3.2).
+- A ``live`` selector chooses which actor acts (``predict`` / ``forward``); it is a registered buffer, so it
+  travels with the policy's ``state_dict`` (``save``/``load``/``get_parameters``).
+
+The referee's decisions (step 7: switch, clone) are applied with :meth:`RTPolicy.switch`,
+:meth:`RTPolicy.set_live` and :meth:`RTPolicy.clone`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from stable_baselines3.td3.policies import Actor, TD3Policy
+
+from sb3_twinning.rtddpg.conversion import actor_to_policy, policy_to_actor
+from sb3_twinning.twin.base import LinearTanhPolicy
+
+MODEL_FREE = "model_free"
+MODEL_BASED = "model_based"
+POLICY_TYPES = (MODEL_FREE, MODEL_BASED)
+
+#: eq. (6) actor (no hidden layer) and the §3.2 critic (2 × 256 ReLU).
+DEFAULT_NET_ARCH: dict[str, list[int]] = {"pi": [], "qf": [256, 256]}
+
+
+def _check_type(which: str) -> str:
+    if which not in POLICY_TYPES:
+        raise ValueError(f"policy type must be one of {POLICY_TYPES}, got {which!r}")
+    return which
+
+
+class RTPolicy(TD3Policy):
+    """TD3/DDPG policy with a second (model-based) actor and a live selector.
+
+    Takes the ``TD3Policy`` arguments; ``net_arch`` defaults to ``dict(pi=[], qf=[256, 256])`` and its actor
+    part must stay empty (eq. 6 is a single linear layer + tanh). The model-based actor is initialised
+    independently (PyTorch's default ``Linear`` initialisation) and is never touched by DDPG's optimiser.
+    The model-free actor is live at the start (paper §5.2).
+
+    :param observation_space: observation space (the tracking error e).
+    :param action_space: Box action space [a_min, a_max].
+    :param lr_schedule: learning-rate schedule of the DDPG optimisers.
+    :param net_arch: ``dict(pi=[], qf=[...])``; ``pi`` must be ``[]``.
+    :param kwargs: further ``TD3Policy`` arguments.
+    """
+
+    mb_actor: Actor
+    live_model_based: th.Tensor
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        **kwargs: Any,
+    ) -> None:
+        net_arch = dict(DEFAULT_NET_ARCH) if net_arch is None else net_arch
+        actor_arch = net_arch.get("pi", []) if isinstance(net_arch, dict) else net_arch
+        if list(actor_arch) != []:
+            raise ValueError(
+                f"RTPolicy's actors implement eq. (6) and need net_arch pi=[], got pi={actor_arch!r}"
+            )
+        super().__init__(observation_space, action_space, lr_schedule, net_arch=net_arch, **kwargs)
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        super()._build(lr_schedule)
+        self.mb_actor = self.make_actor(features_extractor=None)
+        self.mb_actor.set_training_mode(False)
+        self.register_buffer("live_model_based", th.zeros((), dtype=th.bool))
+
+    # -- live selector --------------------------------------------------------------------------------
+    @property
+    def live(self) -> str:
+        """The policy type acting in the real environment: ``"model_free"`` or ``"model_based"``."""
+        return MODEL_BASED if bool(self.live_model_based) else MODEL_FREE
+
+    @property
+    def idle(self) -> str:
+        """The policy type that is not live."""
+        return MODEL_FREE if bool(self.live_model_based) else MODEL_BASED
+
+    def set_live(self, which: str) -> None:
+        """Make ``which`` the live policy.
+
+        :param which: ``"model_free"`` or ``"model_based"``.
+        """
+        self.live_model_based.fill_(_check_type(which) == MODEL_BASED)
+
+    def switch(self) -> str:
+        """Swap live and idle (referee mechanism 2, policy switch); returns the new live type."""
+        self.set_live(self.idle)
+        return self.live
+
+    def actor_of(self, which: str) -> Actor:
+        """The actor module of a policy type.
+
+        :param which: ``"model_free"`` (``actor``) or ``"model_based"`` (``mb_actor``).
+        """
+        return self.mb_actor if _check_type(which) == MODEL_BASED else self.actor
+
+    # -- weights ---------------------------------------------------------------------------------------
+    def get_linear_policy(self, which: str) -> LinearTanhPolicy:
+        """The actor ``which`` as a numpy eq.-(6) policy (what the twin optimises and evaluates).
+
+        :param which: policy type.
+        """
+        assert isinstance(self.action_space, spaces.Box)
+        return actor_to_policy(self.actor_of(which), self.action_space)
+
+    def set_linear_policy(self, which: str, policy: LinearTanhPolicy) -> None:
+        """Overwrite the weights of actor ``which`` (a write into the model-free actor also sets its target).
+
+        :param which: policy type.
+        :param policy: finite eq.-(6) weights of the right shape.
+        """
+        policy_to_actor(policy, self.actor_of(which))
+        if which == MODEL_FREE:
+            self.actor_target.load_state_dict(self.actor.state_dict())
+
+    def clone(self, source: str) -> str:
+        """Copy the weights of ``source`` into the other actor (referee mechanism 3, weight cloning).
+
+        A clone into the model-free actor also overwrites ``actor_target`` so that DDPG's bootstrap target
+        (eq. 5) follows the new weights; the actor optimiser's moments are kept. Returns the target type.
+
+        :param source: the policy type whose weights are copied.
+        """
+        target = MODEL_FREE if _check_type(source) == MODEL_BASED else MODEL_BASED
+        self.actor_of(target).load_state_dict(self.actor_of(source).state_dict())
+        if target == MODEL_FREE:
+            self.actor_target.load_state_dict(self.actor.state_dict())
+        return target
+
+    def flat_weights(self, which: str) -> np.ndarray:
+        """w_a = [vec(W), b] of actor ``which`` (used for the referee's normalised update dw_a).
+
+        :param which: policy type.
+        """
+        return self.get_linear_policy(which).params
+
+    # -- acting ---------------------------------------------------------------------------------------
+    def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        return self.actor_of(self.live)(observation)

@@ -1,0 +1,234 @@
+"""The policy referee of paper §3.4 (Fig. 3), Algorithm 1 step 7, as a pure state machine.
+
+Once per real episode the referee receives the real cost J̌_a of the episode the live policy just flew, the
+twin costs J_a,live and J_a,idle (eq. 13) of both policies after their updates, and the idle policy's
+normalised weight update dw_a. Costs are ≥ 0, lower is better. Mechanisms, in this order:
+
+0. **Model failure.** A non-finite twin cost or a diverged twin fit counts as an RVET fail (below).
+1. **RVET** (eq. 15) on moving averages (window ``window``) of the live policy's real costs J̌ and of its
+   twin costs J predicted for the very weights that then flew:
+   RVET_i = (J̌̄_i − J̌̄_{i−1}) / (J̄_i − J̄_{i−1}). The denominator is guarded: if
+   |ΔJ̄| < δ = ``rvet_rel_tol`` · max(|J̄_i|, |J̄_{i−1}|, 1e-12) it is replaced by ±δ (sign of ΔJ̄, + for 0),
+   so RVET stays finite — no change in either cost gives RVET ≈ 0 (a pass for RVET_l = 0) and a real change
+   the twin did not predict gives a large |RVET| (a violation). RVET outside [RVET_l, RVET_u] for more than
+   C_M consecutive episodes raises **RVET fail**: the model-free policy is forced live, switch and clone are
+   suspended and the model-based training is paused; the first RVET inside the bounds clears it.
+   RVET needs a real cost of the live policy, so it is skipped during the GP bootstrap episodes.
+2. **Switch**: J_live > T_J · J_idle for C_π consecutive episodes → the idle policy becomes live.
+3. **Clone**: dw_idle < T_w or J_live < T_Ji · J_idle for C_w consecutive episodes → the live policy's
+   weights are copied into the idle one.
+
+A switch resets both counters; a clone resets its own. "Consecutive" means the counter is reset whenever
+its condition is false in an episode.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from sb3_twinning.rtddpg.policies import MODEL_BASED, MODEL_FREE, POLICY_TYPES
+
+
+@dataclass(frozen=True)
+class RefereeConfig:
+    """Referee hyperparameters; defaults are Table 1 except ``window`` and ``rvet_rel_tol`` (not given).
+
+    :param c_m: C_M, tolerated consecutive RVET violations (fail on the (C_M + 1)-th).
+    :param c_pi: C_π, consecutive episodes of "live worse than idle" before a switch.
+    :param c_w: C_w, consecutive episodes of the clone condition before a clone.
+    :param t_j: T_J (T_J1), switch when J_live > T_J · J_idle.
+    :param t_ji: T_Ji (T_J2), clone when J_live < T_Ji · J_idle.
+    :param t_w: T_w, clone when the idle policy's normalised update dw_a < T_w.
+    :param rvet_low: RVET_l, lower RVET bound.
+    :param rvet_high: RVET_u, upper RVET bound.
+    :param window: episodes in the moving averages of eq. (15) (chosen: 5 = N_e).
+    :param rvet_rel_tol: relative size of the smallest |ΔJ̄| used as RVET denominator (chosen: 1e-3).
+    """
+
+    c_m: int = 2
+    c_pi: int = 5
+    c_w: int = 5
+    t_j: float = 1.0
+    t_ji: float = 0.8
+    t_w: float = 0.05
+    rvet_low: float = 0.0
+    rvet_high: float = 40.0
+    window: int = 5
+    rvet_rel_tol: float = 1e-3
+
+    def __post_init__(self) -> None:
+        for name in ("c_m", "c_pi", "c_w", "window"):
+            value = getattr(self, name)
+            minimum = 0 if name == "c_m" else 1
+            if int(value) != value or value < minimum:
+                raise ValueError(f"RefereeConfig.{name} must be an integer >= {minimum}, got {value!r}")
+        for name in ("t_j", "t_ji", "t_w", "rvet_rel_tol"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"RefereeConfig.{name} must be a finite number > 0, got {value!r}")
+        if not (
+            math.isfinite(self.rvet_low) and math.isfinite(self.rvet_high) and self.rvet_low < self.rvet_high
+        ):
+            raise ValueError(
+                f"RefereeConfig needs finite rvet_low < rvet_high, got {self.rvet_low!r} / {self.rvet_high!r}"
+            )
+
+
+@dataclass(frozen=True)
+class RefereeDecision:
+    """What the referee decided for one episode (all of it is logged).
+
+    :param live: policy type live for the next episode.
+    :param switched: the live policy changed (mechanism 2 or an RVET-forced return to model-free).
+    :param cloned_into: the policy type overwritten by a clone, or None.
+    :param rvet: RVET of this episode, or None when it could not be computed (bootstrap, first episode).
+    :param rvet_fail: RVET fail is active (model-free forced, model-based training paused).
+    :param model_failure: the twin diverged or gave a non-finite cost this episode.
+    :param switch_count: consecutive episodes with the switch condition.
+    :param clone_count: consecutive episodes with the clone condition.
+    """
+
+    live: str
+    switched: bool
+    cloned_into: str | None
+    rvet: float | None
+    rvet_fail: bool
+    model_failure: bool
+    switch_count: int
+    clone_count: int
+
+
+def rvet_ratio(delta_real: float, delta_virtual: float, scale: float, rel_tol: float) -> float:
+    """RVET of eq. (15) with a guarded denominator (see the module docstring).
+
+    :param delta_real: ΔJ̌̄, change of the moving average of the real cost.
+    :param delta_virtual: ΔJ̄, change of the moving average of the twin cost.
+    :param scale: magnitude of the twin cost averages, max(|J̄_i|, |J̄_{i−1}|).
+    :param rel_tol: ``rvet_rel_tol``.
+    """
+    floor = rel_tol * max(scale, 1e-12)
+    denominator = delta_virtual if abs(delta_virtual) >= floor else math.copysign(floor, delta_virtual)
+    return float(delta_real / denominator)
+
+
+class Referee:
+    """State of the referee: counters, RVET moving averages and the pending twin prediction.
+
+    :param config: the hyperparameters.
+    """
+
+    def __init__(self, config: RefereeConfig | None = None) -> None:
+        self.config = config if config is not None else RefereeConfig()
+        self.switch_count = 0
+        self.clone_count = 0
+        self.rvet_violations = 0
+        self.rvet_fail = False
+        self.real_costs: deque[float] = deque(maxlen=self.config.window)
+        self.virtual_costs: deque[float] = deque(maxlen=self.config.window)
+        self.previous_averages: tuple[float, float] | None = None
+        #: J_a predicted by the twin for the policy that flies the next real episode.
+        self.predicted_cost: float | None = None
+
+    def state_dict(self) -> dict:
+        """Everything that defines the referee (for tests and inspection)."""
+        return {
+            "config": asdict(self.config),
+            "switch_count": self.switch_count,
+            "clone_count": self.clone_count,
+            "rvet_violations": self.rvet_violations,
+            "rvet_fail": self.rvet_fail,
+            "real_costs": list(self.real_costs),
+            "virtual_costs": list(self.virtual_costs),
+            "previous_averages": self.previous_averages,
+            "predicted_cost": self.predicted_cost,
+        }
+
+    def step(
+        self,
+        live: str,
+        real_cost: float | None,
+        j_live: float,
+        j_idle: float,
+        dw_idle: float,
+        twin_failed: bool = False,
+    ) -> RefereeDecision:
+        """Run mechanisms 0–3 for one episode (Algorithm 1 step 7).
+
+        :param live: policy type that was live during the episode.
+        :param real_cost: J̌_a of the live policy's real episode; None for a bootstrap (GP-action) episode.
+        :param j_live: twin cost of the live policy after this episode's updates.
+        :param j_idle: twin cost of the idle policy after this episode's updates.
+        :param dw_idle: normalised weight update ‖Δw_idle‖ / ‖w_idle‖ of the idle policy in this episode.
+        :param twin_failed: the twin fit diverged this episode.
+        """
+        if live not in POLICY_TYPES:
+            raise ValueError(f"live must be one of {POLICY_TYPES}, got {live!r}")
+        if real_cost is not None and not math.isfinite(real_cost):
+            raise ValueError(f"the real episode cost must be finite, got {real_cost!r}")
+        cfg = self.config
+        model_failure = twin_failed or not (math.isfinite(j_live) and math.isfinite(j_idle))
+        rvet = None if model_failure else self._update_rvet(real_cost)
+        if model_failure:
+            self.rvet_fail = True
+        elif rvet is not None:
+            inside = cfg.rvet_low <= rvet <= cfg.rvet_high
+            self.rvet_violations = 0 if inside else self.rvet_violations + 1
+            if inside:
+                self.rvet_fail = False
+            elif self.rvet_violations > cfg.c_m:
+                self.rvet_fail = True
+
+        if self.rvet_fail:
+            self.switch_count = self.clone_count = 0
+            self.predicted_cost = (j_live if live == MODEL_FREE else j_idle) if not model_failure else None
+            return self._decision(MODEL_FREE, live != MODEL_FREE, None, rvet, model_failure)
+
+        self.switch_count = self.switch_count + 1 if j_live > cfg.t_j * j_idle else 0
+        if self.switch_count >= cfg.c_pi:
+            self.switch_count = self.clone_count = 0
+            self.predicted_cost = j_idle
+            new_live = MODEL_BASED if live == MODEL_FREE else MODEL_FREE
+            return self._decision(new_live, True, None, rvet, False)
+
+        if not math.isfinite(dw_idle):
+            raise ValueError(f"dw_idle must be finite, got {dw_idle!r}")
+        self.clone_count = self.clone_count + 1 if (dw_idle < cfg.t_w or j_live < cfg.t_ji * j_idle) else 0
+        cloned_into = None
+        if self.clone_count >= cfg.c_w:
+            self.clone_count = 0
+            cloned_into = MODEL_BASED if live == MODEL_FREE else MODEL_FREE
+        self.predicted_cost = j_live
+        return self._decision(live, False, cloned_into, rvet, False)
+
+    def _update_rvet(self, real_cost: float | None) -> float | None:
+        """Push the paired (real, predicted) costs and return eq. (15), or None if not computable yet."""
+        if real_cost is None or self.predicted_cost is None:
+            return None
+        self.real_costs.append(float(real_cost))
+        self.virtual_costs.append(float(self.predicted_cost))
+        averages = (float(np.mean(self.real_costs)), float(np.mean(self.virtual_costs)))
+        previous, self.previous_averages = self.previous_averages, averages
+        if previous is None:
+            return None
+        scale = max(abs(averages[1]), abs(previous[1]))
+        return rvet_ratio(
+            averages[0] - previous[0], averages[1] - previous[1], scale, self.config.rvet_rel_tol
+        )
+
+    def _decision(
+        self, live: str, switched: bool, cloned_into: str | None, rvet: float | None, model_failure: bool
+    ) -> RefereeDecision:
+        return RefereeDecision(
+            live=live,
+            switched=switched,
+            cloned_into=cloned_into,
+            rvet=rvet,
+            rvet_fail=self.rvet_fail,
+            model_failure=model_failure,
+            switch_count=self.switch_count,
+            clone_count=self.clone_count,
+        )

@@ -1,0 +1,497 @@
+"""RTDDPG: reinforcement twinning (paper §3, Algorithm 1) on top of SB3's DDPG.
+
+One iteration of Algorithm 1 is one real episode. With ``train_freq=(1, "episode")`` SB3's off-policy
+loop gives the order below; the RT steps live in callbacks (``sb3_twinning.callbacks``) that
+:meth:`RTDDPG.learn` puts in front of the user's callbacks (see ``docs/rtddpg.md``):
+
+1. ``collect_rollouts``: ``on_rollout_start`` → [referee, step 7, of the previous episode] → N_c steps of
+   the live actor (or of the GP bootstrap sequence) with ``on_step`` after each; every transition goes
+   into the replay buffer D_R and into the episode recorder (step 1) → ``on_rollout_end`` →
+   [twin assimilation, steps 3–4] → [model-based policy update, steps 5–6].
+2. ``train()``: n_a = n_q DDPG updates of critic and model-free actor (step 2).
+3. The next ``on_rollout_start`` (or ``on_training_end`` after the last episode) runs the referee (step 7):
+   both policies are evaluated in the twin after both updates, switch/clone are applied to
+   :class:`~sb3_twinning.rtddpg.policies.RTPolicy`, and one TensorBoard row is written for the episode.
+
+Steps 2 and 3–6 are independent (different weights), so running 3–6 before 2 is the same algorithm.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3 import DDPG
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
+from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+
+from sb3_twinning.rtddpg import defaults
+from sb3_twinning.rtddpg.assimilation_buffer import AssimilationBuffer
+from sb3_twinning.rtddpg.episode import EpisodeRecord, EpisodeRecorder
+from sb3_twinning.rtddpg.policies import MODEL_BASED, MODEL_FREE, RTPolicy
+from sb3_twinning.rtddpg.referee import Referee, RefereeConfig
+from sb3_twinning.twin.base import DigitalTwin
+
+SelfRTDDPG = TypeVar("SelfRTDDPG", bound="RTDDPG")
+
+#: ``mode`` values: full reinforcement twinning, or the model-based branch alone (Alg. 1 steps 1, 3–6).
+MODES = ("rt", "model_based")
+#: ``twin_start`` keywords (any other string or a Path is a weights file).
+TWIN_STARTS = ("as_given", "random")
+#: Standard deviation of the "random" twin start w_p ~ N(0, σ²) (PolynomialTwin's own default).
+RANDOM_TWIN_STD = 1e-3
+#: Key of ``info`` holding the state the twin is fitted to (``FWMAV-v0``: the cycle-averaged state);
+#: environments without it contribute their observations.
+STATE_INFO_KEY = "state"
+
+BootstrapFn = Callable[[np.random.Generator, int, int, np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass
+class PendingEpisode:
+    """A finished real episode whose RT steps 3–7 are not complete yet.
+
+    :param record: the episode (None if its data were not finite).
+    :param weights_before: w_a of both actors at the end of the episode, before any update.
+    :param twin_failed: the twin fit diverged (set by the assimilation step).
+    """
+
+    record: EpisodeRecord | None
+    weights_before: dict[str, np.ndarray]
+    twin_failed: bool = False
+
+
+def _rt_rngs(seed: int | None) -> tuple[np.random.Generator, np.random.Generator]:
+    """Independent generators for the random twin start and the bootstrap sequences, derived from ``seed``."""
+    twin_seq, bootstrap_seq = np.random.SeedSequence(seed).spawn(2)
+    return np.random.default_rng(twin_seq), np.random.default_rng(bootstrap_seq)
+
+
+def bootstrap_rng(seed: int | None) -> np.random.Generator:
+    """The generator RTDDPG(seed=seed) draws its GP bootstrap sequences from (shared with the baseline).
+
+    :param seed: the model's seed.
+    """
+    return _rt_rngs(seed)[1]
+
+
+def _capture_rng() -> dict[str, Any]:
+    return {
+        "numpy": np.random.get_state(),  # noqa: NPY002 (SB3 seeds the legacy global RNG)
+        "torch": th.get_rng_state(),
+        "python": random.getstate(),
+    }
+
+
+def _restore_rng(state: dict[str, Any]) -> None:
+    np.random.set_state(state["numpy"])  # noqa: NPY002
+    th.set_rng_state(state["torch"])
+    random.setstate(state["python"])
+
+
+def _is_policy_spec(policy: Any, aliases: dict[str, type[BasePolicy]]) -> bool:
+    return (isinstance(policy, str) and policy in aliases) or (
+        isinstance(policy, type) and issubclass(policy, BasePolicy)
+    )
+
+
+class RTDDPG(DDPG):
+    """Reinforcement twinning: DDPG (model-free) + adjoint optimisation in a digital twin (model-based).
+
+    ``RTDDPG("FWMAV-v0")`` (env first) and ``RTDDPG("RTPolicy", env)`` (SB3 order) both work. The DDPG
+    arguments are SB3's, with the defaults of :mod:`sb3_twinning.rtddpg.defaults` (Table 1 + documented
+    choices). RT arguments:
+
+    :param twin: the digital twin (a :class:`~sb3_twinning.twin.base.DigitalTwin`) or a zero-argument factory
+        returning one (a picklable factory lets ``save`` store only the twin's state). Default: for
+        ``FWMAV-v0`` an M3 ``PolynomialTwin`` built from the env's config; required for other envs.
+    :param twin_start: ``"as_given"`` (keep the twin's weights, e.g. offline-calibrated), ``"random"``
+        (w_p ~ N(0, 1e-3²) from ``seed``), or the path of a weights file (``.npy`` array, or ``.npz`` with
+        ``weights``) to load into the twin.
+    :param mode: ``"rt"`` (full Algorithm 1) or ``"model_based"`` (the model-based actor is always live and
+        DDPG never updates; steps 1, 3–6). The model-free baseline is plain DDPG:
+        :func:`~sb3_twinning.rtddpg.baseline.make_ddpg_baseline`.
+    :param n_bootstrap_episodes: N_e, first episodes that act with GP action sequences (fill D_R and D_A).
+    :param bootstrap_actions: ``f(rng, n, n_steps, low, high) -> (n, n_steps, action_dim)`` physical actions;
+        default :func:`sb3_twinning.envs.gp_actions.gp_action_sequences`.
+    :param assimilation_size: N_e, trajectories in the assimilation buffer.
+    :param assimilation_strategy: ``"max_variance"`` (eq. 7) or ``"min_error"``.
+    :param n_twin_iterations: n_G, ADAM iterations of the twin fit per episode.
+    :param n_mb_iterations: n_mb, ADAM iterations of the model-based policy per episode.
+    :param referee: :class:`~sb3_twinning.rtddpg.referee.RefereeConfig` or a dict of its fields.
+    :param action_noise: SB3 action noise; ``"default"`` is N(0, 0.1²) per action on the scaled action,
+        None disables exploration noise. The GP bootstrap episodes are never noised.
+
+    DDPG updates start after the first episode that follows the bootstrap (the same point as in the
+    baseline, whose replay buffer is pre-filled with the same bootstrap episodes). ``save``/``load`` keep the
+    whole RT state (both actors, critic and targets, twin state, assimilation buffer, referee, live flag,
+    pending episode and the global RNG states, which ``load`` restores); the replay buffer follows SB3's
+    convention (``save_replay_buffer``/``load_replay_buffer``).
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"RTPolicy": RTPolicy, "MlpPolicy": RTPolicy}
+    policy: RTPolicy
+
+    def __init__(
+        self,
+        policy: str | type[RTPolicy] | GymEnv = "RTPolicy",
+        env: GymEnv | str | None = None,
+        learning_rate: float | Schedule = defaults.DDPG_KWARGS["learning_rate"],
+        buffer_size: int = defaults.DDPG_KWARGS["buffer_size"],
+        learning_starts: int = defaults.DDPG_KWARGS["learning_starts"],
+        batch_size: int = defaults.DDPG_KWARGS["batch_size"],
+        tau: float = defaults.DDPG_KWARGS["tau"],
+        gamma: float = defaults.DDPG_KWARGS["gamma"],
+        train_freq: int | tuple[int, str] = defaults.DDPG_KWARGS["train_freq"],
+        gradient_steps: int = defaults.DDPG_KWARGS["gradient_steps"],
+        action_noise: ActionNoise | str | None = "default",
+        twin: DigitalTwin | Callable[[], DigitalTwin] | None = None,
+        twin_start: str | Path = "as_given",
+        mode: str = "rt",
+        n_bootstrap_episodes: int = defaults.N_BOOTSTRAP,
+        bootstrap_actions: BootstrapFn | None = None,
+        assimilation_size: int = defaults.N_BOOTSTRAP,
+        assimilation_strategy: str = "max_variance",
+        n_twin_iterations: int = 50,
+        n_mb_iterations: int = 30,
+        referee: RefereeConfig | dict[str, Any] | None = None,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+        **ddpg_kwargs: Any,
+    ) -> None:
+        if env is None and not _is_policy_spec(policy, self.policy_aliases):
+            policy, env = "RTPolicy", policy
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        for name, value in (
+            ("n_bootstrap_episodes", n_bootstrap_episodes),
+            ("n_twin_iterations", n_twin_iterations),
+            ("n_mb_iterations", n_mb_iterations),
+        ):
+            if int(value) != value or value < 0:
+                raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
+        if _init_setup_model and not (
+            isinstance(train_freq, (tuple, list)) and tuple(train_freq) == (1, "episode")
+        ):
+            raise ValueError(
+                f"RT runs once per real episode: train_freq must be (1, 'episode'), got {train_freq!r}"
+            )
+        kwargs = dict(defaults.policy_kwargs()) if policy_kwargs is None else dict(policy_kwargs)
+        super().__init__(
+            policy=policy,
+            env=env,
+            learning_rate=learning_rate,
+            buffer_size=buffer_size,
+            learning_starts=learning_starts,
+            batch_size=batch_size,
+            tau=tau,
+            gamma=gamma,
+            train_freq=train_freq,
+            gradient_steps=gradient_steps,
+            action_noise=None,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=False,
+            **ddpg_kwargs,
+        )
+        self.mode = mode
+        self.n_bootstrap_episodes = int(n_bootstrap_episodes)
+        self.n_twin_iterations = int(n_twin_iterations)
+        self.n_mb_iterations = int(n_mb_iterations)
+        self.referee = Referee(RefereeConfig(**referee) if isinstance(referee, dict) else referee)
+        self.assimilation_buffer = AssimilationBuffer(assimilation_size, assimilation_strategy)
+        self.twin: DigitalTwin | None = None
+        self.twin_factory: Callable[[], DigitalTwin] | None = None
+        self.n_real_episodes = 0
+        self.pending_episode: PendingEpisode | None = None
+        self._recorder = EpisodeRecorder()
+        self._episode_start_state: np.ndarray | None = None
+        self._last_action: np.ndarray | None = None
+        self._bootstrap_sequences: np.ndarray | None = None
+        if _init_setup_model:
+            self._init_rt(action_noise, twin, twin_start, bootstrap_actions)
+            self._setup_model()
+            if self.mode == "model_based":
+                self.policy.set_live(MODEL_BASED)
+
+    # -- construction -----------------------------------------------------------------------------
+    def _init_rt(
+        self,
+        action_noise: ActionNoise | str | None,
+        twin: DigitalTwin | Callable[[], DigitalTwin] | None,
+        twin_start: str | Path,
+        bootstrap_actions: BootstrapFn | None,
+    ) -> None:
+        """Resolve the twin, its start, the exploration noise and the bootstrap sequences."""
+        if self.env is None:
+            raise ValueError("RTDDPG needs an environment (an env id or a gymnasium/VecEnv instance)")
+        if self.env.num_envs != 1:
+            raise ValueError(f"RT needs a single environment (episodic training), got {self.env.num_envs}")
+        assert isinstance(self.action_space, spaces.Box)
+        action_dim = int(self.action_space.shape[0])
+        if isinstance(action_noise, str):
+            if action_noise != "default":
+                raise ValueError(
+                    f"action_noise must be an ActionNoise, None or 'default', got {action_noise!r}"
+                )
+            action_noise = NormalActionNoise(np.zeros(action_dim), defaults.NOISE_STD * np.ones(action_dim))
+        self.action_noise = action_noise
+
+        self.twin, self.twin_factory = self._resolve_twin(twin)
+        if self.twin.action_dim != action_dim:
+            raise ValueError(f"twin.action_dim = {self.twin.action_dim} but the env has {action_dim} actions")
+        rng_twin, rng_bootstrap = _rt_rngs(self.seed)
+        self._start_twin(twin_start, rng_twin)
+
+        if self.n_bootstrap_episodes > 0:
+            if bootstrap_actions is None:
+                from sb3_twinning.envs.gp_actions import gp_action_sequences
+
+                bootstrap_actions = gp_action_sequences
+            low, high = self.action_space.low.astype(np.float64), self.action_space.high.astype(np.float64)
+            shape = (self.n_bootstrap_episodes, self.twin.n_steps, action_dim)
+            seqs = np.asarray(bootstrap_actions(rng_bootstrap, *shape[:2], low, high), dtype=np.float64)
+            if (
+                seqs.shape != shape
+                or not np.all(np.isfinite(seqs))
+                or np.any(seqs < low)
+                or np.any(seqs > high)
+            ):
+                raise ValueError(
+                    f"bootstrap_actions must return finite actions of shape {shape} within the bounds, "
+                    f"got shape {seqs.shape}"
+                )
+            self._bootstrap_sequences = seqs
+
+    def _resolve_twin(
+        self, twin: DigitalTwin | Callable[[], DigitalTwin] | None
+    ) -> tuple[DigitalTwin, Callable[[], DigitalTwin] | None]:
+        if twin is None:
+            from sb3_twinning.rtddpg.fwmav_twin import default_twin_factory
+
+            factory = default_twin_factory(self.env)
+            return factory(), factory
+        if isinstance(twin, DigitalTwin):
+            return twin, None
+        if callable(twin):
+            made = twin()
+            if not isinstance(made, DigitalTwin):
+                raise ValueError(f"the twin factory must return a DigitalTwin, got {type(made).__name__}")
+            return made, twin
+        raise ValueError(
+            f"twin must be a DigitalTwin, a factory returning one, or None; got {type(twin).__name__}"
+        )
+
+    def _start_twin(self, twin_start: str | Path, rng: np.random.Generator) -> None:
+        """Set the twin's initial w_p: as given, random, or from a weights file."""
+        assert self.twin is not None
+        if twin_start == "as_given":
+            return
+        if twin_start == "random":
+            size = self.twin.get_weights().size
+            self.twin.set_weights(rng.normal(0.0, RANDOM_TWIN_STD, size))
+            return
+        path = Path(twin_start)
+        if not path.is_file():
+            raise ValueError(
+                f"twin_start must be one of {TWIN_STARTS} or an existing weights file, got {twin_start!r}"
+            )
+        if path.suffix == ".npz":
+            with np.load(path) as data:
+                if "weights" not in data:
+                    raise ValueError(f"{path} has no 'weights' array (found {list(data.keys())})")
+                weights = data["weights"]
+        else:
+            weights = np.load(path)
+        self.twin.set_weights(np.asarray(weights, dtype=np.float64).reshape(-1))
+
+    # -- step 1: acting and recording ---------------------------------------------------------------
+    @property
+    def in_bootstrap(self) -> bool:
+        """The running episode acts with a GP bootstrap sequence."""
+        return self.n_real_episodes < self.n_bootstrap_episodes
+
+    def _sample_action(
+        self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        if self.in_bootstrap:
+            assert self._bootstrap_sequences is not None
+            sequence = self._bootstrap_sequences[self.n_real_episodes]
+            k = len(self._recorder)
+            if k >= len(sequence):
+                raise ValueError(f"the episode is longer than the twin's n_steps = {len(sequence)}")
+            action = sequence[k][None].astype(self.action_space.dtype)
+            buffer_action = self.policy.scale_action(action)
+        else:
+            action, buffer_action = super()._sample_action(learning_starts, action_noise, n_envs)
+        self._last_action = np.asarray(action[0], dtype=np.float64)
+        return action, buffer_action
+
+    def _store_transition(
+        self,
+        replay_buffer: Any,
+        buffer_action: np.ndarray,
+        new_obs: Any,
+        reward: np.ndarray,
+        dones: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        info = infos[0]
+        obs_after = info.get("terminal_observation", new_obs[0]) if dones[0] else new_obs[0]
+        state_after = info.get(STATE_INFO_KEY, obs_after)
+        if self._episode_start_state is None:
+            self._episode_start_state = np.asarray(self._last_obs[0], dtype=np.float64)  # type: ignore[index]
+        self._recorder.add(self._episode_start_state, self._last_action, float(reward[0]), state_after)
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
+        if dones[0]:
+            self._finish_episode(new_obs)
+
+    def _finish_episode(self, reset_obs: np.ndarray) -> None:
+        """Close the real episode: snapshot both actors (weights before the updates) and queue steps 3–7."""
+        record = self._recorder.finish(bootstrap=self.in_bootstrap, live=self.policy.live)
+        self.n_real_episodes += 1
+        before = {which: self.policy.flat_weights(which) for which in (MODEL_FREE, MODEL_BASED)}
+        self.pending_episode = PendingEpisode(record, before)
+        self._episode_start_state = self._reset_state(reset_obs)
+
+    def _reset_state(self, reset_obs: np.ndarray) -> np.ndarray:
+        assert self.env is not None
+        info = self.env.reset_infos[0] if getattr(self.env, "reset_infos", None) else {}
+        return np.asarray(info.get(STATE_INFO_KEY, reset_obs[0]), dtype=np.float64)
+
+    # -- step 2: DDPG ---------------------------------------------------------------------------------
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        """Step 2: SB3's DDPG update, skipped in model-based mode and until the bootstrap is over.
+
+        Also logs ``rt/mean_q``, the mean of q(e, a) over the critic's mini-batches (a forward hook on the
+        critic, so the DDPG update itself is SB3's).
+        """
+        if self.mode == "model_based" or self.n_real_episodes <= self.n_bootstrap_episodes:
+            return
+        q_means: list[float] = []
+
+        def record_q(_module: th.nn.Module, _inputs: Any, outputs: tuple[th.Tensor, ...]) -> None:
+            q_means.append(float(th.cat(outputs, dim=1).detach().mean()))
+
+        handle = self.critic.register_forward_hook(record_q)
+        try:
+            super().train(gradient_steps, batch_size)
+        finally:
+            handle.remove()
+        self.logger.record("rt/mean_q", float(np.mean(q_means)))
+
+    # -- learn ---------------------------------------------------------------------------------------
+    def rt_callbacks(self) -> list[BaseCallback]:
+        """The RT steps as callbacks, in running order (the referee first: it closes the previous episode)."""
+        from sb3_twinning.callbacks import ModelBasedUpdateCallback, RefereeCallback, TwinAssimilationCallback
+
+        return [RefereeCallback(), TwinAssimilationCallback(), ModelBasedUpdateCallback()]
+
+    def learn(
+        self: SelfRTDDPG,
+        total_timesteps: int | None = None,
+        callback: MaybeCallback = None,
+        log_interval: int = 1,
+        tb_log_name: str = "RTDDPG",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfRTDDPG:
+        """Train with RT; the RT callbacks run before ``callback``.
+
+        :param total_timesteps: environment steps; default N_ep = 250 episodes of ``twin.n_steps``.
+        :param callback: SB3 callback(s) (a callback, a list, or a function ``f(locals, globals) -> bool``).
+        :param log_interval: episodes between SB3's ``rollout/`` log rows (the ``rt/``, ``twin/`` rows are
+            written every episode).
+        :param tb_log_name: TensorBoard run name.
+        :param reset_num_timesteps: as in SB3 (the bootstrap and RT state are never reset).
+        :param progress_bar: show a progress bar.
+        """
+        assert self.twin is not None
+        if total_timesteps is None:
+            total_timesteps = defaults.N_EPISODES * self.twin.n_steps
+        user = callback if isinstance(callback, list) else ([] if callback is None else [callback])
+        user = [c if isinstance(c, BaseCallback) else ConvertCallback(c) for c in user]
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=CallbackList(self.rt_callbacks() + user),
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> tuple[int, BaseCallback]:
+        env_reset = reset_num_timesteps or self._last_obs is None
+        result = super()._setup_learn(
+            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
+        )
+        if env_reset:
+            self._recorder.clear()
+            self._episode_start_state = self._reset_state(self._last_obs)  # type: ignore[arg-type]
+        return result
+
+    # -- save / load ------------------------------------------------------------------------------------
+    def save(self, path: Any, exclude: Any = None, include: Any = None) -> None:
+        """SB3's ``save`` plus the twin state (and the twin itself unless it came from a factory) and RNGs.
+
+        :param path: destination (as in SB3).
+        :param exclude: extra attributes not to save.
+        :param include: attributes to save although excluded by default.
+        """
+        assert self.twin is not None
+        self._rt_saved = {"twin_state": self.twin.get_state(), "rng": _capture_rng()}
+        extra = ["twin"] if self.twin_factory is not None else []
+        try:
+            super().save(path, exclude=[*(exclude or []), *extra], include=include)
+        finally:
+            del self._rt_saved
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        saved = self.__dict__.pop("_rt_saved", None)
+        if saved is None:
+            return
+        if self.twin is None:
+            if self.twin_factory is None:
+                raise ValueError(
+                    "the saved model has neither a twin nor a twin factory; pass twin=... to load()"
+                )
+            self.twin = self.twin_factory()
+        self.twin.set_state(saved["twin_state"])
+        _restore_rng(saved["rng"])
+
+    @staticmethod
+    def twin_cost(twin: DigitalTwin, policy: Any) -> float:
+        """J_a of ``policy`` in ``twin`` (eq. 13); inf on any arithmetic failure (treated as model failure).
+
+        :param twin: the digital twin.
+        :param policy: a LinearTanhPolicy.
+        """
+        try:
+            cost = float(twin.policy_cost(policy))
+        except ArithmeticError:
+            return math.inf
+        return cost if math.isfinite(cost) else math.inf

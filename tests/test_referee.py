@@ -1,0 +1,131 @@
+"""Referee mechanisms (paper §3.4) from hand-fed cost sequences."""
+
+import math
+
+import pytest
+
+from sb3_twinning.rtddpg.referee import Referee, RefereeConfig, rvet_ratio
+
+MF, MB = "model_free", "model_based"
+
+
+def feed(referee, live, steps):
+    """Feed (real, j_live, j_idle, dw) tuples, following the referee's live decisions."""
+    decisions = []
+    for real, j_live, j_idle, dw in steps:
+        decision = referee.step(live, real, j_live, j_idle, dw)
+        live = decision.live
+        decisions.append(decision)
+    return decisions
+
+
+def test_config_defaults_are_table_1():
+    cfg = RefereeConfig()
+    assert (cfg.c_m, cfg.c_pi, cfg.c_w) == (2, 5, 5)
+    assert (cfg.t_j, cfg.t_ji, cfg.t_w, cfg.rvet_low, cfg.rvet_high) == (1.0, 0.8, 0.05, 0.0, 40.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"c_pi": 0}, {"c_w": 1.5}, {"t_j": -1.0}, {"rvet_low": 5.0, "rvet_high": 1.0}, {"window": 0}]
+)
+def test_config_rejects_bad_values(kwargs):
+    name = next(iter(kwargs))
+    with pytest.raises(ValueError, match=name):
+        RefereeConfig(**kwargs)
+
+
+def test_switch_after_c_pi_consecutive_worse_episodes():
+    referee = Referee()
+    # live (MF) worse than idle 4 times, then one better episode resets the counter
+    steps = [(None, 10.0, 5.0, 1.0)] * 4 + [(None, 4.0, 5.0, 1.0)] + [(None, 10.0, 5.0, 1.0)] * 5
+    decisions = feed(referee, MF, steps)
+    assert [d.switched for d in decisions] == [False] * 9 + [True]
+    assert decisions[-1].live == MB
+    assert decisions[3].switch_count == 4 and decisions[4].switch_count == 0
+
+
+def test_no_switch_when_live_equals_idle():
+    decisions = feed(Referee(), MF, [(None, 5.0, 5.0, 1.0)] * 10)
+    assert not any(d.switched for d in decisions)
+
+
+def test_clone_when_live_better_by_t_ji():
+    referee = Referee()
+    # J_live = 7 < 0.8 * 10: clone after C_w = 5 episodes, counter restarts
+    decisions = feed(referee, MB, [(None, 7.0, 10.0, 1.0)] * 10)
+    assert [d.cloned_into for d in decisions] == [None] * 4 + [MF] + [None] * 4 + [MF]
+    assert all(d.live == MB for d in decisions)
+
+
+def test_clone_when_idle_stagnates():
+    decisions = feed(Referee(), MF, [(None, 9.0, 10.0, 0.01)] * 5)  # J ratio 0.9 > 0.8 but dw < T_w
+    assert decisions[-1].cloned_into == MB
+    decisions = feed(Referee(), MF, [(None, 9.0, 10.0, 0.5)] * 5)  # neither condition
+    assert all(d.cloned_into is None for d in decisions)
+
+
+def test_rvet_pairs_real_cost_with_previous_prediction():
+    referee = Referee(RefereeConfig(window=1))
+    referee.step(MF, None, 10.0, 10.0, 1.0)  # bootstrap: prediction only
+    assert referee.step(MF, 12.0, 8.0, 10.0, 1.0).rvet is None  # first pair, no difference yet
+    decision = referee.step(MF, 11.0, 7.0, 10.0, 1.0)
+    # Δreal = 11 - 12 = -1, Δvirtual = prediction 8 - prediction 10 = -2
+    assert decision.rvet == pytest.approx(0.5)
+
+
+def test_rvet_fail_after_more_than_c_m_violations_and_recovery():
+    referee = Referee(RefereeConfig(window=1))
+    live = MB
+    referee.step(live, None, 10.0, 12.0, 1.0)
+    referee.step(live, 10.0, 10.0, 12.0, 1.0)
+    # twin predicts improvement (10 -> 9 -> 8 ...) while the real cost gets worse: RVET < 0
+    decisions = [referee.step(MB, 10.0 + i, 9.0 - i, 12.0, 1.0) for i in range(1, 4)]
+    assert [d.rvet_fail for d in decisions] == [False, False, True]
+    assert all(not 0.0 <= d.rvet <= 40.0 for d in decisions)
+    assert decisions[-1].live == MF and decisions[-1].switched
+    # while failing, switch and clone are suspended even if the idle policy looks better
+    # (pair: real 10 with the forced model-free policy's prediction 12: Δreal = -3, Δvirtual = +5)
+    fail = referee.step(MF, 10.0, 20.0, 1.0, 0.0)
+    assert fail.rvet < 0 and fail.rvet_fail and fail.live == MF and fail.cloned_into is None
+    assert fail.switch_count == 0 and fail.clone_count == 0
+    # the twin's prediction and reality agree again (Δreal = +2, Δvirtual = +8): the fail clears
+    ok = referee.step(MF, 12.0, 19.0, 25.0, 1.0)
+    assert 0.0 <= ok.rvet <= 40.0 and not ok.rvet_fail
+
+
+def test_rvet_guard_near_zero_denominator():
+    assert rvet_ratio(0.0, 0.0, 10.0, 1e-3) == 0.0
+    assert rvet_ratio(1.0, 0.0, 10.0, 1e-3) == pytest.approx(100.0)
+    assert rvet_ratio(1.0, -1e-9, 10.0, 1e-3) == pytest.approx(-100.0)
+    assert rvet_ratio(1.0, 0.5, 10.0, 1e-3) == pytest.approx(2.0)
+    assert math.isfinite(rvet_ratio(1.0, 0.0, 0.0, 1e-3))
+    # a twin that predicts no change: unchanged reality passes, a real change is a violation
+    referee = Referee(RefereeConfig(window=1))
+    referee.step(MF, None, 5.0, 5.0, 1.0)
+    decisions = [referee.step(MF, 3.0, 5.0, 5.0, 1.0) for _ in range(3)]
+    assert decisions[-1].rvet == 0.0 and referee.rvet_violations == 0
+    decisions = [referee.step(MF, 3.0 + i, 5.0, 5.0, 1.0) for i in range(1, 4)]
+    assert all(d.rvet > 40.0 for d in decisions) and decisions[-1].rvet_fail
+
+
+def test_rvet_uses_moving_averages():
+    referee = Referee(RefereeConfig(window=2))
+    referee.step(MF, None, 10.0, 10.0, 1.0)
+    referee.step(MF, 10.0, 8.0, 10.0, 1.0)  # pair (10, 10)
+    decision = referee.step(MF, 6.0, 8.0, 10.0, 1.0)  # pair (6, 8): averages (8, 9) vs (10, 10)
+    assert decision.rvet == pytest.approx((8.0 - 10.0) / (9.0 - 10.0))
+
+
+def test_model_failure_forces_model_free():
+    referee = Referee()
+    decision = referee.step(MB, 5.0, math.inf, 3.0, 1.0)
+    assert decision.model_failure and decision.rvet_fail and decision.live == MF and decision.switched
+    decision = referee.step(MF, 5.0, 4.0, 3.0, 1.0, twin_failed=True)
+    assert decision.model_failure and decision.live == MF
+
+
+def test_rejects_bad_inputs():
+    with pytest.raises(ValueError, match="live"):
+        Referee().step("both", None, 1.0, 1.0, 1.0)
+    with pytest.raises(ValueError, match="real episode cost"):
+        Referee().step(MF, math.nan, 1.0, 1.0, 1.0)
