@@ -1,0 +1,70 @@
+"""save()/load() keep the whole RT state, and training continued after a load equals not stopping."""
+
+import numpy as np
+import pytest
+import torch as th
+from rt_toy import N_STEPS, ToyLinearEnv, ToyTwin, make_toy_rt
+
+from sb3_twinning import RTDDPG
+
+
+def assert_same_state(a: RTDDPG, b: RTDDPG) -> None:
+    sa, sb = a.policy.state_dict(), b.policy.state_dict()
+    assert sa.keys() == sb.keys()
+    for key in sa:
+        assert th.equal(sa[key], sb[key]), key
+    for name in ("actor", "critic"):
+        oa, ob = getattr(a, name).optimizer.state_dict(), getattr(b, name).optimizer.state_dict()
+        for idx in oa["state"]:
+            for k in ("exp_avg", "exp_avg_sq"):
+                assert th.equal(oa["state"][idx][k], ob["state"][idx][k]), (name, idx, k)
+    ta, tb = a.twin.get_state(), b.twin.get_state()
+    for key in ta:
+        np.testing.assert_array_equal(ta[key], tb[key])
+    np.testing.assert_array_equal(
+        a.assimilation_buffer.trajectories().states, b.assimilation_buffer.trajectories().states
+    )
+    np.testing.assert_array_equal(a.assimilation_buffer.costs, b.assimilation_buffer.costs)
+    assert a.referee.state_dict() == b.referee.state_dict()
+    assert a.policy.live == b.policy.live
+    assert a.n_real_episodes == b.n_real_episodes and a.num_timesteps == b.num_timesteps
+
+
+@pytest.mark.parametrize("twin", [ToyTwin, "instance"])
+def test_round_trip(tmp_path, twin):
+    model = make_toy_rt(twin=ToyTwin() if twin == "instance" else twin, seed=1)
+    model.learn(7 * N_STEPS)
+    model.policy.set_live("model_based")  # the non-default live flag must survive
+    model.save(tmp_path / "rt.zip")
+    loaded = RTDDPG.load(tmp_path / "rt.zip", env=ToyLinearEnv(), device="cpu")
+    assert_same_state(model, loaded)
+    assert loaded.policy.live == "model_based" and loaded.mode == "rt"
+    assert loaded.pending_episode is None and loaded.referee.state_dict()["real_costs"]
+    assert loaded.twin is not model.twin
+
+
+def test_continuing_after_load_equals_not_stopping(tmp_path):
+    straight = make_toy_rt(seed=2)
+    straight.learn(9 * N_STEPS)
+
+    first = make_toy_rt(seed=2)
+    first.learn(4 * N_STEPS)
+    first.save(tmp_path / "rt.zip")
+    first.save_replay_buffer(tmp_path / "rb.pkl")
+    del first
+    th.manual_seed(123)  # whatever happens in between must not matter
+    np.random.seed(123)  # noqa: NPY002
+    resumed = RTDDPG.load(tmp_path / "rt.zip", env=ToyLinearEnv(), device="cpu")
+    resumed.load_replay_buffer(tmp_path / "rb.pkl")
+    resumed.learn(5 * N_STEPS, reset_num_timesteps=False)
+    assert_same_state(straight, resumed)
+
+
+def test_load_with_a_replacement_twin_gets_the_saved_state(tmp_path):
+    model = make_toy_rt(seed=3)
+    model.learn(3 * N_STEPS)
+    model.save(tmp_path / "rt.zip")
+    replacement = ToyTwin(weights=np.zeros(6))
+    loaded = RTDDPG.load(tmp_path / "rt.zip", env=ToyLinearEnv(), twin=replacement)
+    assert loaded.twin is replacement
+    np.testing.assert_array_equal(replacement.get_weights(), model.twin.get_weights())
