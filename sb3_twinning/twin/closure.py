@@ -139,9 +139,9 @@ class FeatureScaling:
 
     @classmethod
     def from_config(cls, config: FWMAVConfig) -> FeatureScaling:
-        """Defaults: a_ref = max(|a_min|, |a_max|) per channel (so â ∈ [−1, 1]), U = 1 m/s,
-        Q = 10 rad/s, o = [g, g, m g R₂ / I] (the pitch acceleration of the weight acting at the wings'
-        centre of pressure R₂, ≈ 112 rad/s² for the default drone).
+        """Defaults: a_ref = max(|a_min|, |a_max|) per channel (so â ∈ [−1, 1]); U = 2 m/s and Q = 2 rad/s
+        (velocity features O(1) on GP flights of up to ~8 m/s); o = [g, g, m g R₂ / I], the pitch
+        acceleration of the weight acting at the wings' centre of pressure R₂ (≈ 112 rad/s² by default).
 
         :param config: the drone whose bounds and gravity set the scales.
         """
@@ -149,7 +149,7 @@ class FeatureScaling:
             max(abs(lo), abs(hi)) for lo, hi in zip(config.action_low, config.action_high, strict=True)
         )
         g = config.gravity if config.gravity > 0 else 9.81
-        return cls(a_ref, (1.0, 1.0, 10.0), (g, g, config.mass * g * config.r2 / config.pitch_inertia))
+        return cls(a_ref, (2.0, 2.0, 2.0), (g, g, config.mass * g * config.r2 / config.pitch_inertia))
 
     def as_tuple(self) -> tuple[float, ...]:
         """[a_ref (3), velocity (3), output (3)], the order of the compiled kernels' constants."""
