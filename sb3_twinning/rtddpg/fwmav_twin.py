@@ -1,33 +1,85 @@
 """Default digital twin of ``FWMAV-v0``: the M3 polynomial surrogate built from the env's own config.
 
-The only drone-specific glue of RTDDPG; it is imported lazily when no ``twin`` is passed.
+The only drone-specific glue of RTDDPG, imported lazily when no ``twin`` is passed. Three starts:
+
+- near-zero random weights (``PolynomialTwin``'s default, N(0, 1e-3²), seeded by the model's seed) —
+  paper case 2, online twinning from scratch;
+- ``"offline"``: calibrated from zero weights on the open-loop GP trajectory database of the same config
+  (paper §5.1: 100 trajectories, seed 0) with :data:`OFFLINE_ITERATIONS` ADAM iterations, fresh ADAM
+  moments afterwards — paper case 1 (takes seconds; cached per process);
+- a twin file written by :func:`sb3_twinning.twin.io.save_twin` (``*.json``).
 """
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Callable
+from pathlib import Path
 
 from stable_baselines3.common.vec_env import VecEnv
 
+from sb3_twinning.envs.config import FWMAVConfig
 from sb3_twinning.twin.base import DigitalTwin
 
 #: The paper's closure model set (Table 1: 39 parameters).
 DEFAULT_MODEL_SET = "M3"
+#: Trajectories and ADAM iterations of the offline calibration (case 1).
+OFFLINE_TRAJECTORIES = 100
+OFFLINE_ITERATIONS = 1000
 
 
-def default_twin_factory(env: VecEnv) -> Callable[[], DigitalTwin]:
-    """A picklable factory of the M3 ``PolynomialTwin`` with the config of the (wrapped) ``FWMAV-v0``.
+def fwmav_config(env: VecEnv) -> FWMAVConfig | None:
+    """The ``FWMAVConfig`` of the wrapped env, or None if it is not ``FWMAV-v0``.
 
-    :param env: the training VecEnv; must wrap ``FWMAVEnv``, otherwise pass ``twin=`` to RTDDPG.
+    :param env: the training VecEnv.
     """
     from sb3_twinning.envs.fwmav import FWMAVEnv
-    from sb3_twinning.twin.surrogate import PolynomialTwin
 
     unwrapped = env.get_attr("unwrapped")[0]
-    if not isinstance(unwrapped, FWMAVEnv):
+    return unwrapped.config if isinstance(unwrapped, FWMAVEnv) else None
+
+
+@functools.lru_cache(maxsize=4)
+def offline_weights(config: FWMAVConfig, model_set: str = DEFAULT_MODEL_SET) -> tuple[float, ...]:
+    """w_p fitted offline (eq. 10, ADAM) on the GP trajectory database of ``config``; cached per process.
+
+    :param config: drone constants (the database is simulated with them).
+    :param model_set: closure model set.
+    """
+    from sb3_twinning.envs.database import generate_database
+    from sb3_twinning.twin.surrogate import PolynomialTwin
+
+    twin = PolynomialTwin(model_set, config, weights=None, init_scale=0.0)
+    report = twin.fit(generate_database(OFFLINE_TRAJECTORIES, seed=0, config=config), OFFLINE_ITERATIONS)
+    if report.diverged:
+        raise ValueError(f"the offline calibration of {model_set} diverged")
+    return tuple(twin.get_weights())
+
+
+def _offline_twin(config: FWMAVConfig, model_set: str) -> DigitalTwin:
+    from sb3_twinning.twin.surrogate import PolynomialTwin
+
+    return PolynomialTwin(model_set, config, weights=list(offline_weights(config, model_set)))
+
+
+def default_twin_factory(env: VecEnv, start: str | Path, seed: int | None) -> Callable[[], DigitalTwin]:
+    """A picklable factory of the M3 ``PolynomialTwin`` for the (wrapped) ``FWMAV-v0``.
+
+    :param env: the training VecEnv; must wrap ``FWMAVEnv``, otherwise pass ``twin=`` to RTDDPG.
+    :param start: ``"as_given"``/``"random"`` (near-zero weights), ``"offline"`` or a ``*.json`` twin file.
+    :param seed: seed of the near-zero initial weights.
+    """
+    from sb3_twinning.twin.io import load_twin
+    from sb3_twinning.twin.surrogate import PolynomialTwin
+
+    config = fwmav_config(env)
+    if config is None:
         raise ValueError(
-            f"no default twin for {type(unwrapped).__name__}: pass twin=<DigitalTwin or factory> to RTDDPG "
-            "(the default M3 twin only exists for FWMAV-v0)"
+            f"no default twin for {type(env.get_attr('unwrapped')[0]).__name__}: pass twin=<DigitalTwin or "
+            "factory> to RTDDPG (the default M3 twin only exists for FWMAV-v0)"
         )
-    return functools.partial(PolynomialTwin, DEFAULT_MODEL_SET, unwrapped.config)
+    if start == "offline":
+        return functools.partial(_offline_twin, config, DEFAULT_MODEL_SET)
+    if isinstance(start, (str, Path)) and Path(start).suffix == ".json":
+        return functools.partial(load_twin, Path(start), config)
+    return functools.partial(PolynomialTwin, DEFAULT_MODEL_SET, config, seed=seed)

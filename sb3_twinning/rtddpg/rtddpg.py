@@ -18,6 +18,7 @@ Steps 2 and 3–6 are independent (different weights), so running 3–6 before 2
 
 from __future__ import annotations
 
+import json
 import math
 import random
 from collections.abc import Callable
@@ -46,7 +47,7 @@ SelfRTDDPG = TypeVar("SelfRTDDPG", bound="RTDDPG")
 #: ``mode`` values: full reinforcement twinning, or the model-based branch alone (Alg. 1 steps 1, 3–6).
 MODES = ("rt", "model_based")
 #: ``twin_start`` keywords (any other string or a Path is a weights file).
-TWIN_STARTS = ("as_given", "random")
+TWIN_STARTS = ("as_given", "random", "offline")
 #: Standard deviation of the "random" twin start w_p ~ N(0, σ²) (PolynomialTwin's own default).
 RANDOM_TWIN_STD = 1e-3
 #: Key of ``info`` holding the state the twin is fitted to (``FWMAV-v0``: the cycle-averaged state);
@@ -114,9 +115,11 @@ class RTDDPG(DDPG):
     :param twin: the digital twin (a :class:`~sb3_twinning.twin.base.DigitalTwin`) or a zero-argument factory
         returning one (a picklable factory lets ``save`` store only the twin's state). Default: for
         ``FWMAV-v0`` an M3 ``PolynomialTwin`` built from the env's config; required for other envs.
-    :param twin_start: ``"as_given"`` (keep the twin's weights, e.g. offline-calibrated), ``"random"``
-        (w_p ~ N(0, 1e-3²) from ``seed``), or the path of a weights file (``.npy`` array, or ``.npz`` with
-        ``weights``) to load into the twin.
+    :param twin_start: ``"as_given"`` (keep the twin's weights: for the default FWMAV twin its seeded
+        near-zero start, paper case 2), ``"random"`` (w_p ~ N(0, 1e-3²) from ``seed``), ``"offline"`` (default
+        FWMAV twin only: calibrated on the GP trajectory database, paper case 1), or the path of a file:
+        a twin file from ``sb3_twinning.twin.io.save_twin`` (``.json``; for a user twin only its ``weights``
+        are read), a ``.npy`` weight array or a ``.npz`` with ``weights``.
     :param mode: ``"rt"`` (full Algorithm 1) or ``"model_based"`` (the model-based actor is always live and
         DDPG never updates; steps 1, 3–6). The model-free baseline is plain DDPG:
         :func:`~sb3_twinning.rtddpg.baseline.make_ddpg_baseline`.
@@ -253,11 +256,13 @@ class RTDDPG(DDPG):
             action_noise = NormalActionNoise(np.zeros(action_dim), defaults.NOISE_STD * np.ones(action_dim))
         self.action_noise = action_noise
 
-        self.twin, self.twin_factory = self._resolve_twin(twin)
+        self.twin, self.twin_factory = self._resolve_twin(twin, twin_start)
+        started_by_factory = twin is None and (twin_start == "offline" or Path(twin_start).suffix == ".json")
         if self.twin.action_dim != action_dim:
             raise ValueError(f"twin.action_dim = {self.twin.action_dim} but the env has {action_dim} actions")
         rng_twin, rng_bootstrap = _rt_rngs(self.seed)
-        self._start_twin(twin_start, rng_twin)
+        if not started_by_factory:
+            self._start_twin(twin_start, rng_twin)
 
         if self.n_bootstrap_episodes > 0:
             if bootstrap_actions is None:
@@ -280,12 +285,12 @@ class RTDDPG(DDPG):
             self._bootstrap_sequences = seqs
 
     def _resolve_twin(
-        self, twin: DigitalTwin | Callable[[], DigitalTwin] | None
+        self, twin: DigitalTwin | Callable[[], DigitalTwin] | None, twin_start: str | Path
     ) -> tuple[DigitalTwin, Callable[[], DigitalTwin] | None]:
         if twin is None:
             from sb3_twinning.rtddpg.fwmav_twin import default_twin_factory
 
-            factory = default_twin_factory(self.env)
+            factory = default_twin_factory(self.env, twin_start, self.seed)
             return factory(), factory
         if isinstance(twin, DigitalTwin):
             return twin, None
@@ -307,12 +312,21 @@ class RTDDPG(DDPG):
             size = self.twin.get_weights().size
             self.twin.set_weights(rng.normal(0.0, RANDOM_TWIN_STD, size))
             return
+        if twin_start == "offline":
+            raise ValueError(
+                "twin_start='offline' is built in only for the default FWMAV-v0 twin; calibrate your twin "
+                "first and pass it with twin_start='as_given' (or save its weights and pass the file)"
+            )
         path = Path(twin_start)
         if not path.is_file():
             raise ValueError(
                 f"twin_start must be one of {TWIN_STARTS} or an existing weights file, got {twin_start!r}"
             )
-        if path.suffix == ".npz":
+        if path.suffix == ".json":
+            weights = json.loads(path.read_text()).get("weights")
+            if weights is None:
+                raise ValueError(f"{path} has no 'weights' entry")
+        elif path.suffix == ".npz":
             with np.load(path) as data:
                 if "weights" not in data:
                     raise ValueError(f"{path} has no 'weights' array (found {list(data.keys())})")
