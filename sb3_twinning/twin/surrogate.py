@@ -114,6 +114,17 @@ class PolynomialTwin(DigitalTwin):
         self.policy_lr = float(policy_lr)
         Adam(1, self.policy_lr)  # validates policy_lr
 
+    @property
+    def lr(self) -> float:
+        """The ADAM learning rate of :meth:`fit` (settable, e.g. for a decaying schedule)."""
+        return self._adam.lr
+
+    @lr.setter
+    def lr(self, value: float) -> None:
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"learning rate must be finite and > 0, got {value!r}")
+        self._adam.lr = float(value)
+
     # weights and state --------------------------------------------------------------------------
     def _check_weights(self, weights: np.ndarray) -> np.ndarray:
         w = np.array(weights, dtype=np.float64).reshape(-1)
@@ -170,17 +181,30 @@ class PolynomialTwin(DigitalTwin):
         )
         return (*out, actions)
 
+    def replay(self, data: Trajectories) -> tuple[np.ndarray, np.ndarray]:
+        """Open-loop replay of the recorded actions from the recorded initial states, tolerating divergence.
+
+        :param data: recorded trajectories.
+        :return: twin states (n, N+1, 6) in the reported order (rows of diverged replays are +inf) and
+            a boolean mask of the replays that stayed finite.
+        """
+        _, _, ybar, status, _ = self._forward_open(data, self._weights)
+        ok = status == 0
+        ybar[~ok] = np.inf
+        return ybar, ok
+
     def simulate(self, data: Trajectories) -> Trajectories:
         """Open-loop replay of the recorded actions from the recorded initial states (reported convention).
 
         :param data: recorded trajectories.
         :raises TwinDivergenceError: if a replay diverges.
         """
-        _, _, ybar, status, actions = self._forward_open(data, self._weights)
-        if np.any(status):
-            bad = int(np.flatnonzero(status)[0])
-            raise TwinDivergenceError(f"open-loop replay of trajectory {bad} diverged in cycle {status[bad]}")
-        return Trajectories(ybar, actions)
+        states, ok = self.replay(data)
+        if not np.all(ok):
+            raise TwinDivergenceError(
+                f"open-loop replay diverged for trajectories {np.flatnonzero(~ok).tolist()}"
+            )
+        return Trajectories(states, data.actions)
 
     def _assimilation(self, data: Trajectories, weights: np.ndarray, gradient: bool) -> tuple:
         nodes, stages, ybar, status, actions = self._forward_open(data, weights)
