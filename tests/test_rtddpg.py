@@ -228,3 +228,26 @@ def test_baseline_is_plain_ddpg_with_the_same_bootstrap():
     )
     baseline.learn(2 * N_STEPS)
     assert len(baseline.env.envs[0].get_episode_rewards()) == 4
+
+
+def test_hyperparam_files_match_the_defaults():
+    from dataclasses import asdict
+    from pathlib import Path
+
+    import yaml
+
+    from sb3_twinning.rtddpg import RefereeConfig, defaults
+
+    root = Path(__file__).resolve().parents[1] / "hyperparams"
+    files = {
+        name: yaml.safe_load((root / f"{name}.yml").read_text())["FWMAV-v0"] for name in ("rtddpg", "ddpg")
+    }
+    for h in files.values():
+        assert {
+            k: tuple(h[k]) if isinstance(h[k], list) else h[k] for k in defaults.DDPG_KWARGS
+        } == defaults.DDPG_KWARGS
+        assert eval(h["policy_kwargs"]) == defaults.policy_kwargs()
+        assert h["noise_std"] == defaults.NOISE_STD and h["n_timesteps"] == defaults.N_EPISODES * 30
+    assert files["rtddpg"]["referee"] == asdict(RefereeConfig())
+    model = make_toy_rt(train_freq=[1, "episode"], referee=files["rtddpg"]["referee"])
+    assert model.referee.config == RefereeConfig()

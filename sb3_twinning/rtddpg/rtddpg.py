@@ -192,6 +192,7 @@ class RTDDPG(DDPG):
             raise ValueError(
                 f"RT runs once per real episode: train_freq must be (1, 'episode'), got {train_freq!r}"
             )
+        train_freq = tuple(train_freq) if isinstance(train_freq, list) else train_freq  # YAML lists
         kwargs = dict(defaults.policy_kwargs()) if policy_kwargs is None else dict(policy_kwargs)
         super().__init__(
             policy=policy,

@@ -1,0 +1,37 @@
+# RTDDPG on FWMAV-v0 (rl-zoo3 format): paper Table 1 plus the documented choices of
+# sb3_twinning/rtddpg/defaults.py. The DDPG block is identical to hyperparams/ddpg.yml.
+#   python -m sb3_twinning.zoo train --algo rtddpg --env FWMAV-v0 -conf hyperparams/rtddpg.yml
+FWMAV-v0:
+  n_timesteps: 7500                 # N_ep = 250 episodes x N_c = 30 cycles
+  policy: 'RTPolicy'
+  # --- DDPG (shared with ddpg.yml) ---
+  policy_kwargs: "dict(net_arch=dict(pi=[], qf=[256, 256]), n_critics=1)"  # eq. (6) actor, 2x256 ReLU critic
+  learning_rate: !!float 1e-3       # chosen (SB3 default), actor and critic
+  buffer_size: 2000                 # N_R, FIFO
+  learning_starts: 0                # DDPG updates start after episode N_e + 1 (RTDDPG gates them)
+  batch_size: 128                   # chosen
+  tau: 0.01                         # zeta, chosen
+  gamma: 0.99                       # chosen
+  train_freq: [1, "episode"]
+  gradient_steps: 30                # n_a = n_q
+  noise_type: 'normal'
+  noise_std: 0.1                    # chosen, on the scaled action in [-1, 1]
+  # --- RT ---
+  mode: 'rt'                        # or 'model_based'
+  twin_start: 'offline'             # paper case 1; 'as_given' = near-zero M3 (case 2); or a twin .json file
+  n_bootstrap_episodes: 5           # N_e GP bootstrap episodes
+  assimilation_size: 5              # N_e trajectories in D_A
+  assimilation_strategy: 'max_variance'   # eq. (7); or 'min_error'
+  n_twin_iterations: 50             # n_G
+  n_mb_iterations: 30               # n_mb
+  referee:                          # RefereeConfig: Table 1 + window / rvet_rel_tol (chosen)
+    c_m: 2
+    c_pi: 5
+    c_w: 5
+    t_j: 1.0
+    t_ji: 0.8
+    t_w: 0.05
+    rvet_low: 0.0
+    rvet_high: 40.0
+    window: 5
+    rvet_rel_tol: !!float 1e-3
