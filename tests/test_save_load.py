@@ -68,3 +68,16 @@ def test_load_with_a_replacement_twin_gets_the_saved_state(tmp_path):
     loaded = RTDDPG.load(tmp_path / "rt.zip", env=ToyLinearEnv(), twin=replacement)
     assert loaded.twin is replacement
     np.testing.assert_array_equal(replacement.get_weights(), model.twin.get_weights())
+
+
+def test_load_without_env_predicts_with_the_live_actor(tmp_path):
+    model = make_toy_rt(seed=4)
+    model.learn(2 * N_STEPS)
+    model.policy.set_live("model_based")
+    model.save(tmp_path / "rt.zip")
+    loaded = RTDDPG.load(tmp_path / "rt.zip")
+    e = np.array([[0.3, -0.2]], dtype=np.float32)
+    np.testing.assert_allclose(loaded.predict(e)[0], model.predict(e)[0])
+    np.testing.assert_allclose(
+        loaded.predict(e)[0], model.policy.get_linear_policy("model_based")(e), rtol=1e-5
+    )

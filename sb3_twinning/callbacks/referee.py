@@ -10,7 +10,7 @@ In ``mode="model_based"`` it only evaluates and logs (the model-based actor stay
 
 Tags: ``rt/live_model_based``, ``rt/switch``, ``rt/clone``, ``rt/clone_into_model_based``, ``rt/rvet``
 (only when defined), ``rt/rvet_fail``, ``rt/model_failure``, ``rt/real_cost``, ``rt/bootstrap``,
-``rt/dw_idle``, ``rt/switch_count``, ``rt/clone_count``, ``twin/j_live``, ``twin/j_idle``,
+``rt/dw_idle``, ``rt/switch_count``, ``rt/clone_count``, ``rt/real_episode_invalid``, ``twin/j_live``, ``twin/j_idle``,
 ``twin/j_model_free``, ``twin/j_model_based``.
 """
 
@@ -59,6 +59,7 @@ class RefereeCallback(BaseCallback):
         live, idle = policy.live, policy.idle
         real = None if record is None or record.bootstrap else record.cost
         log("rt/bootstrap", float(record is not None and record.bootstrap))
+        log("rt/real_episode_invalid", float(record is None))  # non-finite data: not used anywhere
         if record is not None:
             log("rt/real_cost", record.cost)
         log("twin/j_model_free", costs[MODEL_FREE])

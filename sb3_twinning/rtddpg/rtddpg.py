@@ -131,6 +131,8 @@ class RTDDPG(DDPG):
     :param n_twin_iterations: n_G, ADAM iterations of the twin fit per episode.
     :param n_mb_iterations: n_mb, ADAM iterations of the model-based policy per episode.
     :param referee: :class:`~sb3_twinning.rtddpg.referee.RefereeConfig` or a dict of its fields.
+    :param ddpg_kwargs: further ``DDPG`` arguments (``replay_buffer_class``, ``replay_buffer_kwargs``,
+        ``optimize_memory_usage``, ``n_steps``).
     :param action_noise: SB3 action noise; ``"default"`` is N(0, 0.1²) per action on the scaled action,
         None disables exploration noise. The GP bootstrap episodes are never noised.
 
