@@ -92,12 +92,12 @@ def test_gradient_converges_as_the_grid_is_refined():
 def _torch_assimilation_cost(twin: PolynomialTwin, data: Trajectories, w: torch.Tensor) -> torch.Tensor:
     """J_p of the same discrete forward pass (RK4, Simpson cycle averages) written with torch ops."""
     c = torch.as_tensor(twin._c)
-    gravity, a_ref, v_ref, out = c[0], c[1:4], c[4:7], c[7:10]
+    gravity, a_inv, v_inv, out = c[0], c[1:4], c[4:7], c[7:10]
     weights = w.reshape(3, -1)
     quad, h = torch.as_tensor(simpson_weights(twin.substeps)), twin.dt / twin.substeps
 
     def rhs(s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
-        variables = torch.cat([a / a_ref, s[:, :3] / v_ref], dim=1)
+        variables = torch.cat([a * a_inv, s[:, :3] * v_inv], dim=1)
         phi = torch.stack(
             [torch.prod(variables ** torch.as_tensor(m), dim=1) for m in twin.model.monomials], 1
         )

@@ -17,6 +17,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from sb3_twinning.envs.config import FWMAVConfig
 
 #: Names of the closure variables, in the order of a monomial's exponent tuple.
@@ -151,6 +153,10 @@ class FeatureScaling:
         g = config.gravity if config.gravity > 0 else 9.81
         return cls(a_ref, (2.0, 2.0, 2.0), (g, g, config.mass * g * config.r2 / config.pitch_inertia))
 
-    def as_tuple(self) -> tuple[float, ...]:
-        """[a_ref (3), velocity (3), output (3)], the order of the compiled kernels' constants."""
-        return self.action + self.velocity + self.output
+    def kernel_constants(self, gravity: float) -> np.ndarray:
+        """c = [g, 1/a_ref (3), 1/U, 1/U, 1/Q, o (3)], the constants vector of the compiled kernels.
+
+        :param gravity: g [m/s²].
+        """
+        inverse = [1.0 / v for v in self.action + self.velocity]
+        return np.array([gravity, *inverse, *self.output], dtype=np.float64)

@@ -18,6 +18,8 @@ The cost's sensitivities to ȳ enter as jumps of λ at the nodes (the quadrature
 is a consistent discretisation of the adjoint ODE *and* the exact gradient of the discrete cost.
 """
 
+import math
+
 import numpy as np
 
 #: Names of the model-specific kernels the generated module defines before this code.
@@ -56,32 +58,40 @@ def _finite_within(s, bound):
     return True
 
 
-def _cycle(s, a, wp, c, substeps, h, quad, bound, g0, nodes, stages, ybar_row, k, y):
+def _cycle(s, a, wp, c, substeps, h, quad, bound, g0, nodes, stages, ybar_row, x, k1, k2, k3, k4, y, store):
     """Integrate one cycle from node g0 (state ``s``, updated in place); accumulate ȳ; False if diverged.
 
-    ``k`` (4, 6) and ``y`` (6,) are work arrays.
+    Node and stage states are written to ``nodes``/``stages`` only if ``store``. ``x``, ``k1`` … ``k4``,
+    ``y`` (6,) are work arrays (no array views are created in the loop); ``y`` must hold Y(s) on entry
+    and holds Y at the cycle's last node on exit.
     """
-    observe(s, y)
     for j in range(6):
         ybar_row[j] = quad[0] * y[j]
     for m in range(substeps):
         g = g0 + m
-        stage = stages[g]
         for j in range(6):
-            stage[0, j] = s[j]
-        rhs(stage[0], a, wp, c, k[0])
+            if store:
+                stages[g, 0, j] = s[j]
+        rhs(s, a, wp, c, k1)
         for j in range(6):
-            stage[1, j] = s[j] + 0.5 * h * k[0, j]
-        rhs(stage[1], a, wp, c, k[1])
+            x[j] = s[j] + 0.5 * h * k1[j]
+            if store:
+                stages[g, 1, j] = x[j]
+        rhs(x, a, wp, c, k2)
         for j in range(6):
-            stage[2, j] = s[j] + 0.5 * h * k[1, j]
-        rhs(stage[2], a, wp, c, k[2])
+            x[j] = s[j] + 0.5 * h * k2[j]
+            if store:
+                stages[g, 2, j] = x[j]
+        rhs(x, a, wp, c, k3)
         for j in range(6):
-            stage[3, j] = s[j] + h * k[2, j]
-        rhs(stage[3], a, wp, c, k[3])
+            x[j] = s[j] + h * k3[j]
+            if store:
+                stages[g, 3, j] = x[j]
+        rhs(x, a, wp, c, k4)
         for j in range(6):
-            s[j] += (h / 6.0) * (k[0, j] + 2.0 * k[1, j] + 2.0 * k[2, j] + k[3, j])
-            nodes[g + 1, j] = s[j]
+            s[j] += (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            if store:
+                nodes[g + 1, j] = s[j]
         if not _finite_within(s, bound):
             return False
         observe(s, y)
@@ -102,30 +112,25 @@ def forward_open(s0, actions, wp, c, substeps, h, quad, bound):
     stages = np.zeros((n, n_nodes, 4, 6))
     ybar = np.zeros((n, n_cyc + 1, 6))
     status = np.zeros(n, dtype=np.int64)
-    k_work = np.empty((4, 6))
-    y_work = np.empty(6)
+    s, x, k1, k2, k3, k4, y = (
+        np.empty(6),
+        np.empty(6),
+        np.empty(6),
+        np.empty(6),
+        np.empty(6),
+        np.empty(6),
+        np.empty(6),
+    )
     for i in range(n):
-        s = s0[i].copy()
+        s[:] = s0[i]
         nodes[i, 0, :] = s
-        observe(s, ybar[i, 0])
+        observe(s, y)
+        ybar[i, 0, :] = y
         for k in range(n_cyc):
-            ok = _cycle(
-                s,
-                actions[i, k],
-                wp,
-                c,
-                substeps,
-                h,
-                quad,
-                bound,
-                k * substeps,
-                nodes[i],
-                stages[i],
-                ybar[i, k + 1],
-                k_work,
-                y_work,
-            )
-            if not ok:
+            g0 = k * substeps
+            row = ybar[i, k + 1]
+            if not _cycle(s, actions[i, k], wp, c, substeps, h, quad, bound, g0, nodes[i], stages[i], row,
+                          x, k1, k2, k3, k4, y, True):  # fmt: skip
                 status[i] = k + 1
                 break
     return nodes, stages, ybar, status
@@ -152,52 +157,96 @@ def forward_closed(s0, w_pi, b_pi, low, high, target, n_cyc, wp, c, substeps, h,
     ybar = np.zeros((n_cyc + 1, 6))
     actions = np.zeros((n_cyc, 3))
     tanh = np.zeros((n_cyc, 3))
-    k_work = np.empty((4, 6))
-    y_work = np.empty(6)
+    e, x, k1, k2, k3, k4, y = (
+        np.empty(6),
+        np.empty(6),
+        np.empty(6),
+        np.empty(6),
+        np.empty(6),
+        np.empty(6),
+        np.empty(6),
+    )
     s = s0.copy()
     nodes[0, :] = s
-    observe(s, ybar[0])
+    observe(s, y)
+    ybar[0, :] = y
     for k in range(n_cyc):
-        _policy(ybar[k] - target, w_pi, b_pi, low, high, actions[k], tanh[k])
-        ok = _cycle(
-            s,
-            actions[k],
-            wp,
-            c,
-            substeps,
-            h,
-            quad,
-            bound,
-            k * substeps,
-            nodes,
-            stages,
-            ybar[k + 1],
-            k_work,
-            y_work,
-        )
-        if not ok:
+        for j in range(6):
+            e[j] = ybar[k, j] - target[j]
+        a = actions[k]
+        _policy(e, w_pi, b_pi, low, high, a, tanh[k])
+        if not _cycle(s, a, wp, c, substeps, h, quad, bound, k * substeps, nodes, stages, ybar[k + 1],
+                      x, k1, k2, k3, k4, y, True):  # fmt: skip
             return nodes, stages, ybar, actions, tanh, k + 1
     return nodes, stages, ybar, actions, tanh, 0
 
 
-def _step_back(stage, a, wp, c, h, lam, bar, wrt_actions, kb, xb):
-    """Adjoint of one RK4 step (stage states ``stage`` (4, 6)): λ updated in place, ``bar`` accumulated.
+def reward(e, eta, inv_sigma2):
+    """r(e) = −‖e_pos‖² − η ‖e_vel ∘ h(e_pos)‖², h = exp(−e_pos ∘ e_pos / σ²) (eqs. 2–3) for one e (6,).
 
-    ``kb`` (6,) and ``xb`` (4, 6) are work arrays.
+    The compiled twin of :class:`sb3_twinning.envs.reward.TrackingReward` (whose ``eta`` and
+    ``inv_sigma2`` it takes); the tests check that the two agree.
     """
+    r = 0.0
+    for j in range(3):
+        p = e[3 + j]
+        v = e[j] * math.exp(-p * p * inv_sigma2[j])
+        r -= p * p + eta * v * v
+    return r
+
+
+def closed_loop_cost(
+    s0, w_pi, b_pi, low, high, target, n_cyc, wp, c, substeps, h, quad, bound, eta, inv_sigma2
+):
+    """J_a = −Σ_{k=1..N} r(ȳ_k − s̃) of one closed-loop episode (eq. 13), without storing the trajectory.
+
+    Returns inf if the rollout diverges.
+    """
+    dummy_nodes, dummy_stages = np.empty((1, 6)), np.empty((1, 4, 6))
+    e, ybar_row = np.empty(6), np.empty(6)
+    x, k1, k2, k3, k4, y = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
+    a, t = np.empty(3), np.empty(3)
+    s = s0.copy()
+    observe(s, y)
+    ybar_row[:] = y
+    cost = 0.0
+    for k in range(n_cyc):
+        for j in range(6):
+            e[j] = ybar_row[j] - target[j]
+        _policy(e, w_pi, b_pi, low, high, a, t)
+        if not _cycle(s, a, wp, c, substeps, h, quad, bound, k * substeps, dummy_nodes, dummy_stages, ybar_row,
+                      x, k1, k2, k3, k4, y, False):  # fmt: skip
+            return np.inf
+        for j in range(6):
+            e[j] = ybar_row[j] - target[j]
+        cost -= reward(e, eta, inv_sigma2)
+    return cost
+
+
+def _step_back(stages, g, a, wp, c, h, lam, bar, wrt_actions, x, kb, xb, xb_next, xb_sum):
+    """Adjoint of RK4 step g (stage states ``stages[g]``): λ updated in place, ``bar`` accumulated.
+
+    ``x``, ``kb``, ``xb``, ``xb_next``, ``xb_sum`` (6,) are work arrays.
+    """
+    for j in range(6):
+        xb_sum[j] = 0.0
     for i in range(3, -1, -1):
         coef_lam = h / 6.0 if i == 0 or i == 3 else h / 3.0
         coef_next = h if i == 2 else 0.5 * h
         for j in range(6):
+            x[j] = stages[g, i, j]
             kb[j] = coef_lam * lam[j]
             if i < 3:
-                kb[j] += coef_next * xb[i + 1, j]
+                kb[j] += coef_next * xb_next[j]
         if wrt_actions:
-            vjp_a(stage[i], a, wp, c, kb, xb[i], bar)
+            vjp_a(x, a, wp, c, kb, xb, bar)
         else:
-            vjp_w(stage[i], a, wp, c, kb, xb[i], bar)
+            vjp_w(x, a, wp, c, kb, xb, bar)
+        for j in range(6):
+            xb_sum[j] += xb[j]
+            xb_next[j] = xb[j]
     for j in range(6):
-        lam[j] += xb[0, j] + xb[1, j] + xb[2, j] + xb[3, j]
+        lam[j] += xb_sum[j]
 
 
 def _node_source(g, substeps, n_nodes, quad, ybar_bar, v):
@@ -218,17 +267,15 @@ def backward_open(nodes, stages, actions, wp, c, substeps, h, quad, ybar_bar):
     w_bar = np.zeros(wp.shape[0])
     lam = np.zeros(6)
     v = np.zeros(6)
-    kb = np.empty(6)
-    xb = np.empty((4, 6))
+    x, kb, xb, xb_next, xb_sum = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
     for i in range(n):
         lam[:] = 0.0
         for g in range(n_nodes, -1, -1):
             _node_source(g, substeps, n_nodes, quad, ybar_bar[i], v)
             observe_vjp(nodes[i, g], v, lam)
             if g > 0:
-                _step_back(
-                    stages[i, g - 1], actions[i, (g - 1) // substeps], wp, c, h, lam, w_bar, False, kb, xb
-                )
+                a = actions[i, (g - 1) // substeps]
+                _step_back(stages[i], g - 1, a, wp, c, h, lam, w_bar, False, x, kb, xb, xb_next, xb_sum)
     return w_bar
 
 
@@ -247,8 +294,7 @@ def backward_closed(
     pre_bar = np.zeros(3)
     lam = np.zeros(6)
     v = np.zeros(6)
-    kb = np.empty(6)
-    xb = np.empty((4, 6))
+    x, kb, xb, xb_next, xb_sum = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
     for g in range(n_nodes, -1, -1):
         k = g // substeps
         if g % substeps == 0 and g < n_nodes:
@@ -263,5 +309,6 @@ def backward_closed(
         _node_source(g, substeps, n_nodes, quad, yb, v)
         observe_vjp(nodes[g], v, lam)
         if g > 0:
-            _step_back(stages[g - 1], actions[(g - 1) // substeps], wp, c, h, lam, a_bar, True, kb, xb)
+            _step_back(stages, g - 1, actions[(g - 1) // substeps], wp, c, h, lam, a_bar, True,
+                       x, kb, xb, xb_next, xb_sum)  # fmt: skip
     return w_bar, b_bar

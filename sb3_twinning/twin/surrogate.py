@@ -91,7 +91,7 @@ class PolynomialTwin(DigitalTwin):
         self.n_steps = self.config.n_cycles
         self.dt = self.config.dt
         self._h = self.dt / self.substeps
-        self._c = np.array((self.config.gravity, *self.scaling.as_tuple()), dtype=np.float64)
+        self._c = self.scaling.kernel_constants(self.config.gravity)
         bound = self.config.max_abs_state if max_abs_state is None else max_abs_state
         if not (math.isfinite(bound) and bound > 0):
             raise ValueError(f"max_abs_state must be finite and > 0, got {bound!r}")
@@ -102,6 +102,10 @@ class PolynomialTwin(DigitalTwin):
                 f"initial_state must be 6 finite numbers [xd, zd, thd, x, z, th], got {initial_state!r}"
             )
         self.initial_state = s0
+        self._initial_body = s0.copy()
+        self._initial_body[0], self._initial_body[1] = body_velocity(
+            s0[0], s0[1], math.sin(s0[5]), math.cos(s0[5])
+        )
         self._target = np.array(self.config.target, dtype=np.float64)
         self._reward = TrackingReward(self.config.reward_eta, self.config.reward_sigma)
         self._kernels = compiled(self.model)
@@ -172,7 +176,7 @@ class PolynomialTwin(DigitalTwin):
 
     def _forward_open(self, data: Trajectories, weights: np.ndarray) -> tuple:
         self._check_data(data)
-        s0 = np.ascontiguousarray(data.states[:, 0])
+        s0 = np.array(data.states[:, 0], dtype=np.float64, order="C")  # a copy: converted in place below
         sin_th, cos_th = np.sin(s0[:, 5]), np.cos(s0[:, 5])
         s0[:, 0], s0[:, 1] = body_velocity(s0[:, 0].copy(), s0[:, 1].copy(), sin_th, cos_th)
         actions = np.ascontiguousarray(data.actions)
@@ -286,14 +290,12 @@ class PolynomialTwin(DigitalTwin):
             raise ValueError(f"policy weight must be (3, 6), got {policy.weight.shape}")
 
     def _s0_body(self) -> np.ndarray:
-        s0 = self.initial_state.copy()
-        s0[0], s0[1] = body_velocity(s0[0], s0[1], math.sin(s0[5]), math.cos(s0[5]))
-        return s0
+        return self._initial_body
 
     def _forward_closed(self, policy: LinearTanhPolicy) -> tuple:
         self._check_policy(policy)
         return self._kernels.forward_closed(
-            self._s0_body(), np.ascontiguousarray(policy.weight), policy.bias, policy.low, policy.high,
+            self._s0_body(), policy.weight, policy.bias, policy.low, policy.high,
             self._target, self.n_steps, self._weights, self._c, self.substeps, self._h, self._quad,
             self.max_abs_state,
         )  # fmt: skip
@@ -313,7 +315,7 @@ class PolynomialTwin(DigitalTwin):
         ybar_bar = np.zeros_like(ybar)
         ybar_bar[1:] = -self._reward.gradient(e)
         w_bar, b_bar = self._kernels.backward_closed(
-            nodes, stages, actions, tanh, ybar, np.ascontiguousarray(policy.weight), policy.low, policy.high,
+            nodes, stages, actions, tanh, ybar, policy.weight, policy.low, policy.high,
             self._target, self._weights, self._c, self.substeps, self._h, self._quad, ybar_bar,
         )  # fmt: skip
         return cost, np.concatenate([w_bar.ravel(), b_bar])
@@ -321,12 +323,17 @@ class PolynomialTwin(DigitalTwin):
     def policy_cost(self, policy: LinearTanhPolicy) -> float:
         """J_a = −Σ_k r(e_k) of one closed-loop twin episode (inf if it diverges).
 
+        The fast path of the referee's twin episodes: one compiled call that keeps no trajectory and
+        evaluates r (eqs. 2–3) with the compiled copy of the env's :class:`TrackingReward`.
+
         :param policy: the policy of eq. (6).
         """
-        _, _, ybar, _, _, status = self._forward_closed(policy)
-        if status:
-            return math.inf
-        cost = -float(np.sum(self._reward(ybar[1:] - self._target)))
+        self._check_policy(policy)
+        cost = self._kernels.closed_loop_cost(
+            self._s0_body(), policy.weight, policy.bias, policy.low, policy.high, self._target, self.n_steps,
+            self._weights, self._c, self.substeps, self._h, self._quad, self.max_abs_state, self._reward.eta,
+            self._reward.inv_sigma2,
+        )  # fmt: skip
         return cost if math.isfinite(cost) else math.inf
 
     def optimize_policy(self, policy: LinearTanhPolicy, n_iter: int) -> tuple[LinearTanhPolicy, PolicyReport]:

@@ -8,7 +8,8 @@ inertial/gravity terms. The observation map Y(s^b) = [ẋ, ż, q, x, z, θ] (z u
 
 Symbols are ``sympy.IndexedBase`` entries so the generated code reads arrays directly:
 ``s[0..5]`` = [u, w, q, x, z, θ], ``a[0..2]`` = [A_φ, β, A_off], ``wp[k]`` the closure weights and
-``c[0..9]`` = [g, a_ref (3), U, U, Q, o (3)] the constants (see :class:`~.closure.FeatureScaling`).
+``c[0..9]`` = [g, 1/a_ref (3), 1/U, 1/U, 1/Q, o (3)] the constants (reciprocal scales: the kernels
+multiply instead of divide; see :meth:`~.closure.FeatureScaling.kernel_constants`).
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ def closure_features(model: ClosureModel) -> list[sp.Expr]:
 
     :param model: the model set.
     """
-    scaled = [A[k] / C[1 + k] for k in range(3)] + [S[k] / C[4 + k] for k in range(3)]
+    scaled = [A[k] * C[1 + k] for k in range(3)] + [S[k] * C[4 + k] for k in range(3)]
     features = []
     for mono in model.monomials:
         term = sp.Integer(1)
