@@ -34,4 +34,4 @@ FWMAV-v0:
     rvet_low: 0.0
     rvet_high: 40.0
     window: 5
-    rvet_rel_tol: !!float 1e-3
+    rvet_rel_tol: !!float 1e-2

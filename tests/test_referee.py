@@ -74,7 +74,7 @@ def test_rvet_pairs_real_cost_with_previous_prediction():
 
 
 def test_rvet_fail_after_more_than_c_m_violations_and_recovery():
-    referee = Referee(RefereeConfig(window=1))
+    referee = Referee(RefereeConfig(window=1, rvet_rel_tol=1e-3))
     live = MB
     referee.step(live, None, 10.0, 12.0, 1.0)
     referee.step(live, 10.0, 10.0, 12.0, 1.0)
@@ -96,11 +96,15 @@ def test_rvet_fail_after_more_than_c_m_violations_and_recovery():
 def test_rvet_guard_near_zero_denominator():
     assert rvet_ratio(0.0, 0.0, 10.0, 1e-3) == 0.0
     assert rvet_ratio(1.0, 0.0, 10.0, 1e-3) == pytest.approx(100.0)
-    assert rvet_ratio(1.0, -1e-9, 10.0, 1e-3) == pytest.approx(-100.0)
+    # below the floor δ = 0.01 the sign of the predicted change is noise: only |Δreal| / δ counts
+    assert rvet_ratio(1.0, -1e-9, 10.0, 1e-3) == pytest.approx(100.0)
+    assert rvet_ratio(-0.1, 1e-9, 10.0, 1e-3) == pytest.approx(10.0)
+    # above it, eq. (15) with its sign
     assert rvet_ratio(1.0, 0.5, 10.0, 1e-3) == pytest.approx(2.0)
+    assert rvet_ratio(-1.0, 0.5, 10.0, 1e-3) == pytest.approx(-2.0)
     assert math.isfinite(rvet_ratio(1.0, 0.0, 0.0, 1e-3))
     # a twin that predicts no change: unchanged reality passes, a real change is a violation
-    referee = Referee(RefereeConfig(window=1))
+    referee = Referee(RefereeConfig(window=1, rvet_rel_tol=1e-3))
     referee.step(MF, None, 5.0, 5.0, 1.0)
     decisions = [referee.step(MF, 3.0, 5.0, 5.0, 1.0) for _ in range(3)]
     assert decisions[-1].rvet == 0.0 and referee.rvet_violations == 0

@@ -11,7 +11,7 @@ n_mb = 30, the referee thresholds (:class:`~sb3_twinning.rtddpg.referee.RefereeC
 Chosen (not in the paper): learning rate 1e-3 for actor and critic (SB3's DDPG default); mini-batch 128;
 γ = 0.99; τ = ζ = 0.01 (with only 30 updates per episode SB3's 0.005 would lag the critic by ~7 episodes);
 Gaussian exploration noise σ = 0.1 on the scaled action in [−1, 1]; the referee's moving-average window 5
-and RVET denominator guard 1e-3 (see ``RefereeConfig``). The twin's α_p and ADAM learning rates are the
+and RVET denominator guard 1e-2 (see ``RefereeConfig``). The twin's α_p and ADAM learning rates are the
 twin's own defaults (``PolynomialTwin``).
 """
 

@@ -7,10 +7,12 @@ normalised weight update dw_a. Costs are ≥ 0, lower is better. Mechanisms, in 
 0. **Model failure.** A non-finite twin cost or a diverged twin fit counts as an RVET fail (below).
 1. **RVET** (eq. 15) on moving averages (window ``window``) of the live policy's real costs J̌ and of its
    twin costs J predicted for the very weights that then flew:
-   RVET_i = (J̌̄_i − J̌̄_{i−1}) / (J̄_i − J̄_{i−1}). The denominator is guarded: if
-   |ΔJ̄| < δ = ``rvet_rel_tol`` · max(|J̄_i|, |J̄_{i−1}|, 1e-12) it is replaced by ±δ (sign of ΔJ̄, + for 0),
-   so RVET stays finite — no change in either cost gives RVET ≈ 0 (a pass for RVET_l = 0) and a real change
-   the twin did not predict gives a large |RVET| (a violation). RVET outside [RVET_l, RVET_u] for more than
+   RVET_i = (J̌̄_i − J̌̄_{i−1}) / (J̄_i − J̄_{i−1}). The denominator is guarded: if the twin predicts no
+   significant change, |ΔJ̄| < δ = ``rvet_rel_tol`` · max(|J̄_i|, |J̄_{i−1}|, 1e-12), the sign of the predicted
+   improvement is noise and cannot be checked, so RVET = |ΔJ̌̄| / δ — finite, ≈ 0 (a pass) when reality does
+   not change either, large (a violation) for a real change the twin did not predict. Without the guard a
+   converged pair of policies would flip the sign of RVET at random and raise spurious RVET fails.
+   RVET outside [RVET_l, RVET_u] for more than
    C_M consecutive episodes raises **RVET fail**: the model-free policy is forced live, switch and clone are
    suspended and the model-based training is paused; the first RVET inside the bounds clears it.
    RVET needs a real cost of the live policy, so it is skipped during the GP bootstrap episodes.
@@ -46,7 +48,7 @@ class RefereeConfig:
     :param rvet_low: RVET_l, lower RVET bound.
     :param rvet_high: RVET_u, upper RVET bound.
     :param window: episodes in the moving averages of eq. (15) (chosen: 5 = N_e).
-    :param rvet_rel_tol: relative size of the smallest |ΔJ̄| used as RVET denominator (chosen: 1e-3).
+    :param rvet_rel_tol: relative size of the smallest |ΔJ̄| whose sign RVET checks (chosen: 1e-2).
     """
 
     c_m: int = 2
@@ -58,7 +60,7 @@ class RefereeConfig:
     rvet_low: float = 0.0
     rvet_high: float = 40.0
     window: int = 5
-    rvet_rel_tol: float = 1e-3
+    rvet_rel_tol: float = 1e-2
 
     def __post_init__(self) -> None:
         for name in ("c_m", "c_pi", "c_w", "window"):
@@ -111,8 +113,9 @@ def rvet_ratio(delta_real: float, delta_virtual: float, scale: float, rel_tol: f
     :param rel_tol: ``rvet_rel_tol``.
     """
     floor = rel_tol * max(scale, 1e-12)
-    denominator = delta_virtual if abs(delta_virtual) >= floor else math.copysign(floor, delta_virtual)
-    return float(delta_real / denominator)
+    if abs(delta_virtual) >= floor:
+        return float(delta_real / delta_virtual)
+    return float(abs(delta_real) / floor)
 
 
 class Referee:
