@@ -55,7 +55,8 @@ def _rel_err(a: np.ndarray, b: np.ndarray) -> float:
 
 @pytest.mark.parametrize("model", ["M1", "M3", "M5"])
 def test_assimilation_gradient_matches_finite_differences(model):
-    twin = PolynomialTwin(model, CFG, weights=_weights(model), alpha_p=1e-3)
+    weights = np.array([0.5, 2.0, 1.0, 3.0, 1.0, 0.2])  # non-uniform state weights q_j of J_p
+    twin = PolynomialTwin(model, CFG, weights=_weights(model), alpha_p=1e-3, state_weights=weights)
     data = _data()
     cost, grad = twin.assimilation_gradient(data)
     assert np.isfinite(cost) and grad.shape == (twin.model.n_weights,)

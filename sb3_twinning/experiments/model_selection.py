@@ -9,8 +9,8 @@
 - ``DIR/fig4_trajectories.png`` and ``DIR/fig5_scatter.png`` (:mod:`~sb3_twinning.experiments.twin_figures`).
 
 Each model starts from near-zero weights (N(0, 1e-3²)) and runs ``--n-iter`` ADAM iterations whose
-learning rate decays geometrically from ``--lr`` to ``--lr-final`` (in 20 blocks); models run in
-parallel processes (``--jobs``).
+learning rate decays geometrically from ``--lr`` to ``--lr-final`` (in 20 blocks,
+:func:`sb3_twinning.twin.calibration.calibrate`); models run in parallel processes (``--jobs``).
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ import numpy as np
 
 from sb3_twinning.envs.database import generate_database
 from sb3_twinning.twin.base import Trajectories
+from sb3_twinning.twin.calibration import calibrate
 from sb3_twinning.twin.closure import MODEL_SETS
 from sb3_twinning.twin.io import twin_to_dict
 from sb3_twinning.twin.surrogate import PolynomialTwin
@@ -34,7 +35,6 @@ from sb3_twinning.twin.surrogate import PolynomialTwin
 #: Columns of ``table.csv``.
 COLUMNS = ("model", "n_weights", "rho_x", "rho_z", "rho_theta", "test_error", "train_cost", "n_test_diverged",
            "fit_seconds")  # fmt: skip
-_LR_BLOCKS = 20
 
 
 @dataclass
@@ -47,37 +47,35 @@ class FitSettings:
     :param alpha_p: α_p of eq. (10).
     :param substeps: RK4 sub-steps per cycle.
     :param seed: seed of the near-zero initial weights.
+    :param normalise_states: weight each state component of J_p by 1 / its variance over the training
+        set (normalised to mean 1) instead of the paper's plain 2-norm.
     """
 
-    n_iter: int = 4000
+    n_iter: int = 10000
     lr: float = 0.02
-    lr_final: float = 5e-4
+    lr_final: float = 2e-3
     alpha_p: float = 1e-6
     substeps: int = 2
     seed: int = 0
-
-    def __post_init__(self) -> None:
-        if self.n_iter < _LR_BLOCKS:
-            raise ValueError(f"n_iter must be >= {_LR_BLOCKS}, got {self.n_iter}")
-        if not (0 < self.lr_final <= self.lr):
-            raise ValueError(f"need 0 < lr_final <= lr, got lr={self.lr}, lr_final={self.lr_final}")
+    normalise_states: bool = False
 
 
 def fit_model(model: str, train: Trajectories, settings: FitSettings) -> tuple[PolynomialTwin, float, float]:
-    """Fit one closure from near-zero weights (Algorithm 1 step 4 run offline).
+    """Fit one closure from near-zero weights (Algorithm 1 step 4 run offline, :func:`calibrate`).
 
     :param model: ``"M1"`` … ``"M5"``.
     :param train: training trajectories.
     :param settings: hyperparameters.
     :return: the fitted twin, its final training J_p and the wall time [s].
     """
+    weights = None
+    if settings.normalise_states:
+        weights = 1.0 / np.var(train.states[:, 1:].reshape(-1, train.states.shape[2]), axis=0)
+        weights /= weights.mean()
     twin = PolynomialTwin(model, init_scale=1e-3, seed=settings.seed, alpha_p=settings.alpha_p,
-                          substeps=settings.substeps, lr=settings.lr)  # fmt: skip
+                          substeps=settings.substeps, state_weights=weights)  # fmt: skip
     start = time.perf_counter()
-    per_block = settings.n_iter // _LR_BLOCKS
-    for block in range(_LR_BLOCKS):
-        twin.lr = settings.lr * (settings.lr_final / settings.lr) ** (block / (_LR_BLOCKS - 1))
-        report = twin.fit(train, per_block)
+    report = calibrate(twin, train, settings.n_iter, settings.lr, settings.lr_final)
     return twin, float(report.costs[-1]), time.perf_counter() - start
 
 
@@ -173,10 +171,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--lr", type=float, default=FitSettings.lr)
     parser.add_argument("--lr-final", type=float, default=FitSettings.lr_final)
     parser.add_argument("--alpha-p", type=float, default=FitSettings.alpha_p)
+    parser.add_argument(
+        "--normalise-states", action="store_true", help="J_p with per-component 1/variance weights"
+    )
     parser.add_argument("--jobs", type=int, default=2, help="parallel processes")
     parser.add_argument("--no-figures", action="store_true")
     args = parser.parse_args(argv)
-    settings = FitSettings(n_iter=args.n_iter, lr=args.lr, lr_final=args.lr_final, alpha_p=args.alpha_p)
+    settings = FitSettings(n_iter=args.n_iter, lr=args.lr, lr_final=args.lr_final, alpha_p=args.alpha_p,
+                           normalise_states=args.normalise_states)  # fmt: skip
     start = time.perf_counter()
     rows = run(args.out, tuple(args.models), args.n_trajectories, args.n_train, args.seed, settings, args.jobs,
                not args.no_figures)  # fmt: skip

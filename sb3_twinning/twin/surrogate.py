@@ -59,6 +59,8 @@ class PolynomialTwin(DigitalTwin):
     :param scaling: feature scaling; default :meth:`FeatureScaling.from_config`.
     :param initial_state: s_0 of policy episodes in the reported order (default: at rest at the origin).
     :param max_abs_state: a state entry beyond this magnitude marks a rollout as diverged.
+    :param state_weights: q_j > 0 weighting each reported state component in J_p,
+        ‖ȳ − š‖²_q = Σ_j q_j (ȳ_j − š_j)²; default all ones (the paper's plain 2-norm of eq. 10).
     """
 
     state_dim = 6
@@ -79,6 +81,7 @@ class PolynomialTwin(DigitalTwin):
         scaling: FeatureScaling | None = None,
         initial_state: np.ndarray | None = None,
         max_abs_state: float | None = None,
+        state_weights: np.ndarray | None = None,
     ) -> None:
         self.model = get_model(model)
         self.config = config if config is not None else FWMAVConfig()
@@ -102,6 +105,10 @@ class PolynomialTwin(DigitalTwin):
                 f"initial_state must be 6 finite numbers [xd, zd, thd, x, z, th], got {initial_state!r}"
             )
         self.initial_state = s0
+        q = np.ones(6) if state_weights is None else np.asarray(state_weights, dtype=np.float64)
+        if q.shape != (6,) or not np.all(np.isfinite(q)) or np.any(q <= 0):
+            raise ValueError(f"state_weights must be 6 finite positive numbers, got {state_weights!r}")
+        self.state_weights = q
         self._initial_body = s0.copy()
         self._initial_body[0], self._initial_body[1] = body_velocity(
             s0[0], s0[1], math.sin(s0[5]), math.cos(s0[5])
@@ -217,15 +224,15 @@ class PolynomialTwin(DigitalTwin):
         n = len(data)
         resid = ybar[:, 1:] - data.states[:, 1:]
         n_cycles = actions.shape[1]
-        cost = self.dt * float(np.sum(resid * resid)) / n + self.alpha_p * n_cycles * self.dt * float(
-            weights @ weights
-        )
+        cost = self.dt * float(
+            np.sum(resid * resid * self.state_weights)
+        ) / n + self.alpha_p * n_cycles * self.dt * float(weights @ weights)
         if not math.isfinite(cost):
             return math.inf, None
         if not gradient:
             return cost, None
         ybar_bar = np.zeros_like(ybar)
-        ybar_bar[:, 1:] = (2.0 * self.dt / n) * resid
+        ybar_bar[:, 1:] = (2.0 * self.dt / n) * resid * self.state_weights
         grad = self._kernels.backward_open(
             nodes, stages, actions, weights, self._c, self.substeps, self._h, self._quad, ybar_bar
         )
