@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 
 import numpy as np
@@ -9,7 +10,9 @@ import pytest
 
 from sb3_twinning.envs.config import FWMAVConfig
 from sb3_twinning.envs.gp_actions import gp_action_sequences
+from sb3_twinning.experiments.model_selection import COLUMNS, FitSettings, run
 from sb3_twinning.twin.base import LinearTanhPolicy, Trajectories
+from sb3_twinning.twin.calibration import calibrate
 from sb3_twinning.twin.io import load_twin, save_twin
 from sb3_twinning.twin.surrogate import PolynomialTwin, TwinDivergenceError
 
@@ -145,3 +148,34 @@ def test_save_load_round_trip(tmp_path):
     path.write_text(json.dumps({"format": "something else"}))
     with pytest.raises(ValueError, match="not a twin file"):
         load_twin(path)
+
+
+def test_calibrate_decays_the_rate_and_restores_it():
+    data = _synthetic_data(PolynomialTwin("M2", CFG, weights=TRUE_M2), 5)
+    twin = PolynomialTwin("M2", CFG, seed=0, lr=0.02)
+    report = calibrate(twin, data, n_iter=100, lr=0.05, lr_final=0.005, blocks=4)
+    assert twin.lr == 0.02 and report.costs.shape == (101,) and not report.diverged
+    assert report.costs[-1] < 0.2 * report.costs[0]
+    with pytest.raises(ValueError, match="lr_final"):
+        calibrate(twin, data, n_iter=100, lr=0.01, lr_final=0.1)
+
+
+def test_model_selection_smoke(tmp_path):
+    rows = run(
+        tmp_path, models=("M1", "M3"), n_trajectories=6, n_train=3, settings=FitSettings(n_iter=40), jobs=1
+    )
+    with open(tmp_path / "table.csv") as fh:
+        table = list(csv.DictReader(fh))
+    assert [r["model"] for r in table] == ["M1", "M3"] and [r["n_weights"] for r in table] == ["30", "39"]
+    assert set(COLUMNS) == set(table[0]) and all(-1 <= r["rho_theta"] <= 1 for r in rows)
+    for name in (
+        "weights_M1.json",
+        "weights_M3.json",
+        "fig4_trajectories.png",
+        "fig5_scatter.png",
+        "database.npz",
+    ):
+        assert (tmp_path / name).stat().st_size > 0
+    assert load_twin(tmp_path / "weights_M3.json").model.n_weights == 39
+    with pytest.raises(ValueError, match="unknown model"):
+        run(tmp_path, models=("M7",))
