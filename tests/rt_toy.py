@@ -198,4 +198,5 @@ def make_toy_rt(seed: int = 0, **kwargs):
         policy_kwargs=dict(net_arch=dict(pi=[], qf=[32, 32]), n_critics=1),
     )  # fmt: skip
     settings.update(kwargs)
-    return RTDDPG("RTPolicy", ToyLinearEnv(), **settings)
+    policy = settings.pop("policy", "RTPolicy")
+    return RTDDPG(policy, ToyLinearEnv(), **settings)

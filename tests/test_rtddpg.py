@@ -204,6 +204,13 @@ def test_bad_arguments(kwargs, match):
         make_toy_rt(**kwargs)
 
 
+def test_policy_must_be_an_rt_policy():
+    from stable_baselines3.td3.policies import TD3Policy
+
+    with pytest.raises(ValueError, match="RTPolicy"):
+        make_toy_rt(policy=TD3Policy)
+
+
 def test_default_twin_needs_a_known_env():
     with pytest.raises(ValueError, match="twin="):
         RTDDPG("RTPolicy", ToyLinearEnv(), bootstrap_actions=toy_bootstrap)
@@ -251,3 +258,16 @@ def test_hyperparam_files_match_the_defaults():
     assert files["rtddpg"]["referee"] == asdict(RefereeConfig())
     model = make_toy_rt(train_freq=[1, "episode"], referee=files["rtddpg"]["referee"])
     assert model.referee.config == RefereeConfig()
+
+
+def test_tensorboard_has_one_point_per_episode(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    model = make_toy_rt(tensorboard_log=str(tmp_path))
+    model.learn(4 * N_STEPS, tb_log_name="toy")
+    (run,) = list(tmp_path.iterdir())
+    events = EventAccumulator(str(run)).Reload()
+    tags = set(events.Tags()["scalars"])
+    for tag in ("rt/live_model_based", "rt/switch", "twin/j_live", "twin/assimilation_cost", "rt/real_cost"):
+        assert tag in tags
+        assert [e.step for e in events.Scalars(tag)] == [N_STEPS * k for k in range(1, 5)]

@@ -216,6 +216,10 @@ class RTDDPG(DDPG):
             _init_setup_model=False,
             **ddpg_kwargs,
         )
+        if not issubclass(self.policy_class, RTPolicy):
+            raise ValueError(
+                f"RTDDPG needs an RTPolicy (or 'RTPolicy'/'MlpPolicy'), got {self.policy_class!r}"
+            )
         self.mode = mode
         self.n_bootstrap_episodes = int(n_bootstrap_episodes)
         self.n_twin_iterations = int(n_twin_iterations)
