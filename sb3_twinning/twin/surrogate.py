@@ -122,8 +122,9 @@ class PolynomialTwin(DigitalTwin):
             weights = np.random.default_rng(seed).normal(0.0, init_scale, self.model.n_weights)
         self._weights = self._check_weights(weights)
         self._adam = Adam(self.model.n_weights, lr)
+        if not (math.isfinite(policy_lr) and policy_lr > 0):
+            raise ValueError(f"policy_lr must be finite and > 0, got {policy_lr!r}")
         self.policy_lr = float(policy_lr)
-        Adam(1, self.policy_lr)  # validates policy_lr
 
     @property
     def lr(self) -> float:
