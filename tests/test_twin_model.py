@@ -11,7 +11,7 @@ from sb3_twinning.envs.gp_actions import gp_action_sequences
 from sb3_twinning.twin.base import LinearTanhPolicy, Trajectories
 from sb3_twinning.twin.closure import MODEL_SETS, ClosureModel, FeatureScaling, get_model
 from sb3_twinning.twin.surrogate import PolynomialTwin, simpson_weights
-from sb3_twinning.twin.symbolic import derive
+from sb3_twinning.twin.symbolic import derive, numpy_dynamics
 
 CFG = FWMAVConfig()
 LOW, HIGH = np.array(CFG.action_low), np.array(CFG.action_high)
@@ -116,3 +116,23 @@ def test_batched_replay_equals_one_by_one():
     batch = twin.simulate(data).states
     for i in range(4):
         np.testing.assert_array_equal(twin.simulate(data[i : i + 1]).states[0], batch[i])
+
+
+def test_vectorised_numpy_jacobians_agree_with_the_compiled_kernels():
+    """numpy_dynamics (sympy.lambdify, batched) and the numba VJP kernels come from the same derivation."""
+    twin = PolynomialTwin("M5", CFG, weights=np.random.default_rng(1).normal(0, 0.05, 84))
+    nd = numpy_dynamics(twin.model)
+    rng = np.random.default_rng(2)
+    s, a, lam = rng.normal(0, 1, (5, 6)), LOW + (HIGH - LOW) * rng.random((5, 3)), rng.normal(0, 1, (5, 6))
+    wp, c = twin.get_weights(), twin._c
+    jac_s, jac_a, jac_w = nd.jac_s(s, a, wp, c), nd.jac_a(s, a, wp, c), nd.jac_w(s, a, wp, c)
+    assert nd.f(s, a, wp, c).shape == (5, 6) and jac_s.shape == (5, 6, 6) and jac_w.shape == (5, 6, 84)
+    for i in range(5):
+        out, s_bar, w_bar, a_bar = np.zeros(6), np.zeros(6), np.zeros(84), np.zeros(3)
+        twin._kernels.rhs(s[i], a[i], wp, c, out)
+        twin._kernels.vjp_w(s[i], a[i], wp, c, lam[i], s_bar, w_bar)
+        twin._kernels.vjp_a(s[i], a[i], wp, c, lam[i], np.zeros(6), a_bar)
+        np.testing.assert_allclose(nd.f(s, a, wp, c)[i], out, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(lam[i] @ jac_s[i], s_bar, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(lam[i] @ jac_a[i], a_bar, rtol=1e-12, atol=1e-10)
+        np.testing.assert_allclose(lam[i] @ jac_w[i], w_bar, rtol=1e-12, atol=1e-12)

@@ -14,9 +14,11 @@ multiply instead of divide; see :meth:`~.closure.FeatureScaling.kernel_constants
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 
+import numpy as np
 import sympy as sp
 
 from sb3_twinning.envs.frames import g2, inertial_velocity
@@ -95,3 +97,58 @@ def derive(model: ClosureModel) -> SymbolicDynamics:
         jac_y=_jacobian(y, s_vars),
         n_weights=3 * nf,
     )
+
+
+@dataclass(frozen=True)
+class NumpyDynamics:
+    """Vectorised numpy evaluation of f and its Jacobians (``sympy.lambdify`` of :func:`derive`).
+
+    Every function takes ``s`` (..., 6), ``a`` (..., 3), ``wp`` (n_w,), ``c`` (10,) and broadcasts over the
+    leading axes: ``f`` returns (..., 6), ``jac_s`` (..., 6, 6), ``jac_a`` (..., 6, 3), ``jac_w`` (..., 6, n_w).
+    The twin's loops use the compiled kernels; these are for analysis (linearisation, stability) and
+    as an independent check of the kernels.
+    """
+
+    f: Callable[..., np.ndarray]
+    jac_s: Callable[..., np.ndarray]
+    jac_a: Callable[..., np.ndarray]
+    jac_w: Callable[..., np.ndarray]
+
+
+def _lambdify(rows: tuple, n_weights: int) -> Callable[..., np.ndarray]:
+    is_matrix = isinstance(rows[0], tuple)
+    matrix = [list(r) for r in rows] if is_matrix else [list(rows)]
+    shape = (len(matrix), len(matrix[0]))
+    plain = {
+        **{S[k]: sp.Symbol(f"s{k}") for k in range(6)},
+        **{A[k]: sp.Symbol(f"a{k}") for k in range(3)},
+        **{WP[k]: sp.Symbol(f"wp{k}") for k in range(n_weights)},
+        **{C[k]: sp.Symbol(f"c{k}") for k in range(N_CONSTANTS)},
+    }
+    args = [[plain[S[k]] for k in range(6)], [plain[A[k]] for k in range(3)],
+            [plain[WP[k]] for k in range(n_weights)], [plain[C[k]] for k in range(N_CONSTANTS)]]  # fmt: skip
+    entries = [sp.sympify(e).xreplace(plain) for row in matrix for e in row]
+    fn = sp.lambdify(args, entries, modules="numpy")
+
+    def evaluate(s: np.ndarray, a: np.ndarray, wp: np.ndarray, c: np.ndarray) -> np.ndarray:
+        s, a = np.asarray(s, dtype=np.float64), np.asarray(a, dtype=np.float64)
+        batch = np.broadcast_shapes(s.shape[:-1], a.shape[:-1])
+        values = fn(np.moveaxis(s, -1, 0), np.moveaxis(a, -1, 0), wp, c)
+        out = np.stack([np.broadcast_to(v, batch) for v in values], axis=-1).reshape(batch + shape)
+        return out if is_matrix else out[..., 0, :]
+
+    return evaluate
+
+
+@cache
+def numpy_dynamics(model: ClosureModel) -> NumpyDynamics:
+    """The vectorised numpy functions of ``model`` (derived and lambdified once per process).
+
+    :param model: the model set.
+    """
+    sym = derive(model)
+    n_w = sym.n_weights
+    return NumpyDynamics(
+        f=_lambdify(sym.f, n_w), jac_s=_lambdify(sym.jac_s, n_w), jac_a=_lambdify(sym.jac_a, n_w),
+        jac_w=_lambdify(sym.jac_w, n_w),
+    )  # fmt: skip
