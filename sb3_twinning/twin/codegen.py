@@ -98,10 +98,15 @@ def module_source(model: ClosureModel) -> str:
 
 
 def cache_dir() -> Path:
-    """Directory of generated kernel modules (``$SB3_TWINNING_CACHE_DIR`` or ``~/.cache/sb3_twinning``)."""
+    """Directory of generated kernel modules: ``$SB3_TWINNING_CACHE_DIR``, else ``~/.cache/sb3_twinning``,
+    else (home not writable) the system temporary directory."""
     root = os.environ.get("SB3_TWINNING_CACHE_DIR") or os.path.join(Path.home(), ".cache", "sb3_twinning")
-    path = Path(root) / "kernels"
-    path.mkdir(parents=True, exist_ok=True)
+    try:
+        path = Path(root) / "kernels"
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        path = Path(tempfile.gettempdir()) / "sb3_twinning" / "kernels"
+        path.mkdir(parents=True, exist_ok=True)
     return path
 
 
