@@ -44,9 +44,30 @@ def test_baseline_on_fwmav_shares_the_bootstrap():
     )
 
 
-@pytest.mark.slow
 def test_offline_start_is_calibrated():
-    model = RTDDPG("FWMAV-v0", twin_start="offline", seed=0)
     from sb3_twinning.envs.database import generate_database
 
-    assert model.twin.assimilation_cost(generate_database(10, seed=7)) < 1.0
+    model = RTDDPG("FWMAV-v0", twin_start="offline", seed=0)
+    near_zero = RTDDPG("FWMAV-v0", seed=0)
+    test = generate_database(10, seed=7)
+    assert model.twin.assimilation_cost(test) < 1.0 < near_zero.twin.assimilation_cost(test)
+
+
+@pytest.mark.slow
+def test_paper_setting_converges():
+    """``RTDDPG("FWMAV-v0").learn()``: 250 episodes of Table 1 (≈ 35 s)."""
+    model = RTDDPG("FWMAV-v0", seed=0)
+    model.learn()
+    returns = np.array(model.env.envs[0].get_episode_rewards())
+    assert len(returns) == 250
+    assert returns[-10:].mean() > 0.2 * returns[0]  # from ≈ -44 (GP) to ≈ -7
+
+
+def test_saved_model_does_not_need_the_twin_file(tmp_path):
+    twin = PolynomialTwin("M3", seed=6)
+    save_twin(twin, tmp_path / "m3.json")
+    model = RTDDPG("FWMAV-v0", twin_start=tmp_path / "m3.json", n_bootstrap_episodes=1)
+    model.save(tmp_path / "rt.zip")
+    (tmp_path / "m3.json").unlink()
+    loaded = RTDDPG.load(tmp_path / "rt.zip")
+    np.testing.assert_allclose(loaded.twin.get_weights(), twin.get_weights())

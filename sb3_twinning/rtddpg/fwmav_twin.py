@@ -13,9 +13,11 @@ The only drone-specific glue of RTDDPG, imported lazily when no ``twin`` is pass
 from __future__ import annotations
 
 import functools
+import json
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_twinning.envs.config import FWMAVConfig
@@ -56,30 +58,37 @@ def offline_weights(config: FWMAVConfig, model_set: str = DEFAULT_MODEL_SET) -> 
     return tuple(twin.get_weights())
 
 
-def _offline_twin(config: FWMAVConfig, model_set: str) -> DigitalTwin:
-    from sb3_twinning.twin.surrogate import PolynomialTwin
+def offline_start_weights(env: VecEnv) -> np.ndarray:
+    """The offline-calibrated M3 weights for the config of the wrapped ``FWMAV-v0``.
 
-    return PolynomialTwin(model_set, config, weights=list(offline_weights(config, model_set)))
+    :param env: the training VecEnv.
+    """
+    return np.array(offline_weights(_require_config(env), DEFAULT_MODEL_SET))
+
+
+def _require_config(env: VecEnv) -> FWMAVConfig:
+    config = fwmav_config(env)
+    if config is None:
+        raise ValueError(
+            f"no default twin for {type(env.get_attr('unwrapped')[0]).__name__}: pass twin=<DigitalTwin or "
+            "factory> to RTDDPG (the default M3 twin and its offline calibration only exist for FWMAV-v0)"
+        )
+    return config
 
 
 def default_twin_factory(env: VecEnv, start: str | Path, seed: int | None) -> Callable[[], DigitalTwin]:
     """A picklable factory of the M3 ``PolynomialTwin`` for the (wrapped) ``FWMAV-v0``.
 
     :param env: the training VecEnv; must wrap ``FWMAVEnv``, otherwise pass ``twin=`` to RTDDPG.
-    :param start: ``"as_given"``/``"random"`` (near-zero weights), ``"offline"`` or a ``*.json`` twin file.
+    :param start: a ``*.json`` twin file, or anything else for the seeded near-zero M3 (RTDDPG then applies
+        ``"random"``/``"offline"`` starts to it; the factory itself stays cheap, so ``load`` is fast).
     :param seed: seed of the near-zero initial weights.
     """
-    from sb3_twinning.twin.io import load_twin
+    from sb3_twinning.twin.io import twin_from_dict
     from sb3_twinning.twin.surrogate import PolynomialTwin
 
-    config = fwmav_config(env)
-    if config is None:
-        raise ValueError(
-            f"no default twin for {type(env.get_attr('unwrapped')[0]).__name__}: pass twin=<DigitalTwin or "
-            "factory> to RTDDPG (the default M3 twin only exists for FWMAV-v0)"
-        )
-    if start == "offline":
-        return functools.partial(_offline_twin, config, DEFAULT_MODEL_SET)
+    config = _require_config(env)
     if isinstance(start, (str, Path)) and Path(start).suffix == ".json":
-        return functools.partial(load_twin, Path(start), config)
+        # the file's content goes into the factory, so a saved model does not depend on the file later
+        return functools.partial(twin_from_dict, json.loads(Path(start).read_text()), config)
     return functools.partial(PolynomialTwin, DEFAULT_MODEL_SET, config, seed=seed)

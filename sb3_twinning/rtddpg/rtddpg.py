@@ -264,11 +264,14 @@ class RTDDPG(DDPG):
         self.action_noise = action_noise
 
         self.twin, self.twin_factory = self._resolve_twin(twin, twin_start)
-        started_by_factory = twin is None and (twin_start == "offline" or Path(twin_start).suffix == ".json")
         if self.twin.action_dim != action_dim:
             raise ValueError(f"twin.action_dim = {self.twin.action_dim} but the env has {action_dim} actions")
         rng_twin, rng_bootstrap = _rt_rngs(self.seed)
-        if not started_by_factory:
+        if twin is None and twin_start == "offline":
+            from sb3_twinning.rtddpg.fwmav_twin import offline_start_weights
+
+            self.twin.set_weights(offline_start_weights(self.env))
+        elif not (twin is None and Path(twin_start).suffix == ".json"):
             self._start_twin(twin_start, rng_twin)
 
         if self.n_bootstrap_episodes > 0:
