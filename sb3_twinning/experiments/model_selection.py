@@ -114,6 +114,8 @@ def run(
     settings: FitSettings | None = None,
     jobs: int = 2,
     figures: bool = True,
+    gp_length_scale: float = 4.0,
+    gp_std_fraction: float = 0.25,
 ) -> list[dict]:
     """The whole study; returns the table rows.
 
@@ -125,6 +127,8 @@ def run(
     :param settings: fit hyperparameters.
     :param jobs: parallel worker processes.
     :param figures: write Figs. 4–5.
+    :param gp_length_scale: GP length scale of the database actions [cycles].
+    :param gp_std_fraction: GP standard deviation as a fraction of each action range.
     """
     unknown = [m for m in models if m not in MODEL_SETS]
     if unknown:
@@ -133,7 +137,9 @@ def run(
         raise ValueError(f"need 1 <= n_train < n_trajectories, got {n_train}, {n_trajectories}")
     settings = settings or FitSettings()
     out.mkdir(parents=True, exist_ok=True)
-    database = generate_database(n_trajectories, seed=seed)
+    database = generate_database(
+        n_trajectories, seed=seed, length_scale=gp_length_scale, std_fraction=gp_std_fraction
+    )
     database.save(out / "database.npz")
     train, test = database[:n_train], database[n_train:]
     tasks = [(m, train, test, settings) for m in models]
@@ -174,6 +180,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--normalise-states", action="store_true", help="J_p with per-component 1/variance weights"
     )
+    parser.add_argument("--gp-length-scale", type=float, default=4.0, help="GP length scale [cycles]")
+    parser.add_argument("--gp-std", type=float, default=0.25, help="GP std as a fraction of the action range")
     parser.add_argument("--jobs", type=int, default=2, help="parallel processes")
     parser.add_argument("--no-figures", action="store_true")
     args = parser.parse_args(argv)
@@ -181,7 +189,7 @@ def main(argv: list[str] | None = None) -> None:
                            normalise_states=args.normalise_states)  # fmt: skip
     start = time.perf_counter()
     rows = run(args.out, tuple(args.models), args.n_trajectories, args.n_train, args.seed, settings, args.jobs,
-               not args.no_figures)  # fmt: skip
+               not args.no_figures, args.gp_length_scale, args.gp_std)  # fmt: skip
     print(
         f"{'model':6s} {'n_w':>4s} {'rho_x':>7s} {'rho_z':>7s} {'rho_th':>7s} {'test_err':>9s} {'diverged':>8s}"
     )
