@@ -157,6 +157,7 @@ def test_sb3_callbacks_and_functional_callback(tmp_path):
     assert loaded.twin is not None and loaded.n_real_episodes >= 2
 
 
+@pytest.mark.filterwarnings("ignore:rich is experimental")
 def test_progress_bar_and_env_first_construction():
     model = RTDDPG(
         ToyLinearEnv(), twin=ToyTwin, bootstrap_actions=toy_bootstrap, n_bootstrap_episodes=1,

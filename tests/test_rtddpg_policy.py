@@ -89,3 +89,13 @@ def test_set_linear_policy_into_model_free_sets_target():
     new = LinearTanhPolicy(np.full((3, 6), 0.2), np.zeros(3), ACT.low, ACT.high)
     policy.set_linear_policy("model_free", new)
     np.testing.assert_allclose(actor_to_policy(policy.actor_target, ACT).params, new.params, rtol=1e-6)
+
+
+def test_policy_save_load_standalone(tmp_path):
+    policy = make_policy()
+    policy.set_live("model_based")
+    policy.save(tmp_path / "policy.pt")
+    loaded = RTPolicy.load(tmp_path / "policy.pt")
+    e = np.random.default_rng(2).normal(size=(4, 6)).astype(np.float32)
+    assert loaded.live == "model_based"
+    np.testing.assert_array_equal(loaded.predict(e)[0], policy.predict(e)[0])
