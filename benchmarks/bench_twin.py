@@ -1,4 +1,4 @@
-"""Digital-twin cost of RT (issue 3 targets): adjoint gradients, twin episodes, speed-up over finite differences.
+"""Digital-twin cost of RT (issue 3 targets): adjoint gradients, twin episodes, speed-up over finite diff.
 
 Run: ``python benchmarks/bench_twin.py``. Every figure is the median of single calls after a warm-up.
 Targets: one J_p gradient over 5 trajectories × 30 cycles ≤ 0.5 ms; one J_a gradient ≤ 0.3 ms; a twin
@@ -85,9 +85,7 @@ def main() -> None:
     )
     rt_episode = 50 * t_jp + 30 * t_ja + 2 * t_ep
 
-    print(
-        f"model {args.model} ({twin.model.n_weights} weights), {twin.substeps} RK4 sub-steps per cycle, medians:"
-    )
+    print(f"model {args.model} ({twin.model.n_weights} weights), {twin.substeps} sub-steps/cycle, medians:")
     rows = (
         ("J_p gradient, 5 traj x 30 cycles", t_jp, 0.5e-3),
         ("J_a gradient, one episode", t_ja, 0.3e-3),

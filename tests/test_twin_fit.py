@@ -1,4 +1,4 @@
-"""ADAM loops of the twin: synthetic weight recovery, divergence handling, policy optimisation, state, save/load."""
+"""ADAM loops of the twin: weight recovery, divergence handling, policy optimisation, state, save/load."""
 
 from __future__ import annotations
 

@@ -214,7 +214,8 @@ def closed_loop_cost(
         for j in range(6):
             e[j] = ybar_row[j] - target[j]
         _policy(e, w_pi, b_pi, low, high, a, t)
-        if not _cycle(s, a, wp, c, substeps, h, quad, bound, k * substeps, dummy_nodes, dummy_stages, ybar_row,
+        g0 = k * substeps
+        if not _cycle(s, a, wp, c, substeps, h, quad, bound, g0, dummy_nodes, dummy_stages, ybar_row,
                       x, k1, k2, k3, k4, y, False):  # fmt: skip
             return np.inf
         for j in range(6):

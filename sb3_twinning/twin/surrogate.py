@@ -6,7 +6,8 @@ piecewise constant per cycle; each cycle is integrated with M RK4 sub-steps and 
 a cycle is the Simpson average of [ẋ, ż, θ̇, x, z, θ] over it, like the real environment's cycle average
 (see :mod:`~sb3_twinning.twin.integrator`). Costs (lower is better):
 
-- J_p = (1/n) Σ_i Σ_{k=1..N} Δt ‖ȳ_ik − š_ik‖² + α_p T0 ‖w_p‖²  (eq. 10 on the cycle grid),
+- J_p = (1/n) Σ_i Σ_{k=1..N} Δt ‖ȳ_ik − š_ik‖²_q + α_p T0 ‖w_p‖²  (eq. 10 on the cycle grid;
+  q = ``state_weights``, default all ones),
 - J_a = −Σ_{k=1..N} r(ȳ_k − s̃) for the policy of eq. (6) run closed-loop from s_0 (eq. 13).
 
 Gradients come from the adjoint of eqs. (11)–(12) and (14), exact for these discrete costs.

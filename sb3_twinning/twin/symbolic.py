@@ -104,7 +104,8 @@ class NumpyDynamics:
     """Vectorised numpy evaluation of f and its Jacobians (``sympy.lambdify`` of :func:`derive`).
 
     Every function takes ``s`` (..., 6), ``a`` (..., 3), ``wp`` (n_w,), ``c`` (10,) and broadcasts over the
-    leading axes: ``f`` returns (..., 6), ``jac_s`` (..., 6, 6), ``jac_a`` (..., 6, 3), ``jac_w`` (..., 6, n_w).
+    leading axes: ``f`` returns (..., 6), ``jac_s`` (..., 6, 6), ``jac_a`` (..., 6, 3) and
+    ``jac_w`` (..., 6, n_w).
     The twin's loops use the compiled kernels; these are for analysis (linearisation, stability) and
     as an independent check of the kernels.
     """
