@@ -29,7 +29,7 @@ def _weights(model: str, seed: int = 3) -> np.ndarray:
 
 def _data(n: int = 3, seed: int = 0) -> Trajectories:
     rng = np.random.default_rng(seed)
-    actions = gp_action_sequences(rng, n, CFG.n_cycles, LOW, HIGH)
+    actions = gp_action_sequences(rng, n, CFG.n_cycles, LOW, HIGH, length_scale=4.0)  # rough actions
     states = rng.normal(0.0, 0.3, (n, CFG.n_cycles + 1, 6))
     states[:, 0] = rng.normal(0.0, 0.1, (n, 6))  # non-zero initial states exercise the conversion
     return Trajectories(states, actions)

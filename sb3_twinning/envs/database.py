@@ -8,15 +8,15 @@ import numpy as np
 
 from sb3_twinning.envs.config import FWMAVConfig
 from sb3_twinning.envs.dynamics import PhysicsParams, integrate_open_loop
-from sb3_twinning.envs.gp_actions import gp_action_sequences
+from sb3_twinning.envs.gp_actions import GP_LENGTH_SCALE, GP_STD_FRACTION, gp_action_sequences
 from sb3_twinning.twin.base import Trajectories
 
 
 def generate_database(
     n_trajectories: int = 100,
     seed: int = 0,
-    length_scale: float = 4.0,
-    std_fraction: float = 0.25,
+    length_scale: float = GP_LENGTH_SCALE,
+    std_fraction: float = GP_STD_FRACTION,
     config: FWMAVConfig | None = None,
     **env_kwargs: Any,
 ) -> Trajectories:

@@ -10,6 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
+#: Default GP length scale [cycles]: a few smooth variations per 30-cycle episode. With 8 the
+#: model-selection study reproduces the paper's correlations (docs/twin.md); the paper gives no value.
+GP_LENGTH_SCALE = 8.0
+#: Default GP standard deviation as a fraction of each action range.
+GP_STD_FRACTION = 0.25
+
 
 def gp_action_sequences(
     rng: np.random.Generator,
@@ -17,8 +23,8 @@ def gp_action_sequences(
     n_cycles: int,
     low: np.ndarray,
     high: np.ndarray,
-    length_scale: float = 4.0,
-    std_fraction: float = 0.25,
+    length_scale: float = GP_LENGTH_SCALE,
+    std_fraction: float = GP_STD_FRACTION,
 ) -> np.ndarray:
     """Draw clipped GP action sequences.
 

@@ -195,3 +195,29 @@ def plot_paths(results: Results, path: Path, title: str, every: int = 5) -> Path
     ax.grid(alpha=0.3)
     ax.legend()
     return _save(fig, path)
+
+
+def plot_twin_rewards(rec: dict[str, np.ndarray], path: Path, title: str) -> Path:
+    """Twin rewards (−J_a) of the model-based and model-free policies, with the model-free-live and clone
+    shares over seeds (Fig. 6b).
+
+    :param rec: one RT method's stacked records.
+    :param path: output PNG.
+    :param title: figure title.
+    """
+    live_mf = rec["live_model_free"] > 0.5
+    j_mf = np.where(live_mf, rec["j_live"], rec["j_idle"])
+    j_mb = np.where(live_mf, rec["j_idle"], rec["j_live"])
+    fig, ax = plt.subplots(figsize=(7, 4))
+    _band(ax, -j_mb, "model-based (twin)")
+    _band(ax, -j_mf, "model-free (twin)")
+    ax.set(xlabel="episode", ylabel="twin reward  −J_a", title=title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower left")
+    share = ax.twinx()
+    x = np.arange(1, rec["reward"].shape[1] + 1)
+    share.plot(x, 100 * np.mean(rec["live_model_free"], axis=0), "k:", label="p: model-free live [%]")
+    share.bar(x, 100 * np.mean(rec["clone"], axis=0), color="0.6", alpha=0.5, label="c: clone [%]")
+    share.set(ylabel="% of runs", ylim=(0, 105))
+    share.legend(loc="lower right")
+    return _save(fig, path)

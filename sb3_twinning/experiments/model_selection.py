@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from sb3_twinning.envs.database import generate_database
+from sb3_twinning.envs.gp_actions import GP_LENGTH_SCALE, GP_STD_FRACTION
 from sb3_twinning.twin.base import Trajectories
 from sb3_twinning.twin.calibration import calibrate
 from sb3_twinning.twin.closure import MODEL_SETS
@@ -114,8 +115,8 @@ def run(
     settings: FitSettings | None = None,
     jobs: int = 2,
     figures: bool = True,
-    gp_length_scale: float = 4.0,
-    gp_std_fraction: float = 0.25,
+    gp_length_scale: float = GP_LENGTH_SCALE,
+    gp_std_fraction: float = GP_STD_FRACTION,
 ) -> list[dict]:
     """The whole study; returns the table rows.
 
@@ -180,8 +181,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--normalise-states", action="store_true", help="J_p with per-component 1/variance weights"
     )
-    parser.add_argument("--gp-length-scale", type=float, default=4.0, help="GP length scale [cycles]")
-    parser.add_argument("--gp-std", type=float, default=0.25, help="GP std as a fraction of the action range")
+    parser.add_argument("--gp-length-scale", type=float, default=GP_LENGTH_SCALE, help="GP length scale [cycles]")
+    parser.add_argument("--gp-std", type=float, default=GP_STD_FRACTION, help="GP std as a fraction of the action range")
     parser.add_argument("--jobs", type=int, default=2, help="parallel processes")
     parser.add_argument("--no-figures", action="store_true")
     args = parser.parse_args(argv)

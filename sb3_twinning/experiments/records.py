@@ -7,6 +7,7 @@ A run's ``.npz`` (written by :mod:`sb3_twinning.experiments.runner`) holds one a
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -69,7 +70,8 @@ def load_case(out: Path, case: str) -> dict[str, dict[str, np.ndarray]]:
     :param case: case name (sub-folder).
     """
     root = Path(out) / case
-    methods = sorted(p for p in root.iterdir() if p.is_dir()) if root.exists() else []
+    folders = sorted(root.iterdir()) if root.exists() else []
+    methods = [p for p in folders if p.is_dir() and any(p.glob("seed_*.npz"))]  # not e.g. figures/
     if not methods:
         raise FileNotFoundError(f"no results for {case!r} in {root}")
     return {m.name: load_method(m) for m in methods}
@@ -84,7 +86,8 @@ def mean_ci(values: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.nda
     """
     values = np.asarray(values, dtype=float)
     n = np.sum(np.isfinite(values), axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns (e.g. Q before training) stay NaN
         mean = np.nanmean(values, axis=0) if values.size else values
         std = np.nanstd(values, axis=0, ddof=1) if values.shape[0] > 1 else np.zeros_like(mean)
         half = stats.t.ppf(0.5 + level / 2, np.maximum(n - 1, 1)) * std / np.sqrt(np.maximum(n, 1))

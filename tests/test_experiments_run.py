@@ -1,0 +1,132 @@
+"""End-to-end smoke runs of the experiment pipeline at a tiny budget: jobs, records, CLI, report."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sb3_twinning.envs.config import FWMAVConfig
+from sb3_twinning.experiments.cases import CASES, OFFLINE_TWIN, run_job
+from sb3_twinning.experiments.cli import load_hyperparams, main
+from sb3_twinning.experiments.records import EPISODE_FIELDS, load_case
+from sb3_twinning.experiments.runner import Job
+from sb3_twinning.twin.io import save_twin
+from sb3_twinning.twin.surrogate import PolynomialTwin
+
+EPISODES = 7  # 5 GP bootstrap episodes + 2 learned ones
+
+
+@pytest.mark.parametrize("method", ["model_free", "model_based", "rt_max_variance"])
+def test_job_records_every_field(method):
+    ticks = []
+
+    class Sink:
+        def put(self, n):
+            ticks.append(n)
+
+    arrays = run_job(Job("case2", method, 0, EPISODES), Sink())
+    assert sum(ticks) == EPISODES
+    for key in EPISODE_FIELDS:
+        assert arrays[key].shape == (EPISODES,), key
+    assert np.all(np.isfinite(arrays["reward"])) and np.all(arrays["reward"] < 0)
+    assert np.isfinite(arrays["mean_q"][-1]) == (method != "model_based")  # DDPG updates ran at the end
+    if method == "model_free":
+        assert np.all(arrays["live_model_free"] == 1) and np.all(np.isnan(arrays["j_live"]))
+    else:
+        assert np.all(np.isfinite(arrays["j_live"])) and np.all(np.isfinite(arrays["assimilation_cost"]))
+        assert arrays["buffer_real"].shape == arrays["buffer_virtual"].shape == (5, 31, 6)
+    if method == "model_based":
+        assert np.all(arrays["live_model_free"] == 0)
+    assert (
+        arrays["flight_state"].shape[0] == arrays["flight_time"].shape[0] == 30 * FWMAVConfig().substeps + 1
+    )
+    assert arrays["flight_actions"].shape == (30, 3)
+
+
+def test_biased_case_uses_the_given_twin_and_biased_drone(tmp_path):
+    twin_file = tmp_path / OFFLINE_TWIN
+    save_twin(PolynomialTwin("M3", FWMAVConfig(), seed=1), twin_file)
+    arrays = run_job(Job("case3", "rt_mass_bias", 0, EPISODES), None, twin_file=twin_file)
+    assert np.all(np.isfinite(arrays["reward"]))
+    with pytest.raises(ValueError, match="offline twin file"):
+        run_job(Job("case3", "rt_cop_bias", 0, EPISODES), None, twin_file=None)
+
+
+def test_unknown_job_and_budget():
+    with pytest.raises(ValueError, match="unknown job"):
+        run_job(Job("case2", "nope", 0, EPISODES), None)
+    with pytest.raises(ValueError, match="bootstrap"):
+        run_job(Job("case2", "model_free", 0, 5), None)
+
+
+def test_reproduce_writes_records_figures_and_report(tmp_path, capsys):
+    main(
+        [
+            "reproduce",
+            "case2",
+            "--seeds",
+            "1",
+            "--episodes",
+            str(EPISODES),
+            "--out",
+            str(tmp_path),
+            "--workers",
+            "1",
+        ]
+    )
+    results = load_case(tmp_path, "case2")
+    assert set(results) == set(CASES["case2"])
+    report = (tmp_path / "report.md").read_text()
+    assert "| rt_min_error |" in report and "rewards.png" in report
+    assert (tmp_path / "case2" / "figures" / "rewards.png").stat().st_size > 10_000
+    assert "rt_max_variance" in capsys.readouterr().out
+    mtime = (tmp_path / "case2" / "model_free" / "seed_000.npz").stat().st_mtime_ns
+    main(
+        [
+            "reproduce",
+            "case2",
+            "--seeds",
+            "1",
+            "--episodes",
+            str(EPISODES),
+            "--out",
+            str(tmp_path),
+            "--workers",
+            "1",
+        ]
+    )
+    assert (
+        tmp_path / "case2" / "model_free" / "seed_000.npz"
+    ).stat().st_mtime_ns == mtime  # resumed, not re-run
+
+
+def test_train_from_yaml(tmp_path, capsys):
+    main(
+        [
+            "train",
+            "--conf",
+            "hyperparams/ddpg.yml",
+            "--algo",
+            "ddpg",
+            "--episodes",
+            str(EPISODES),
+            "--save",
+            str(tmp_path / "m"),
+        ]
+    )
+    assert (tmp_path / "m.zip").exists() and "last-10 mean" in capsys.readouterr().out
+
+
+def test_hyperparams_are_parsed():
+    params = load_hyperparams("hyperparams/rtddpg.yml", "FWMAV-v0")
+    assert params["policy_kwargs"]["net_arch"] == {"pi": [], "qf": [256, 256]}
+    assert params["train_freq"] == (1, "episode") and params["action_noise"]._sigma[0] == pytest.approx(0.1)
+    with pytest.raises(ValueError, match="no entry"):
+        load_hyperparams("hyperparams/rtddpg.yml", "CartPole-v1")
+
+
+def test_bad_cli_arguments():
+    with pytest.raises(SystemExit):
+        main(["reproduce", "case9"])
+    with pytest.raises(SystemExit, match="episodes"):
+        main(["reproduce", "case1", "--episodes", "3"])
