@@ -64,6 +64,32 @@ CASES: dict[str, dict[str, MethodSpec]] = {
 OFFLINE_TWIN = "twin_M3_offline.json"
 
 
+def canonical_jobs(jobs: list[Job]) -> tuple[list[Job], dict[Job, Job]]:
+    """Drop jobs that repeat another job's training exactly (same method spec and seed, e.g. case 2's
+    model-free baseline is case 1's DDPG).
+
+    :param jobs: all jobs.
+    :return: the jobs to run, and duplicate → the job whose result it shares.
+    """
+    unique: list[Job] = []
+    alias: dict[Job, Job] = {}
+    for job in jobs:
+        spec = CASES[job.case][job.method]
+        twin = next(
+            (
+                u
+                for u in unique
+                if (u.seed, u.episodes) == (job.seed, job.episodes) and CASES[u.case][u.method] == spec
+            ),
+            None,
+        )
+        if twin is None:
+            unique.append(job)
+        else:
+            alias[job] = twin
+    return unique, alias
+
+
 def write_offline_twin(out: Path) -> Path:
     """Calibrate M3 offline on the unbiased drone's GP database (RTDDPG's ``"offline"`` start) and save it.
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -161,7 +162,7 @@ def print_summary(case: str, results: dict) -> None:
 def reproduce(args: argparse.Namespace) -> None:
     """Run a study, write per-seed records, figures and ``report.md``, print the summary."""
     from sb3_twinning.experiments import model_selection
-    from sb3_twinning.experiments.cases import CASES, job_function, write_offline_twin
+    from sb3_twinning.experiments.cases import CASES, canonical_jobs, job_function, write_offline_twin
     from sb3_twinning.experiments.records import load_case
     from sb3_twinning.experiments.report import write_report
     from sb3_twinning.experiments.runner import run_jobs
@@ -178,17 +179,18 @@ def reproduce(args: argparse.Namespace) -> None:
     if cases:
         twin_file = write_offline_twin(out)
         jobs = [Job(c, m, s, args.episodes) for c in cases for m in CASES[c] for s in range(args.seeds)]
-        run_jobs(
-            jobs,
-            job_function(twin_file),
-            out,
-            workers=args.workers,
-            backend=args.backend,
-            address=args.address,
-        )
+        unique, alias = canonical_jobs(jobs)
+        fn = job_function(twin_file)
+        run_jobs(unique, fn, out, workers=args.workers, backend=args.backend, address=args.address)
+        for job, source in alias.items():  # identical training: share the result file
+            if not job.path(out).exists():
+                job.path(out).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(source.path(out), job.path(out))
     results, figures = {}, {}
     for case in cases:
-        results[case] = {m: r for m, r in load_case(out, case).items() if m in CASES[case]}  # not stale extras
+        results[case] = {
+            m: r for m, r in load_case(out, case).items() if m in CASES[case]
+        }  # not stale extras
         figures[case] = case_figures(case, results[case], out / case / "figures")
         print_summary(case, results[case])
     elapsed = time.perf_counter() - start

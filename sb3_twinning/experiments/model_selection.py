@@ -181,8 +181,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--normalise-states", action="store_true", help="J_p with per-component 1/variance weights"
     )
-    parser.add_argument("--gp-length-scale", type=float, default=GP_LENGTH_SCALE, help="GP length scale [cycles]")
-    parser.add_argument("--gp-std", type=float, default=GP_STD_FRACTION, help="GP std as a fraction of the action range")
+    parser.add_argument(
+        "--gp-length-scale", type=float, default=GP_LENGTH_SCALE, help="GP length scale [cycles]"
+    )
+    parser.add_argument(
+        "--gp-std", type=float, default=GP_STD_FRACTION, help="GP std as a fraction of the action range"
+    )
     parser.add_argument("--jobs", type=int, default=2, help="parallel processes")
     parser.add_argument("--no-figures", action="store_true")
     args = parser.parse_args(argv)

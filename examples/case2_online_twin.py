@@ -1,0 +1,41 @@
+"""Paper case 2 (§5.3): online twinning from a near-zero twin — model-free, model-based, RT (two buffers).
+
+python examples/case2_online_twin.py --episodes 60
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from _common import summary
+
+from sb3_twinning import RTDDPG
+from sb3_twinning.rtddpg import make_ddpg_baseline
+
+N_C, N_BOOTSTRAP = 30, 5
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--episodes", type=int, default=60)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+
+    ddpg = make_ddpg_baseline("FWMAV-v0", seed=args.seed, device="cpu")
+    ddpg.learn((args.episodes - N_BOOTSTRAP) * N_C)
+    summary("model-free (DDPG)", ddpg)
+    runs = {
+        "model-based only": {"mode": "model_based"},
+        "RT max-variance": {"assimilation_strategy": "max_variance"},
+        "RT min-error": {"assimilation_strategy": "min_error"},
+    }
+    for name, kwargs in runs.items():
+        model = RTDDPG("FWMAV-v0", seed=args.seed, device="cpu", **kwargs)  # default: near-zero M3 twin
+        model.learn(args.episodes * N_C)
+        summary(name, model)
+
+
+if __name__ == "__main__":
+    main()

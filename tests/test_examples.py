@@ -1,0 +1,42 @@
+"""Every example runs as a script at a tiny budget."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+CASES = {
+    "quickstart.py": (["--episodes", "7"], "trained flight after 1.5 s"),
+    "rt_vs_ddpg.py": (["--seeds", "1", "--episodes", "7", "--out", "fig.png"], "wrote fig.png"),
+    "model_selection.py": (["--iterations", "20", "--trajectories", "25", "--out", "ms"], "M3"),
+    "case1_offline_twin.py": (["--episodes", "7", "--calibration-iterations", "20", "--out", "c1"], "DDPG"),
+    "case2_online_twin.py": (["--episodes", "7"], "RT min-error"),
+    "case3_biased_drone.py": (
+        ["--episodes", "7", "--calibration-iterations", "20", "--out", "c3"],
+        "RT cop bias",
+    ),
+}
+
+
+@pytest.mark.parametrize("script", sorted(CASES))
+def test_example_runs(script, tmp_path):
+    args, expected = CASES[script]
+    result = subprocess.run(
+        [sys.executable, str(EXAMPLES / script), *args],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert expected in result.stdout
+
+
+def test_every_example_is_covered():
+    scripts = {p.name for p in EXAMPLES.glob("*.py") if not p.name.startswith("_")}
+    assert scripts == set(CASES)
