@@ -8,6 +8,12 @@ import numpy as np
 import pytest
 
 from sb3_twinning.envs.aerodynamics import element_force, wing_loads
+from sb3_twinning.envs.analysis import (
+    cop_moment_at_hover,
+    hover_amplitude,
+    mean_loads_at_rest,
+    pitch_authority,
+)
 from sb3_twinning.envs.config import DEG, FWMAVConfig
 from sb3_twinning.envs.database import generate_database
 from sb3_twinning.envs.dynamics import PhysicsParams, integrate_cycle, integrate_open_loop
@@ -17,39 +23,12 @@ from sb3_twinning.envs.kinematics import flapping_angles
 CFG = FWMAVConfig()
 
 
-def mean_loads_at_rest(cfg: FWMAVConfig, amp: float, beta: float = 0.0, offset: float = 0.0, n: int = 400):
-    """Cycle-mean (F_x, F_z, T_y) with the body held at rest (midpoint rule in time)."""
-    p = PhysicsParams(cfg)
-    omega = 2 * math.pi * cfg.flap_frequency
-    total = np.zeros(3)
-    for t in (np.arange(n) + 0.5) / n * cfg.dt:
-        phi, phi_dot, alpha = flapping_angles(t, omega, amp, offset, cfg.pitch_amplitude)
-        total += wing_loads(
-            0.0, 0.0, 0.0, phi, phi_dot, alpha, beta, p.radii, p.weights, 0.5 * cfg.air_density,
-            cfg.lift_slope, cfg.drag_base, cfg.drag_slope, cfg.r2, cfg.cop_shift,
-        )  # fmt: skip
-    return total / n
-
-
 def open_loop(cfg: FWMAVConfig, action, n_cycles: int | None = None):
     """Cycle averages and end-of-cycle body states for a constant action."""
     p = PhysicsParams(cfg)
     actions = np.tile(np.asarray(action, dtype=float), (1, n_cycles or cfg.n_cycles, 1))
     averages, ends = integrate_open_loop(actions, p.vector, p.radii, p.weights, cfg.substeps)
     return averages[0], ends[0]
-
-
-def hover_amplitude(cfg: FWMAVConfig) -> float:
-    """A_φ at which the at-rest mean lift balances the weight (β = A_off = 0), by bisection."""
-    lo, hi = 50 * DEG, 88 * DEG
-    weight = cfg.mass * cfg.gravity
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        if -mean_loads_at_rest(cfg, mid)[1] > weight:
-            hi = mid
-        else:
-            lo = mid
-    return 0.5 * (lo + hi)
 
 
 def test_free_fall_matches_parabola():
@@ -69,14 +48,14 @@ def test_free_fall_matches_parabola():
 
 
 def test_lift_upward_and_grows_with_amplitude():
-    lifts = [-mean_loads_at_rest(CFG, a * DEG)[1] for a in (50, 60, 70, 80, 88)]
+    lifts = [-mean_loads_at_rest(CFG, [a * DEG, 0.0, 0.0])[1] for a in (50, 60, 70, 80, 88)]
     assert lifts[0] > 0
     assert np.all(np.diff(lifts) > 0)
 
 
 def test_opposite_pitch_sign_pushes_down():
     # The sign convention of α matters: with the opposite sign both half-strokes push the drone down.
-    assert -mean_loads_at_rest(CFG.replace(pitch_amplitude=-45 * DEG), 70 * DEG)[1] < 0
+    assert -mean_loads_at_rest(CFG.replace(pitch_amplitude=-45 * DEG), [70 * DEG, 0.0, 0.0])[1] < 0
 
 
 def test_hover_amplitude_is_63_degrees():
@@ -143,14 +122,14 @@ def test_drag_never_does_positive_work_and_lift_is_perpendicular():
 
 
 def test_stroke_plane_tilt_gives_forward_force():
-    assert mean_loads_at_rest(CFG, 70 * DEG, beta=20 * DEG)[0] > 0
-    assert mean_loads_at_rest(CFG, 70 * DEG, beta=-20 * DEG)[0] < 0
-    assert abs(mean_loads_at_rest(CFG, 70 * DEG)[0]) < 1e-12
+    assert mean_loads_at_rest(CFG, [70 * DEG, 20 * DEG, 0.0])[0] > 0
+    assert mean_loads_at_rest(CFG, [70 * DEG, -20 * DEG, 0.0])[0] < 0
+    assert abs(mean_loads_at_rest(CFG, [70 * DEG, 0.0, 0.0])[0]) < 1e-12
 
 
 def test_cop_shift_gives_nose_up_moment():
-    base = mean_loads_at_rest(CFG, 63 * DEG)
-    shifted = mean_loads_at_rest(CFG.replace(cop_shift=0.003), 63 * DEG)
+    base = mean_loads_at_rest(CFG, [63 * DEG, 0.0, 0.0])
+    shifted = mean_loads_at_rest(CFG.replace(cop_shift=0.003), [63 * DEG, 0.0, 0.0])
     assert abs(base[2]) < 1e-12
     # Lift (≈ weight) applied 3 mm ahead of the body centre: T_y ≈ +0.003 m × W.
     assert shifted[2] == pytest.approx(0.003 * CFG.mass * CFG.gravity, rel=0.02)
@@ -159,8 +138,8 @@ def test_cop_shift_gives_nose_up_moment():
 
 
 def test_positive_offset_gives_nose_up_moment():
-    assert mean_loads_at_rest(CFG, 63 * DEG, offset=0.5 * DEG)[2] > 0
-    assert mean_loads_at_rest(CFG, 63 * DEG, offset=-0.5 * DEG)[2] < 0
+    assert mean_loads_at_rest(CFG, [63 * DEG, 0.0, 0.5 * DEG])[2] > 0
+    assert mean_loads_at_rest(CFG, [63 * DEG, 0.0, -0.5 * DEG])[2] < 0
 
 
 def test_heavier_drone_climbs_less():
@@ -215,3 +194,26 @@ def test_single_cycle_kernel_records_trace():
                                CFG.substeps, trace)  # fmt: skip
     assert np.all(trace[0] == 0) and trace[-1, 4] == pytest.approx(end[4])
     assert np.all(np.isfinite(avg))
+
+
+def test_pitch_authority_is_smaller_than_the_paper_cop_bias():
+    """The actions' mean pitch moment (A_off ≤ 0.5° moves the stroke ≤ R₂ sin 0.5° ≈ 0.4 mm) is about a
+    fifth of what a 3 mm body-x shift of the centre of pressure produces at hover (≈ 3 mm × weight):
+    the paper's "cop bias" drone cannot be trimmed in pitch within the action bounds of this model."""
+    cfg = CFG.replace(cop_shift=0.003)
+    authority = pitch_authority(cfg)
+    bias = cop_moment_at_hover(cfg)
+    weight = CFG.mass * CFG.gravity
+    assert bias == pytest.approx(0.003 * weight, rel=0.02)
+    # Upper bound: maximal lift (∝ A_φ², weight at 63°) at the arm R₂ sin(A_off) (the arm is R₂ sin φ cos-weighted).
+    assert (
+        0.5 * weight * CFG.r2 * math.sin(0.5 * DEG)
+        < authority
+        <= weight * CFG.r2 * math.sin(0.5 * DEG) * (88 / 63) ** 2
+    )
+    assert authority < 0.25 * bias
+
+
+def test_hover_amplitude_outside_bounds_raises():
+    with pytest.raises(ValueError, match="cannot be balanced"):
+        hover_amplitude(CFG.replace(mass_scale=3.0))

@@ -60,44 +60,18 @@ def test_unknown_job_and_budget():
 
 
 def test_reproduce_writes_records_figures_and_report(tmp_path, capsys):
-    main(
-        [
-            "reproduce",
-            "case2",
-            "--seeds",
-            "1",
-            "--episodes",
-            str(EPISODES),
-            "--out",
-            str(tmp_path),
-            "--workers",
-            "1",
-        ]
-    )
+    argv = f"reproduce case2 --seeds 1 --episodes {EPISODES} --out {tmp_path} --workers 1".split()
+    main(argv)
     results = load_case(tmp_path, "case2")
     assert set(results) == set(CASES["case2"])
     report = (tmp_path / "report.md").read_text()
     assert "| rt_min_error |" in report and "rewards.png" in report
     assert (tmp_path / "case2" / "figures" / "rewards.png").stat().st_size > 10_000
     assert "rt_max_variance" in capsys.readouterr().out
-    mtime = (tmp_path / "case2" / "model_free" / "seed_000.npz").stat().st_mtime_ns
-    main(
-        [
-            "reproduce",
-            "case2",
-            "--seeds",
-            "1",
-            "--episodes",
-            str(EPISODES),
-            "--out",
-            str(tmp_path),
-            "--workers",
-            "1",
-        ]
-    )
-    assert (
-        tmp_path / "case2" / "model_free" / "seed_000.npz"
-    ).stat().st_mtime_ns == mtime  # resumed, not re-run
+    record = tmp_path / "case2" / "model_free" / "seed_000.npz"
+    mtime = record.stat().st_mtime_ns
+    main(argv)
+    assert record.stat().st_mtime_ns == mtime  # resumed, not re-run
 
 
 def test_train_from_yaml(tmp_path, capsys):
@@ -130,3 +104,11 @@ def test_bad_cli_arguments():
         main(["reproduce", "case9"])
     with pytest.raises(SystemExit, match="episodes"):
         main(["reproduce", "case1", "--episodes", "3"])
+
+
+def test_case_notes_explain_the_cop_bias():
+    from sb3_twinning.experiments.cli import case_notes
+
+    (note,) = case_notes("case3")
+    assert note.startswith("- rt_cop_bias") and "cannot trim" in note
+    assert case_notes("case1") == []

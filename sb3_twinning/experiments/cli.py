@@ -159,6 +159,30 @@ def print_summary(case: str, results: dict) -> None:
         )
 
 
+def case_notes(case: str) -> list[str]:
+    """Findings about a case that explain its results: for biased drones, whether the actions can trim the
+    bias in pitch at all (:func:`~sb3_twinning.envs.analysis.pitch_authority`).
+
+    :param case: case name.
+    """
+    from sb3_twinning.envs.analysis import cop_moment_at_hover, pitch_authority
+    from sb3_twinning.envs.config import FWMAVConfig
+    from sb3_twinning.experiments.cases import CASES
+
+    lines = []
+    for method, spec in CASES.get(case, {}).items():
+        if spec.env_kwargs.get("cop_shift"):
+            cfg = FWMAVConfig().replace(**spec.env_kwargs)
+            authority, bias = pitch_authority(cfg), cop_moment_at_hover(cfg)
+            verdict = "cannot" if authority < abs(bias) else "can"
+            lines.append(
+                f"- {method}: the actions' largest cycle-mean pitch moment is {authority:.2e} N m, the "
+                f"{1000 * cfg.cop_shift:.0f} mm centre-of-pressure shift gives {bias:.2e} N m at hover: the policy "
+                f"{verdict} trim it within the action bounds (A_off ≤ 0.5° moves the stroke by ≤ 0.4 mm)."
+            )
+    return lines
+
+
 def reproduce(args: argparse.Namespace) -> None:
     """Run a study, write per-seed records, figures and ``report.md``, print the summary."""
     from sb3_twinning.experiments import model_selection
@@ -194,9 +218,9 @@ def reproduce(args: argparse.Namespace) -> None:
         figures[case] = case_figures(case, results[case], out / case / "figures")
         print_summary(case, results[case])
     elapsed = time.perf_counter() - start
-    report = write_report(
-        out / "report.md", results, figures, _model_selection_markdown(out / "model-selection"), elapsed
-    )
+    notes = {case: case_notes(case) for case in cases}
+    model_sel = _model_selection_markdown(out / "model-selection")
+    report = write_report(out / "report.md", results, figures, model_sel, elapsed, notes)
     print(f"\nwrote {report} and figures under {out}/<case>/figures in {elapsed / 60:.1f} min")
 
 

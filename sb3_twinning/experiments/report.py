@@ -169,6 +169,7 @@ def write_report(
     figures: dict[str, list[Path]],
     model_selection: str | None = None,
     wall_time: float | None = None,
+    notes: dict[str, list[str]] | None = None,
 ) -> Path:
     """Write ``report.md``.
 
@@ -177,6 +178,7 @@ def write_report(
     :param figures: case name → figure paths (linked relative to the report).
     :param model_selection: Markdown of the model-selection table, if it was run.
     :param wall_time: total wall time of the reproduction [s].
+    :param notes: case name → extra Markdown lines (findings that explain a claim).
     """
     path = Path(path)
     parts = ["# sb3-twinning: reproduction report\n"]
@@ -197,6 +199,8 @@ def write_report(
         checks = claim_checks(case, results, reference)
         if checks:
             parts += ["Claims:\n", *checks, ""]
+        if notes and notes.get(case):
+            parts += ["Notes:\n", *notes[case], ""]
         for fig in figures.get(case, []):
             parts.append(f"![{fig.stem}]({Path(fig).relative_to(path.parent)})")
         parts.append("")
