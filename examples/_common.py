@@ -8,19 +8,21 @@ import numpy as np
 
 from sb3_twinning.envs.config import FWMAVConfig
 from sb3_twinning.envs.database import generate_database
+from sb3_twinning.twin.calibration import calibrate
 from sb3_twinning.twin.io import save_twin
 from sb3_twinning.twin.surrogate import PolynomialTwin
 
 
 def calibrate_offline_twin(path: Path, iterations: int, config: FWMAVConfig | None = None) -> Path:
-    """Fit an M3 twin on the (unbiased) drone's 100-trajectory GP database and save it (paper §5.1).
+    """Fit an M3 twin on the (unbiased) drone's 100-trajectory GP database and save it (paper §5.1; the
+    same calibration as RTDDPG's ``twin_start="offline"`` with 10 000 iterations).
 
     :param path: destination ``.json``.
     :param iterations: ADAM iterations.
     :param config: drone constants the database is simulated with.
     """
     twin = PolynomialTwin("M3", config, init_scale=0.0)
-    report = twin.fit(generate_database(100, seed=0, config=config), iterations)
+    report = calibrate(twin, generate_database(100, seed=0, config=config), n_iter=iterations)
     print(f"offline M3 twin: J_p {report.costs[0]:.3g} -> {report.costs[-1]:.3g} in {iterations} iterations")
     path.parent.mkdir(parents=True, exist_ok=True)
     save_twin(twin, path)

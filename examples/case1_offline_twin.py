@@ -22,7 +22,7 @@ def main() -> None:
     )
     parser.add_argument("--episodes", type=int, default=60)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--calibration-iterations", type=int, default=1000)
+    parser.add_argument("--calibration-iterations", type=int, default=10000)
     parser.add_argument("--out", type=Path, default=Path("out/case1"))
     args = parser.parse_args()
     twin_file = calibrate_offline_twin(args.out / "twin_M3.json", args.calibration_iterations)

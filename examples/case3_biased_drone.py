@@ -25,7 +25,7 @@ def main() -> None:
     )
     parser.add_argument("--episodes", type=int, default=60)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--calibration-iterations", type=int, default=1000)
+    parser.add_argument("--calibration-iterations", type=int, default=10000)
     parser.add_argument("--out", type=Path, default=Path("out/case3"))
     args = parser.parse_args()
     twin_file = calibrate_offline_twin(args.out / "twin_M3_unbiased.json", args.calibration_iterations)

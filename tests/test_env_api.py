@@ -120,6 +120,8 @@ def test_divergence_ends_episode_with_flag(overrides):
         if terminated:
             break
     assert terminated and info["diverged"]
+    for key in ("state", "end_state", "body_state"):
+        assert np.all(np.isfinite(info[key])), key
 
 
 def test_config_overrides_and_validation():

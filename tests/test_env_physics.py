@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+import scipy.integrate
 
 from sb3_twinning.envs.aerodynamics import element_force, wing_loads
 from sb3_twinning.envs.analysis import (
@@ -182,7 +183,7 @@ def test_cycle_average_is_time_average_of_trajectory():
     for _ in range(5):
         _, _, _, _, info = env.step(np.array([80 * DEG, 0.1, 0.002]))
     traj, t = info["trajectory"], info["trajectory_time"]
-    trapezoid = np.trapezoid(traj, t, axis=0) / CFG.dt
+    trapezoid = scipy.integrate.trapezoid(traj, t, axis=0) / CFG.dt
     tolerance = 2e-3 * np.max(np.abs(traj), axis=0) + 1e-9
     assert np.all(np.abs(info["state"] - trapezoid) <= tolerance)
 

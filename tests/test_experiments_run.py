@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sb3_twinning.envs.config import FWMAVConfig
-from sb3_twinning.experiments.cases import CASES, OFFLINE_TWIN, run_job
+from sb3_twinning.experiments.cases import CASES, OFFLINE_TWIN, build_model, canonical_jobs, run_job
 from sb3_twinning.experiments.cli import load_hyperparams, main
 from sb3_twinning.experiments.records import EPISODE_FIELDS, load_case
 from sb3_twinning.experiments.runner import Job
@@ -45,7 +45,11 @@ def test_job_records_every_field(method):
 
 def test_biased_case_uses_the_given_twin_and_biased_drone(tmp_path):
     twin_file = tmp_path / OFFLINE_TWIN
-    save_twin(PolynomialTwin("M3", FWMAVConfig(), seed=1), twin_file)
+    given = PolynomialTwin("M3", FWMAVConfig(), seed=1)
+    save_twin(given, twin_file)
+    model = build_model(CASES["case3"]["rt_mass_bias"], 0, twin_file)
+    assert model.env.get_attr("config")[0].mass_scale == pytest.approx(1.33)
+    np.testing.assert_allclose(model.twin.get_weights(), given.get_weights())
     arrays = run_job(Job("case3", "rt_mass_bias", 0, EPISODES), None, twin_file=twin_file)
     assert np.all(np.isfinite(arrays["reward"]))
     with pytest.raises(ValueError, match="offline twin file"):
@@ -68,7 +72,7 @@ def test_reproduce_writes_records_figures_and_report(tmp_path, capsys):
     assert "| rt_min_error |" in report and "rewards.png" in report
     assert (tmp_path / "case2" / "figures" / "rewards.png").stat().st_size > 10_000
     assert "rt_max_variance" in capsys.readouterr().out
-    record = tmp_path / "case2" / "model_free" / "seed_000.npz"
+    record = Job("case2", "model_free", 0, EPISODES).path(tmp_path)
     mtime = record.stat().st_mtime_ns
     main(argv)
     assert record.stat().st_mtime_ns == mtime  # resumed, not re-run
@@ -92,11 +96,11 @@ def test_train_from_yaml(tmp_path, capsys):
 
 
 def test_hyperparams_are_parsed():
-    params = load_hyperparams("hyperparams/rtddpg.yml", "FWMAV-v0")
+    params = load_hyperparams("hyperparams/rtddpg.yml", "FWMAV-v0", 3)
     assert params["policy_kwargs"]["net_arch"] == {"pi": [], "qf": [256, 256]}
     assert params["train_freq"] == (1, "episode") and params["action_noise"]._sigma[0] == pytest.approx(0.1)
     with pytest.raises(ValueError, match="no entry"):
-        load_hyperparams("hyperparams/rtddpg.yml", "CartPole-v1")
+        load_hyperparams("hyperparams/rtddpg.yml", "CartPole-v1", 1)
 
 
 def test_bad_cli_arguments():
@@ -112,3 +116,12 @@ def test_case_notes_explain_the_cop_bias():
     (note,) = case_notes("case3")
     assert note.startswith("- rt_cop_bias") and "cannot trim" in note
     assert case_notes("case1") == []
+
+
+def test_identical_trainings_run_once():
+    jobs = [Job(c, m, s, EPISODES) for c in CASES for m in CASES[c] for s in range(2)]
+    unique, alias = canonical_jobs(jobs)
+    assert alias == {
+        Job("case2", "model_free", s, EPISODES): Job("case1", "ddpg", s, EPISODES) for s in range(2)
+    }
+    assert len(unique) == len(jobs) - 2

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sb3_twinning.experiments.runner import Job, pending_jobs, run_jobs, write_npz_atomic
+from sb3_twinning.experiments.runner import Job, JobsFailed, pending_jobs, run_jobs, write_npz_atomic
 
 
 def fake_training(job: Job, sink) -> dict[str, np.ndarray]:
@@ -35,10 +35,18 @@ def test_results_written_per_seed(tmp_path, backend):
     assert path.parent == tmp_path / "caseX" / "rt"
 
 
+@pytest.mark.parametrize("backend", ["serial", "process"])
+def test_a_failing_seed_keeps_the_others(tmp_path, backend):
+    with pytest.raises(JobsFailed, match="seed 1: RuntimeError: boom") as caught:
+        run_jobs(JOBS, failing_training, tmp_path, workers=2, backend=backend, progress=False)
+    assert list(caught.value.failures) == [JOBS[1]]
+    assert [j.seed for j in pending_jobs(JOBS, tmp_path)] == [1]  # seeds 0 and 2 were written
+
+
 def test_resume_skips_finished_and_failure_keeps_others(tmp_path):
-    with pytest.raises(RuntimeError, match="boom"):
+    with pytest.raises(JobsFailed, match="boom"):
         run_jobs(JOBS, failing_training, tmp_path, workers=1, backend="serial", progress=False)
-    assert [j.seed for j in pending_jobs(JOBS, tmp_path)] == [1, 2]
+    assert [j.seed for j in pending_jobs(JOBS, tmp_path)] == [1]
     marker = JOBS[0].path(tmp_path).stat().st_mtime_ns
     run_jobs(JOBS, fake_training, tmp_path, workers=1, backend="serial", progress=False)
     assert pending_jobs(JOBS, tmp_path) == []
@@ -60,8 +68,15 @@ def test_atomic_write_leaves_no_partial_file(tmp_path):
 def test_bad_arguments(tmp_path):
     with pytest.raises(ValueError, match="backend"):
         run_jobs(JOBS, fake_training, tmp_path, workers=2, backend="threads", progress=False)
-    with pytest.raises(ValueError, match="workers"):
-        run_jobs(JOBS, fake_training, tmp_path, workers=-1, progress=False)
+    for workers in (0, -1):
+        with pytest.raises(ValueError, match="workers"):
+            run_jobs(JOBS, fake_training, tmp_path, workers=workers, progress=False)
+
+
+def test_budget_is_part_of_the_result(tmp_path):
+    run_jobs(JOBS, fake_training, tmp_path, workers=1, backend="serial", progress=False)
+    longer = [Job(j.case, j.method, j.seed, 8) for j in JOBS]
+    assert pending_jobs(longer, tmp_path) == longer  # a different budget is not a finished job
 
 
 def test_ray_backend(tmp_path):

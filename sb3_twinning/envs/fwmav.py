@@ -33,8 +33,9 @@ class FWMAVEnv(gym.Env):
       at the end of the cycle;
     - ``action``: the applied action after clipping to the bounds;
     - ``reward_position`` / ``reward_velocity``: the two terms of eq. (2);
-    - ``diverged``: True if the state became non-finite or exceeded ``max_abs_state`` (the episode then
-      terminates and the last finite observation is returned);
+    - ``diverged``: True if the state became non-finite or exceeded ``max_abs_state``: the episode then
+      terminates, and the observation, the reward and the states in ``info`` are those of the last finite
+      cycle (never NaN);
     - ``trajectory`` / ``trajectory_time`` (only with ``record_trajectory=True``): the state at every
       RK4 sub-step of the cycle and the corresponding times, for plots of the wing-beat oscillations.
 
@@ -112,9 +113,17 @@ class FWMAVEnv(gym.Env):
             np.max(np.abs(mean_state)) > limit or np.max(np.abs(body)) > limit
         )
         if diverged:
+            # The last finite state stands in for the lost one (observation, reward and info alike).
             parts = self._reward.parts(self._obs.astype(np.float64))
-            info = {"state": self._obs + self._target, "action": applied, "diverged": True}
-            info.update(reward_position=float(parts.position), reward_velocity=float(parts.velocity))
+            info = {
+                "state": self._obs.astype(np.float64) + self._target,
+                "end_state": reported_state(self._body),
+                "body_state": self._body.copy(),
+                "action": applied,
+                "reward_position": float(parts.position),
+                "reward_velocity": float(parts.velocity),
+                "diverged": True,
+            }
             return self._obs.copy(), float(parts.reward), True, truncated, info
         self._body = body
         self._last_action = applied

@@ -4,7 +4,8 @@
 - ``case2`` (online twin from scratch): model-free (DDPG), model-based only, RT with the maximum-variance
   and with the minimum-error assimilation buffer, all from the near-zero M3 twin.
 - ``case3`` (biased drone): RT on a drone with mass +33 % or centre of pressure +3 mm, starting from the
-  M3 twin calibrated offline on the *unbiased* drone (the same twin as case 1).
+  M3 twin calibrated offline on the *unbiased* drone (the same twin as case 1); as a reference for what
+  the heavier drone can reach, RT with a twin calibrated offline on the biased drone itself.
 """
 
 from __future__ import annotations
@@ -31,7 +32,8 @@ class MethodSpec:
 
     :param kind: ``"rt"`` (RTDDPG) or ``"ddpg"`` (the plain baseline).
     :param mode: RTDDPG ``mode`` (``"rt"`` or ``"model_based"``).
-    :param twin_start: ``"as_given"`` (near-zero M3) or ``"unbiased_offline"`` (the offline M3 twin file).
+    :param twin_start: ``"as_given"`` (near-zero M3), ``"unbiased_offline"`` (the offline M3 twin file of the
+        nominal drone) or ``"offline"`` (RTDDPG calibrates M3 offline on the method's own drone).
     :param assimilation_strategy: ``"max_variance"`` or ``"min_error"``.
     :param env_kwargs: ``FWMAV-v0`` overrides (the biases of case 3).
     """
@@ -57,6 +59,7 @@ CASES: dict[str, dict[str, MethodSpec]] = {
     "case3": {
         "rt_mass_bias": MethodSpec("rt", twin_start="unbiased_offline", env_kwargs={"mass_scale": 1.33}),
         "rt_cop_bias": MethodSpec("rt", twin_start="unbiased_offline", env_kwargs={"cop_shift": 0.003}),
+        "rt_mass_bias_matched_twin": MethodSpec("rt", twin_start="offline", env_kwargs={"mass_scale": 1.33}),
     },
 }
 
@@ -108,6 +111,23 @@ def write_offline_twin(out: Path) -> Path:
         save_twin(PolynomialTwin(DEFAULT_MODEL_SET, config, weights=weights), tmp)
         tmp.replace(path)
     return path
+
+
+def offline_twin_accuracy(twin_file: Path, n_trajectories: int = 80, seed: int = 1) -> dict[str, float]:
+    """Pearson ρ (x, z, θ) and test error of a saved twin on fresh open-loop GP trajectories (§5.1 metrics).
+
+    :param twin_file: a :func:`~sb3_twinning.twin.io.save_twin` file.
+    :param n_trajectories: test trajectories.
+    :param seed: database seed (the calibration used seed 0).
+    """
+    from sb3_twinning.envs.database import generate_database
+    from sb3_twinning.experiments.model_selection import metrics
+    from sb3_twinning.twin.io import load_twin
+
+    twin = load_twin(twin_file)
+    data = generate_database(n_trajectories, seed=seed)
+    predictions, ok = twin.replay(data)
+    return metrics(predictions, ok, data, twin.dt)
 
 
 def build_model(spec: MethodSpec, seed: int, twin_file: Path | None, **kwargs: Any) -> Any:
@@ -166,15 +186,24 @@ def evaluation_flight(model: Any, env_kwargs: dict[str, float]) -> dict[str, np.
 def buffer_arrays(model: Any) -> dict[str, np.ndarray]:
     """Real trajectories of the final assimilation buffer and the twin's open-loop replay of them (Fig. 9).
 
+    Replays that diverge in the twin are NaN (never an exception: the seed's records must be kept).
+
     :param model: a trained RTDDPG.
     """
     if len(model.assimilation_buffer) == 0:
         return {}
     data = model.assimilation_buffer.trajectories()
-    virtual = model.twin.simulate(data).states
-    if not np.all(np.isfinite(virtual)):
-        return {}
+    virtual, ok = model.twin.replay(data)
+    virtual = np.where(ok[:, None, None], virtual, np.nan)
     return {"buffer_real": data.states, "buffer_virtual": virtual}
+
+
+def comparable_groups(case: str) -> dict[str, str]:
+    """Method → the drone it flies (methods on the same drone are compared with each other).
+
+    :param case: case name.
+    """
+    return {m: repr(sorted(spec.env_kwargs.items())) for m, spec in CASES[case].items()}
 
 
 def run_job(job: Job, sink: ProgressSink | None, twin_file: Path | None = None) -> dict[str, np.ndarray]:

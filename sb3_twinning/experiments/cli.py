@@ -23,7 +23,7 @@ from sb3_twinning.experiments.runner import Job
 STUDIES = ("model-selection", "case1", "case2", "case3", "all")
 
 
-def load_hyperparams(path: Path, env_id: str) -> dict[str, Any]:
+def load_hyperparams(path: Path, env_id: str, action_dim: int) -> dict[str, Any]:
     """Constructor arguments from an rl-zoo3-style YAML file (``n_timesteps`` and ``policy`` included).
 
     ``policy_kwargs`` may be a ``"dict(...)"`` string as in rl-zoo3; ``noise_type: normal`` with
@@ -31,6 +31,7 @@ def load_hyperparams(path: Path, env_id: str) -> dict[str, Any]:
 
     :param path: YAML file keyed by env id.
     :param env_id: the env id to read.
+    :param action_dim: dimension of the env's actions (for the action noise).
     """
     import yaml
     from stable_baselines3.common.noise import NormalActionNoise
@@ -45,7 +46,9 @@ def load_hyperparams(path: Path, env_id: str) -> dict[str, Any]:
     if noise_type not in (None, "normal"):
         raise ValueError(f"noise_type {noise_type!r} is not supported here; use 'normal'")
     if noise_type == "normal":
-        params["action_noise"] = NormalActionNoise(np.zeros(3), float(noise_std) * np.ones(3))
+        params["action_noise"] = NormalActionNoise(
+            np.zeros(action_dim), float(noise_std) * np.ones(action_dim)
+        )
     if "train_freq" in params and isinstance(params["train_freq"], list):
         params["train_freq"] = tuple(params["train_freq"])
     return params
@@ -59,10 +62,10 @@ def train(args: argparse.Namespace) -> None:
     from sb3_twinning import RTDDPG
     from sb3_twinning.rtddpg import make_ddpg_baseline
 
-    params = load_hyperparams(args.conf, args.env)
+    env = gym.make(args.env)
+    params = load_hyperparams(args.conf, args.env, int(env.action_space.shape[0]))
     n_timesteps = int(params.pop("n_timesteps", 7500))
     policy = params.pop("policy", None)
-    env = gym.make(args.env)
     n_cycles = env.unwrapped.config.n_cycles
     if args.episodes is not None:
         n_timesteps = args.episodes * n_cycles
@@ -141,35 +144,46 @@ def case_figures(case: str, results: dict, folder: Path) -> list[Path]:
     return paths
 
 
-def print_summary(case: str, results: dict) -> None:
+def print_summary(case: str, results: dict, groups: dict[str, str] | None = None) -> None:
     """Print the headline table of one case.
 
     :param case: case name.
     :param results: method → stacked records.
+    :param groups: method → comparison group.
     """
     from sb3_twinning.experiments.report import summary_rows
 
     print(
         f"\n{case}: {'method':<16} {'seeds':>5} {'final (last 10)':>18} {'mean':>8} {'ep→90%':>7} {'s/ep':>6}"
     )
-    for r in summary_rows(results):
+    for r in summary_rows(results, groups):
         final = f"{r['final_mean']:.2f} ± {r['final_std']:.2f}"
         print(
             f"       {r['method']:<16} {r['seeds']:>5} {final:>18} {r['mean_reward']:>8.2f} {r['episode_90']!s:>7} {r['wall_time_per_episode']:>6.3f}"
         )
 
 
-def case_notes(case: str) -> list[str]:
-    """Findings about a case that explain its results: for biased drones, whether the actions can trim the
-    bias in pitch at all (:func:`~sb3_twinning.envs.analysis.pitch_authority`).
+def case_notes(case: str, twin_file: Path | None = None) -> list[str]:
+    """Findings about a case that explain its results: the accuracy of the offline twin it starts from,
+    and for biased drones whether the actions can trim the bias in pitch at all
+    (:func:`~sb3_twinning.envs.analysis.pitch_authority`).
 
     :param case: case name.
+    :param twin_file: the offline twin file, if the case uses it.
     """
     from sb3_twinning.envs.analysis import cop_moment_at_hover, pitch_authority
     from sb3_twinning.envs.config import FWMAVConfig
-    from sb3_twinning.experiments.cases import CASES
+    from sb3_twinning.experiments.cases import CASES, offline_twin_accuracy
 
     lines = []
+    if twin_file is not None and any(
+        s.twin_start == "unbiased_offline" for s in CASES.get(case, {}).values()
+    ):
+        acc = offline_twin_accuracy(twin_file)
+        lines.append(
+            f"- Offline M3 twin ({twin_file.name}) on 80 fresh GP trajectories of the nominal drone: "
+            f"ρ x/z/θ = {acc['rho_x']:.4f} / {acc['rho_z']:.4f} / {acc['rho_theta']:.4f}, test error {acc['test_error']:.3f}."
+        )
     for method, spec in CASES.get(case, {}).items():
         if spec.env_kwargs.get("cop_shift"):
             cfg = FWMAVConfig().replace(**spec.env_kwargs)
@@ -186,7 +200,13 @@ def case_notes(case: str) -> list[str]:
 def reproduce(args: argparse.Namespace) -> None:
     """Run a study, write per-seed records, figures and ``report.md``, print the summary."""
     from sb3_twinning.experiments import model_selection
-    from sb3_twinning.experiments.cases import CASES, canonical_jobs, job_function, write_offline_twin
+    from sb3_twinning.experiments.cases import (
+        CASES,
+        canonical_jobs,
+        comparable_groups,
+        job_function,
+        write_offline_twin,
+    )
     from sb3_twinning.experiments.records import load_case
     from sb3_twinning.experiments.report import write_report
     from sb3_twinning.experiments.runner import run_jobs
@@ -212,15 +232,15 @@ def reproduce(args: argparse.Namespace) -> None:
                 shutil.copyfile(source.path(out), job.path(out))
     results, figures = {}, {}
     for case in cases:
-        results[case] = {
-            m: r for m, r in load_case(out, case).items() if m in CASES[case]
-        }  # not stale extras
+        loaded = load_case(out, case, episodes=args.episodes, seeds=range(args.seeds))
+        results[case] = {m: r for m, r in loaded.items() if m in CASES[case]}  # not stale extra methods
         figures[case] = case_figures(case, results[case], out / case / "figures")
-        print_summary(case, results[case])
+        print_summary(case, results[case], comparable_groups(case))
     elapsed = time.perf_counter() - start
-    notes = {case: case_notes(case) for case in cases}
+    notes = {case: case_notes(case, twin_file if cases else None) for case in cases}
     model_sel = _model_selection_markdown(out / "model-selection")
-    report = write_report(out / "report.md", results, figures, model_sel, elapsed, notes)
+    groups = {case: comparable_groups(case) for case in cases}
+    report = write_report(out / "report.md", results, figures, model_sel, elapsed, notes, groups)
     print(f"\nwrote {report} and figures under {out}/<case>/figures in {elapsed / 60:.1f} min")
 
 

@@ -87,7 +87,7 @@ def plot_assimilation(results: Results, path: Path) -> Path:
         (line,) = ax_cost.plot(x, 10**mean, label=method)
         ax_cost.fill_between(x, 10**lo, 10**hi, color=line.get_color(), alpha=0.2, linewidth=0)
         _band(ax_upd, rec["buffer_updated"], method, scale=100)
-    ax_cost.set(yscale="log", ylabel="assimilation cost J_p")
+    ax_cost.set(yscale="log", ylabel="J_p (geometric mean over seeds)")
     ax_upd.set(xlabel="episode", ylabel="buffer updated [% of runs]")
     for ax in (ax_cost, ax_upd):
         ax.grid(alpha=0.3)
@@ -121,6 +121,8 @@ def plot_buffer_scatter(rec: dict[str, np.ndarray], path: Path, title: str) -> P
     names = ("ẋ [m/s]", "ż [m/s]", "θ̇ [rad/s]", "x [m]", "z [m]", "θ [rad]")
     real = rec["buffer_real"].reshape(-1, 6)
     virtual = rec["buffer_virtual"].reshape(-1, 6)
+    finite = np.all(np.isfinite(virtual), axis=1)  # replays that diverged in the twin are NaN
+    real, virtual = real[finite], virtual[finite]
     fig, axes = plt.subplots(2, 3, figsize=(10, 6))
     for i, ax in enumerate(axes.ravel()):
         ax.scatter(real[:, i], virtual[:, i], s=3, alpha=0.4)

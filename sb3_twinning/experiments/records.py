@@ -8,6 +8,7 @@ A run's ``.npz`` (written by :mod:`sb3_twinning.experiments.runner`) holds one a
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,7 @@ from scipy import stats
 
 #: Per-episode arrays and their meaning.
 EPISODE_FIELDS: dict[str, str] = {
-    "reward": "real episode return Σ_k r_k (eq. 5)",
+    "reward": "real episode return Σ_k r_k (eq. 8)",
     "live_model_free": "1 if the model-free policy acted in the real environment",
     "switch": "1 if the referee switched the live policy after this episode",
     "clone": "1 if the referee cloned weights after this episode",
@@ -39,20 +40,32 @@ FINAL_FIELDS: dict[str, str] = {
 }
 
 
-def load_method(folder: Path) -> dict[str, np.ndarray]:
-    """Stack the seed files of one method: per-episode fields as (n_seeds, episodes), finals as lists.
+def _seed_of(path: Path) -> int:
+    return int(path.stem.split("_")[1])
+
+
+def load_method(
+    folder: Path, episodes: int | None = None, seeds: Sequence[int] | None = None
+) -> dict[str, np.ndarray]:
+    """Stack the seed files of one method: per-episode fields as (n_seeds, episodes), finals stacked.
 
     :param folder: ``OUT/<case>/<method>``.
-    :return: field name → array; ``"seeds"`` holds the seeds found.
+    :param episodes: only runs with this episode budget (default: any).
+    :param seeds: only these seeds (default: all found).
+    :return: field name → array; ``"seeds"`` holds the seeds loaded.
     """
-    files = sorted(Path(folder).glob("seed_*.npz"))
+    pattern = f"seed_*_ep{episodes}.npz" if episodes is not None else "seed_*.npz"
+    files = sorted(Path(folder).glob(pattern))
+    if seeds is not None:
+        wanted = set(seeds)
+        files = [p for p in files if _seed_of(p) in wanted]
     if not files:
-        raise FileNotFoundError(f"no seed_*.npz results in {folder}")
+        raise FileNotFoundError(f"no {pattern} results in {folder} for seeds {seeds}")
     runs = []
     for path in files:
         with np.load(path) as data:
             runs.append({key: data[key] for key in data.files})
-    out: dict[str, np.ndarray] = {"seeds": np.array([int(p.stem.split("_")[1]) for p in files])}
+    out: dict[str, np.ndarray] = {"seeds": np.array([_seed_of(p) for p in files])}
     n_episodes = min(len(run["reward"]) for run in runs)
     for key in EPISODE_FIELDS:
         if all(key in run for run in runs):
@@ -63,18 +76,22 @@ def load_method(folder: Path) -> dict[str, np.ndarray]:
     return out
 
 
-def load_case(out: Path, case: str) -> dict[str, dict[str, np.ndarray]]:
+def load_case(
+    out: Path, case: str, episodes: int | None = None, seeds: Sequence[int] | None = None
+) -> dict[str, dict[str, np.ndarray]]:
     """All methods of one case.
 
     :param out: experiment output folder.
     :param case: case name (sub-folder).
+    :param episodes: only runs with this episode budget (default: any).
+    :param seeds: only these seeds (default: all found).
     """
     root = Path(out) / case
     folders = sorted(root.iterdir()) if root.exists() else []
     methods = [p for p in folders if p.is_dir() and any(p.glob("seed_*.npz"))]  # not e.g. figures/
     if not methods:
         raise FileNotFoundError(f"no results for {case!r} in {root}")
-    return {m.name: load_method(m) for m in methods}
+    return {m.name: load_method(m, episodes, seeds) for m in methods}
 
 
 def mean_ci(values: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

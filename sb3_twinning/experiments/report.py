@@ -10,6 +10,9 @@ from sb3_twinning.experiments.records import episode_reaching, final_reward
 
 Results = dict[str, dict[str, np.ndarray]]
 
+#: Suffix of a case-3 reference method: the same biased drone, twin calibrated offline on it.
+MATCHED_SUFFIX = "_matched_twin"
+
 #: What the paper reports, per case (DESIGN §5), quoted in the report.
 PAPER: dict[str, str] = {
     "model-selection": "Pearson ρ (x, z, θ): M1 0.970/0.967/0.857, M2 0.978/0.985/0.931, M3 0.999/0.996/0.991, "
@@ -23,27 +26,33 @@ PAPER: dict[str, str] = {
 }
 
 
-def summary_rows(results: Results) -> list[dict[str, object]]:
-    """Final reward (last 10 episodes, mean ± std over seeds), mean reward over all episodes, and the
-    episode where the seed-mean first reaches 90 % of the way from its start to the case's best final
-    value.
+def summary_rows(results: Results, groups: dict[str, str] | None = None) -> list[dict[str, object]]:
+    """Final reward (last 10 episodes, mean ± sample std over seeds), mean reward over all episodes, and
+    the episode where the seed-mean first reaches 90 % of the way from its start to the best final value
+    among the comparable methods (those flying the same drone).
 
     :param results: method → stacked records.
+    :param groups: method → comparison group (default: all methods are comparable).
     """
+    groups = groups or {}
     finals = {m: final_reward(r["reward"]) for m, r in results.items()}
-    best = max(float(np.mean(f)) for f in finals.values())
+    best: dict[str, float] = {}
+    for m, f in finals.items():
+        key = groups.get(m, "")
+        best[key] = max(best.get(key, -np.inf), float(np.mean(f)))
     rows = []
     for method, rec in results.items():
         curve = np.mean(rec["reward"], axis=0)
+        spread = float(np.std(finals[method], ddof=1)) if len(finals[method]) > 1 else 0.0
         rows.append(
             {
                 "method": method,
                 "seeds": rec["reward"].shape[0],
                 "episodes": rec["reward"].shape[1],
                 "final_mean": float(np.mean(finals[method])),
-                "final_std": float(np.std(finals[method])),
+                "final_std": spread,
                 "mean_reward": float(np.mean(rec["reward"])),
-                "episode_90": episode_reaching(curve, float(curve[0]), best),
+                "episode_90": episode_reaching(curve, float(curve[0]), best[groups.get(method, "")]),
                 "wall_time_per_episode": float(np.nanmedian(rec["wall_time"]))
                 if "wall_time" in rec
                 else np.nan,
@@ -137,18 +146,27 @@ def claim_checks(case: str, results: Results, reference_final: float | None = No
                 lines.append(
                     verdict(
                         drop >= 2.0,
-                        f"{rt_name}: J_p falls by ~3 orders of magnitude in 50 episodes (ours: {drop:.1f}).",
+                        f"{rt_name}: J_p falls by ≥ 2 orders of magnitude in 50 episodes (paper: ~3; ours: {drop:.1f}).",
                     )
                 )
-    if case == "case3" and reference_final is not None:
+    if case == "case3":
         for method, row in rows.items():
-            gap = abs(row["final_mean"] - reference_final) / abs(reference_final)
-            lines.append(
-                verdict(
-                    gap <= 0.2,
-                    f"{method} final reward {row['final_mean']:.2f} within 20 % of the unbiased RT final {reference_final:.2f} ({100 * gap:.0f} %).",
+            if method.endswith(MATCHED_SUFFIX):
+                continue
+            matched = rows.get(method + MATCHED_SUFFIX)
+            for ref, label in (
+                (reference_final, "the unbiased RT final"),
+                (matched and matched["final_mean"], "RT with a twin matched to this drone"),
+            ):
+                if ref is None:
+                    continue
+                gap = abs(row["final_mean"] - ref) / abs(ref)
+                lines.append(
+                    verdict(
+                        gap <= 0.2,
+                        f"{method} final reward {row['final_mean']:.2f} within 20 % of {label} {ref:.2f} ({100 * gap:.0f} %).",
+                    )
                 )
-            )
     return lines
 
 
@@ -170,6 +188,7 @@ def write_report(
     model_selection: str | None = None,
     wall_time: float | None = None,
     notes: dict[str, list[str]] | None = None,
+    groups: dict[str, dict[str, str]] | None = None,
 ) -> Path:
     """Write ``report.md``.
 
@@ -179,6 +198,7 @@ def write_report(
     :param model_selection: Markdown of the model-selection table, if it was run.
     :param wall_time: total wall time of the reproduction [s].
     :param notes: case name → extra Markdown lines (findings that explain a claim).
+    :param groups: case name → method → comparison group (see :func:`summary_rows`).
     """
     path = Path(path)
     parts = ["# sb3-twinning: reproduction report\n"]
@@ -195,7 +215,11 @@ def write_report(
     if "case1" in cases and "rt" in cases["case1"]:
         reference = float(np.mean(final_reward(cases["case1"]["rt"]["reward"])))
     for case, results in cases.items():
-        parts += [f"## {case}\n", f"Paper: {PAPER.get(case, '')}\n", _table(summary_rows(results))]
+        parts += [
+            f"## {case}\n",
+            f"Paper: {PAPER.get(case, '')}\n",
+            _table(summary_rows(results, (groups or {}).get(case))),
+        ]
         checks = claim_checks(case, results, reference)
         if checks:
             parts += ["Claims:\n", *checks, ""]

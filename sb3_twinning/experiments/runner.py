@@ -1,9 +1,11 @@
 """Run many (case, method, seed) jobs in parallel, resumably: Ray if installed, else a process pool.
 
 Each finished job's arrays are written atomically (temporary file + ``os.replace``) to
-``OUT/<case>/<method>/seed_<seed>.npz`` by the driver, so an interrupted run resumes by skipping the
-files that exist, and a worker on a remote Ray cluster needs no shared file system. Workers report
-finished episodes through a queue; the driver shows two progress bars (seeds, episodes).
+``OUT/<case>/<method>/seed_<seed>_ep<episodes>.npz`` by the driver, so an interrupted run resumes by
+skipping the files that exist (a different episode budget is a different file), and a worker on a remote
+Ray cluster needs no shared file system. A job that fails does not stop the others: their results are
+still written, and the failures are raised together at the end. Workers report finished episodes through
+a queue; the driver shows two progress bars (seeds, episodes).
 """
 
 from __future__ import annotations
@@ -49,10 +51,25 @@ class Job:
 
         :param out: experiment output folder.
         """
-        return Path(out) / self.case / self.method / f"seed_{self.seed:03d}.npz"
+        return Path(out) / self.case / self.method / f"seed_{self.seed:03d}_ep{self.episodes}.npz"
 
 
 JobFunction = Callable[[Job, ProgressSink | None], dict[str, np.ndarray]]
+
+
+class JobsFailed(RuntimeError):
+    """Some jobs raised; the results of all the others were written.
+
+    :param failures: job → the exception it raised.
+    """
+
+    def __init__(self, failures: dict[Job, BaseException]) -> None:
+        self.failures = failures
+        lines = [
+            f"{job.case}/{job.method}/seed {job.seed}: {type(exc).__name__}: {exc}"
+            for job, exc in failures.items()
+        ]
+        super().__init__(f"{len(failures)} job(s) failed (the others were written):\n" + "\n".join(lines))
 
 
 def write_npz_atomic(path: Path, arrays: dict[str, np.ndarray]) -> None:
@@ -121,7 +138,7 @@ def run_jobs(
     :return: the result paths of all ``jobs``.
     """
     out = Path(out)
-    workers = workers or os.cpu_count() or 1
+    workers = (os.cpu_count() or 1) if workers is None else workers
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     todo = pending_jobs(jobs, out)
@@ -130,7 +147,14 @@ def run_jobs(
     seeds_bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc="seeds", disable=hide, position=0)
     episodes_bar = tqdm(total=sum(j.episodes for j in todo), desc="episodes", disable=hide, position=1)
 
-    def finished(job: Job, arrays: dict[str, np.ndarray]) -> None:
+    failures: dict[Job, BaseException] = {}
+
+    def finished(job: Job, result: Callable[[], dict[str, np.ndarray]]) -> None:
+        try:
+            arrays = result()
+        except Exception as exc:  # keep going: the other seeds' results must not be lost
+            failures[job] = exc
+            return
         write_npz_atomic(job.path(out), arrays)
         seeds_bar.update(1)
 
@@ -138,7 +162,7 @@ def run_jobs(
         if resolved == "serial":
             sink = _BarSink(episodes_bar)
             for job in todo:
-                finished(job, fn(job, sink))
+                finished(job, lambda job=job: fn(job, sink))
         elif resolved == "process":
             _run_process_pool(todo, fn, workers, finished, episodes_bar)
         else:
@@ -146,6 +170,8 @@ def run_jobs(
     finally:
         seeds_bar.close()
         episodes_bar.close()
+    if failures:
+        raise JobsFailed(failures)
     return [job.path(out) for job in jobs]
 
 
@@ -179,19 +205,17 @@ def _run_process_pool(
             done, _ = wait(futures, timeout=0.5, return_when=FIRST_COMPLETED)
             _drain(q, bar)
             for future in done:
-                finished(futures.pop(future), future.result())
+                finished(futures.pop(future), future.result)
         _drain(q, bar)
 
 
 def _worker_init() -> None:
-    """One BLAS/torch thread per worker process: the parallelism is across seeds."""
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    try:
-        import torch
+    """One torch and one numba thread per worker process: the parallelism is across seeds."""
+    import numba
+    import torch
 
-        torch.set_num_threads(1)
-    except ImportError:  # pragma: no cover - torch is a core dependency
-        pass
+    torch.set_num_threads(1)
+    numba.set_num_threads(1)
 
 
 def _run_ray(
@@ -223,7 +247,7 @@ def _run_ray(
             done, _ = ray.wait(list(refs), num_returns=1, timeout=0.5)
             _drain(q, bar)
             for ref in done:
-                finished(refs.pop(ref), ray.get(ref))
+                finished(refs.pop(ref), lambda ref=ref: ray.get(ref))
             time.sleep(0.01)
         _drain(q, bar)
     finally:

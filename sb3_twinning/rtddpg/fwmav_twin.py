@@ -5,8 +5,9 @@ The only drone-specific glue of RTDDPG, imported lazily when no ``twin`` is pass
 - near-zero random weights (``PolynomialTwin``'s default, N(0, 1e-3²), seeded by the model's seed) —
   paper case 2, online twinning from scratch;
 - ``"offline"``: calibrated from zero weights on the open-loop GP trajectory database of the same config
-  (paper §5.1: 100 trajectories, seed 0) with :data:`OFFLINE_ITERATIONS` ADAM iterations, fresh ADAM
-  moments afterwards — paper case 1 (takes seconds; cached per process);
+  (paper §5.1: 100 trajectories, seed 0) with :func:`sb3_twinning.twin.calibration.calibrate`
+  (:data:`OFFLINE_ITERATIONS` ADAM iterations, decaying rate), fresh ADAM moments afterwards — paper
+  case 1 (≈ 20 s once per process, cached; on 80 fresh GP trajectories ρ x/z/θ ≈ 0.999/0.997/0.983);
 - a twin file written by :func:`sb3_twinning.twin.io.save_twin` (``*.json``).
 """
 
@@ -27,7 +28,7 @@ from sb3_twinning.twin.base import DigitalTwin
 DEFAULT_MODEL_SET = "M3"
 #: Trajectories and ADAM iterations of the offline calibration (case 1).
 OFFLINE_TRAJECTORIES = 100
-OFFLINE_ITERATIONS = 1000
+OFFLINE_ITERATIONS = 10000
 
 
 def fwmav_config(env: VecEnv) -> FWMAVConfig | None:
@@ -49,10 +50,12 @@ def offline_weights(config: FWMAVConfig, model_set: str = DEFAULT_MODEL_SET) -> 
     :param model_set: closure model set.
     """
     from sb3_twinning.envs.database import generate_database
+    from sb3_twinning.twin.calibration import calibrate
     from sb3_twinning.twin.surrogate import PolynomialTwin
 
     twin = PolynomialTwin(model_set, config, weights=None, init_scale=0.0)
-    report = twin.fit(generate_database(OFFLINE_TRAJECTORIES, seed=0, config=config), OFFLINE_ITERATIONS)
+    data = generate_database(OFFLINE_TRAJECTORIES, seed=0, config=config)
+    report = calibrate(twin, data, n_iter=OFFLINE_ITERATIONS)
     if report.diverged:
         raise ValueError(f"the offline calibration of {model_set} diverged")
     return tuple(twin.get_weights())
