@@ -64,6 +64,23 @@ def test_clone_when_idle_stagnates():
     assert all(d.cloned_into is None for d in decisions)
 
 
+def test_clone_goes_from_the_lower_twin_cost_to_the_higher():
+    # dw_idle < T_w while the idle policy is better (J_idle 10 < J_live 11; T_J = 1.2 prevents a switch):
+    # §3.4 copies "from the better-performing policy to the weaker one", i.e. idle -> live
+    referee = Referee(RefereeConfig(t_j=1.2))
+    decisions = feed(referee, MF, [(None, 11.0, 10.0, 0.01)] * 5)
+    assert [d.cloned_into for d in decisions] == [None] * 4 + [MF]
+    assert decisions[-1].live == MF and not decisions[-1].switched
+    assert referee.predicted_cost == 10.0  # the live policy now flies the idle one's weights
+    # with the model-based policy live the same situation clones into the model-based one
+    decisions = feed(Referee(RefereeConfig(t_j=1.2)), MB, [(None, 11.0, 10.0, 0.01)] * 5)
+    assert decisions[-1].cloned_into == MB
+    # ties go live -> idle
+    referee = Referee()
+    decisions = feed(referee, MB, [(None, 10.0, 10.0, 0.01)] * 5)
+    assert decisions[-1].cloned_into == MF and referee.predicted_cost == 10.0
+
+
 def test_rvet_pairs_real_cost_with_previous_prediction():
     referee = Referee(RefereeConfig(window=1))
     referee.step(MF, None, 10.0, 10.0, 1.0)  # bootstrap: prediction only
@@ -125,7 +142,38 @@ def test_model_failure_forces_model_free():
     decision = referee.step(MB, 5.0, math.inf, 3.0, 1.0)
     assert decision.model_failure and decision.rvet_fail and decision.live == MF and decision.switched
     decision = referee.step(MF, 5.0, 4.0, 3.0, 1.0, twin_failed=True)
-    assert decision.model_failure and decision.live == MF
+    assert decision.model_failure and decision.live == MF and not decision.reset_model_based
+    assert referee.predicted_cost is None  # a failed twin predicts nothing
+
+
+@pytest.mark.parametrize(
+    ("live", "j_live", "j_idle", "reset"),
+    [
+        (MB, math.inf, 3.0, True),  # the live model-based policy diverges in the twin
+        (MF, 3.0, math.nan, True),  # the idle model-based policy diverges in the twin
+        (MF, math.inf, 3.0, False),  # the model-free one diverges: nothing to reset from
+        (MB, math.inf, math.inf, False),  # both diverge: the twin is at fault
+    ],
+)
+def test_model_based_reset_when_only_its_twin_cost_is_non_finite(live, j_live, j_idle, reset):
+    referee = Referee()
+    decision = referee.step(live, 5.0, j_live, j_idle, 1.0)
+    assert decision.model_failure and decision.rvet_fail and decision.live == MF
+    assert decision.reset_model_based is reset
+    # after a reset the model-free policy flies next with a finite prediction, so RVET can run again
+    assert referee.predicted_cost == (3.0 if reset else None)
+
+
+def test_rvet_fail_after_a_model_based_reset_clears():
+    referee = Referee(RefereeConfig(window=1))
+    referee.step(MF, None, 10.0, 10.0, 1.0)
+    referee.step(MF, 10.0, 9.0, 10.0, 1.0)
+    reset = referee.step(MF, 9.0, 8.0, math.inf, 1.0)  # the model-based policy diverges in the twin
+    assert reset.reset_model_based and reset.rvet_fail
+    # the reset model-based policy (= model-free weights) is finite again; reality follows the twin
+    decisions = [referee.step(MF, 8.0 - i, 7.0 - i, 7.5 - i, 1.0) for i in range(2)]
+    assert decisions[0].rvet == pytest.approx(1.0) and not decisions[0].rvet_fail
+    assert not any(d.reset_model_based for d in decisions)
 
 
 def test_rejects_bad_inputs():

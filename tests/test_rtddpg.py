@@ -8,7 +8,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback,
 from stable_baselines3.common.logger import KVWriter, Logger
 from stable_baselines3.common.monitor import Monitor
 
-from sb3_twinning import RTDDPG
+from sb3_twinning import RTDDPG, RTPolicy
 from sb3_twinning.rtddpg import make_ddpg_baseline
 
 
@@ -163,7 +163,9 @@ def test_progress_bar_and_env_first_construction():
         ToyLinearEnv(), twin=ToyTwin, bootstrap_actions=toy_bootstrap, n_bootstrap_episodes=1,
         n_twin_iterations=1, n_mb_iterations=1, gradient_steps=1, seed=0, device="cpu",
     )  # fmt: skip
-    assert isinstance(model.policy, type(model.policy)) and model.twin_factory is ToyTwin
+    # env first: the env went to the env slot and the policy is the default RTPolicy
+    assert type(model.policy) is RTPolicy and isinstance(model.get_env().envs[0].unwrapped, ToyLinearEnv)
+    assert model.twin_factory is ToyTwin
     model.learn(2 * N_STEPS, progress_bar=True, tb_log_name="toy")
     action, _ = model.predict(np.zeros(2, dtype=np.float32), deterministic=True)
     assert action.shape == (1,)

@@ -57,7 +57,8 @@ def test_switch_changes_the_acting_actor():
     policy = make_policy()
     e = np.random.default_rng(1).normal(size=(5, 6)).astype(np.float32)
     mf_action, _ = policy.predict(e)
-    assert policy.switch() == "model_based" and policy.idle == "model_free"
+    policy.set_live("model_based")
+    assert policy.live == "model_based" and policy.idle == "model_free"
     mb_action, _ = policy.predict(e)
     np.testing.assert_allclose(mb_action, policy.get_linear_policy("model_based")(e), rtol=1e-5, atol=1e-6)
     assert not np.allclose(mf_action, mb_action)

@@ -2,7 +2,8 @@
 
 Runs after the twin assimilation: the model-based actor π_mb is rolled out in the twin and updated with
 n_mb ADAM iterations on the adjoint gradient of J_a (eqs. 13–14). Paused while the referee's RVET fail is
-active (§3.4) and after a failed twin fit. A result with non-finite weights or a diverged report is
+active (§3.4) and after a failed twin fit; a model-based policy whose twin cost is non-finite is reset to
+the model-free weights by the referee (mechanism 0), so that the fail can clear and the pause end. A result with non-finite weights or a diverged report is
 discarded, so the actor's weights are never corrupted. Logs ``twin/mb_cost`` (J_a after the update),
 ``twin/mb_paused`` and ``twin/mb_rejected``.
 """

@@ -4,14 +4,15 @@ Runs at ``on_rollout_start`` (SB3 calls it after ``train()``, i.e. after step 2 
 at ``on_training_end`` (after the last episode's ``train()``), when an episode is pending. It evaluates both
 actors for one twin episode (J_a,live, J_a,idle, eq. 13), computes the idle actor's normalised update
 dw_a = ‖w_after − w_before‖ / max(‖w_before‖, 1e-12) over the episode, feeds the referee
-(:class:`~sb3_twinning.rtddpg.referee.Referee`), applies its switch/clone through the
+(:class:`~sb3_twinning.rtddpg.referee.Referee`), applies its switch, clone (from the policy with the lower
+twin cost into the other) and model-based reset (model-free → model-based) through the
 :class:`~sb3_twinning.rtddpg.policies.RTPolicy`, and writes one TensorBoard row (step = ``num_timesteps``).
 In ``mode="model_based"`` it only evaluates and logs (the model-based actor stays live).
 
-Tags: ``rt/live_model_based``, ``rt/switch``, ``rt/clone``, ``rt/clone_into_model_based``, ``rt/rvet``
-(only when defined), ``rt/rvet_fail``, ``rt/model_failure``, ``rt/real_cost``, ``rt/bootstrap``,
-``rt/dw_idle``, ``rt/switch_count``, ``rt/clone_count``, ``rt/real_episode_invalid``, ``twin/j_live``, ``twin/j_idle``,
-``twin/j_model_free``, ``twin/j_model_based``.
+Tags: ``rt/live_model_based``, ``rt/switch``, ``rt/clone``, ``rt/clone_into_model_based``, ``rt/mb_reset``,
+``rt/rvet`` (only when defined), ``rt/rvet_fail``, ``rt/model_failure``, ``rt/real_cost``, ``rt/bootstrap``,
+``rt/dw_idle``, ``rt/switch_count``, ``rt/clone_count``, ``rt/real_episode_invalid``, ``twin/j_live``,
+``twin/j_idle``, ``twin/j_model_free``, ``twin/j_model_based``.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from sb3_twinning.rtddpg.policies import MODEL_BASED, MODEL_FREE
+from sb3_twinning.rtddpg.policies import MODEL_BASED, MODEL_FREE, other_type
 
 
 def normalised_update(before: np.ndarray, after: np.ndarray) -> float:
@@ -69,14 +70,17 @@ class RefereeCallback(BaseCallback):
         if model.mode == "rt":
             dw_idle = normalised_update(pending.weights_before[idle], policy.flat_weights(idle))
             decision = model.referee.step(live, real, costs[live], costs[idle], dw_idle, pending.twin_failed)
+            if decision.reset_model_based:
+                policy.clone(source=MODEL_FREE)
             if decision.live != live:
                 policy.set_live(decision.live)
             if decision.cloned_into is not None:
-                policy.clone(source=decision.live)
+                policy.clone(source=other_type(decision.cloned_into))
             log("rt/dw_idle", dw_idle)
             log("rt/switch", float(decision.switched))
             log("rt/clone", float(decision.cloned_into is not None))
             log("rt/clone_into_model_based", float(decision.cloned_into == MODEL_BASED))
+            log("rt/mb_reset", float(decision.reset_model_based))
             if decision.rvet is not None:
                 log("rt/rvet", decision.rvet)
             log("rt/rvet_fail", float(decision.rvet_fail))

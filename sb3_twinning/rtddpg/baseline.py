@@ -13,11 +13,12 @@ from typing import Any
 
 import numpy as np
 from stable_baselines3 import DDPG
-from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
+from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_twinning.rtddpg import defaults
-from sb3_twinning.rtddpg.rtddpg import BootstrapFn, bootstrap_rng
+from sb3_twinning.rtddpg.defaults import BootstrapFn
+from sb3_twinning.rtddpg.rtddpg import bootstrap_rng
 
 
 def episode_length(model: DDPG) -> int:
@@ -57,21 +58,13 @@ def make_ddpg_baseline(
     """
     settings = {**defaults.DDPG_KWARGS, "policy_kwargs": defaults.policy_kwargs(), **kwargs}
     model = DDPG("MlpPolicy", env, seed=seed, **settings)
-    action_dim = int(model.action_space.shape[0])
-    if isinstance(action_noise, str):
-        if action_noise != "default":
-            raise ValueError(f"action_noise must be an ActionNoise, None or 'default', got {action_noise!r}")
-        action_noise = NormalActionNoise(np.zeros(action_dim), defaults.NOISE_STD * np.ones(action_dim))
-    model.action_noise = action_noise
+    model.action_noise = defaults.resolve_action_noise(action_noise, int(model.action_space.shape[0]))
     if n_bootstrap_episodes > 0:
-        if bootstrap_actions is None:
-            from sb3_twinning.envs.gp_actions import gp_action_sequences
-
-            bootstrap_actions = gp_action_sequences
         n_steps = episode_length(model) if episode_steps is None else int(episode_steps)
-        low, high = model.action_space.low.astype(np.float64), model.action_space.high.astype(np.float64)
-        sequences = bootstrap_actions(bootstrap_rng(seed), n_bootstrap_episodes, n_steps, low, high)
-        prefill_replay_buffer(model, np.asarray(sequences, dtype=np.float64))
+        sequences = defaults.bootstrap_sequences(
+            bootstrap_actions, bootstrap_rng(seed), n_bootstrap_episodes, n_steps, model.action_space
+        )
+        prefill_replay_buffer(model, sequences)
     return model
 
 

@@ -17,9 +17,17 @@ twin's own defaults (``PolynomialTwin``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
+
 from sb3_twinning.rtddpg.policies import DEFAULT_NET_ARCH
+
+#: ``f(rng, n, n_steps, low, high) -> (n, n_steps, action_dim)`` physical bootstrap actions.
+BootstrapFn = Callable[[np.random.Generator, int, int, np.ndarray, np.ndarray], np.ndarray]
 
 #: N_ep, episodes of ``RTDDPG.learn()`` without ``total_timesteps``.
 N_EPISODES = 250
@@ -44,3 +52,48 @@ DDPG_KWARGS: dict[str, Any] = {
 def policy_kwargs() -> dict[str, Any]:
     """``policy_kwargs`` of both RT and the baseline: eq. (6) actor, 2 × 256 ReLU critic, one critic."""
     return {"net_arch": {k: list(v) for k, v in DEFAULT_NET_ARCH.items()}, "n_critics": 1}
+
+
+def resolve_action_noise(action_noise: ActionNoise | str | None, action_dim: int) -> ActionNoise | None:
+    """The exploration noise of RT and the baseline: ``"default"`` is N(0, NOISE_STD²) per scaled action.
+
+    :param action_noise: ``"default"``, an SB3 ``ActionNoise`` or None (no noise).
+    :param action_dim: number of actions.
+    """
+    if not isinstance(action_noise, str):
+        return action_noise
+    if action_noise != "default":
+        raise ValueError(f"action_noise must be an ActionNoise, None or 'default', got {action_noise!r}")
+    return NormalActionNoise(np.zeros(action_dim), NOISE_STD * np.ones(action_dim))
+
+
+def bootstrap_sequences(
+    bootstrap_actions: BootstrapFn | None,
+    rng: np.random.Generator,
+    n_episodes: int,
+    n_steps: int,
+    action_space: spaces.Box,
+) -> np.ndarray:
+    """The open-loop actions of the N_e bootstrap episodes (Algorithm 1, before step 1), checked.
+
+    :param bootstrap_actions: the sequence generator; None for the GP sequences
+        (:func:`sb3_twinning.envs.gp_actions.gp_action_sequences`).
+    :param rng: the generator to draw from (:func:`sb3_twinning.rtddpg.rtddpg.bootstrap_rng`).
+    :param n_episodes: N_e.
+    :param n_steps: N_c, actions per episode.
+    :param action_space: the Box of physical actions [a_min, a_max].
+    :return: finite physical actions of shape (n_episodes, n_steps, action_dim) within the bounds.
+    """
+    if bootstrap_actions is None:
+        from sb3_twinning.envs.gp_actions import gp_action_sequences
+
+        bootstrap_actions = gp_action_sequences
+    low, high = action_space.low.astype(np.float64), action_space.high.astype(np.float64)
+    shape = (n_episodes, n_steps, int(action_space.shape[0]))
+    seqs = np.asarray(bootstrap_actions(rng, n_episodes, n_steps, low, high), dtype=np.float64)
+    if seqs.shape != shape or not np.all(np.isfinite(seqs)) or np.any(seqs < low) or np.any(seqs > high):
+        raise ValueError(
+            f"bootstrap_actions must return finite actions of shape {shape} within the bounds, "
+            f"got shape {seqs.shape}"
+        )
+    return seqs

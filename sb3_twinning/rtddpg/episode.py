@@ -14,7 +14,7 @@ class EpisodeRecord:
     """A finished real episode.
 
     :param trajectory: states (1, N + 1, ds) incl. the initial one, physical actions (1, N, da).
-    :param cost: J̌_a = −Σ_k ř_k, the real episode cost (eq. 4 with the sign flipped).
+    :param cost: J̌_a = −Σ_k ř_k, the real episode cost (eq. 8 with the sign flipped).
     :param bootstrap: the actions came from a GP bootstrap sequence, not from the live policy.
     :param live: policy type that was live (and acted unless ``bootstrap``).
     """

@@ -1,12 +1,12 @@
 """RTPolicy: SB3's ``TD3Policy`` holding the model-free and the model-based actor of RT (paper §3.1).
 
-- ``actor`` / ``actor_target``: the model-free policy π_mf (eq. 6) trained by DDPG (eq. 5) with its target.
+- ``actor`` / ``actor_target``: the model-free policy π_mf (eq. 6) trained by DDPG (eq. 9) with its target.
 - ``mb_actor``: the model-based policy π_mb, same form, trained by the adjoint loop (eq. 14) through the twin.
 - ``critic`` / ``critic_target``: q(e, a; w_q), two hidden layers of 256 ReLU units (§3.2).
 - A ``live`` selector chooses which actor acts (``predict`` / ``forward``); it is a registered buffer, so it
   travels with the policy's ``state_dict`` (``save``/``load``/``get_parameters``).
 
-The referee's decisions (step 7: switch, clone) are applied with :meth:`RTPolicy.switch`,
+The referee's decisions (step 7: switch, clone, reset of the model-based actor) are applied with
 :meth:`RTPolicy.set_live` and :meth:`RTPolicy.clone`.
 """
 
@@ -35,6 +35,14 @@ def _check_type(which: str) -> str:
     if which not in POLICY_TYPES:
         raise ValueError(f"policy type must be one of {POLICY_TYPES}, got {which!r}")
     return which
+
+
+def other_type(which: str) -> str:
+    """The other policy type: model-free ⇄ model-based.
+
+    :param which: ``"model_free"`` or ``"model_based"``.
+    """
+    return MODEL_FREE if _check_type(which) == MODEL_BASED else MODEL_BASED
 
 
 class RTPolicy(TD3Policy):
@@ -86,7 +94,7 @@ class RTPolicy(TD3Policy):
     @property
     def idle(self) -> str:
         """The policy type that is not live."""
-        return MODEL_FREE if bool(self.live_model_based) else MODEL_BASED
+        return other_type(self.live)
 
     def set_live(self, which: str) -> None:
         """Make ``which`` the live policy.
@@ -94,11 +102,6 @@ class RTPolicy(TD3Policy):
         :param which: ``"model_free"`` or ``"model_based"``.
         """
         self.live_model_based.fill_(_check_type(which) == MODEL_BASED)
-
-    def switch(self) -> str:
-        """Swap live and idle (referee mechanism 2, policy switch); returns the new live type."""
-        self.set_live(self.idle)
-        return self.live
 
     def actor_of(self, which: str) -> Actor:
         """The actor module of a policy type.
@@ -129,12 +132,14 @@ class RTPolicy(TD3Policy):
     def clone(self, source: str) -> str:
         """Copy the weights of ``source`` into the other actor (referee mechanism 3, weight cloning).
 
-        A clone into the model-free actor also overwrites ``actor_target`` so that DDPG's bootstrap target
-        (eq. 5) follows the new weights; the actor optimiser's moments are kept. Returns the target type.
+        Also the reset of the model-based actor (``source="model_free"``, referee mechanism 0). A clone into
+        the model-free actor also overwrites ``actor_target`` so that the target actor of DDPG's critic
+        target (§3.2; the actor of eq. 9) follows the new weights; the actor optimiser's moments are kept.
+        Returns the target type.
 
         :param source: the policy type whose weights are copied.
         """
-        target = MODEL_FREE if _check_type(source) == MODEL_BASED else MODEL_BASED
+        target = other_type(source)
         self.actor_of(target).load_state_dict(self.actor_of(source).state_dict())
         if target == MODEL_FREE:
             self.actor_target.load_state_dict(self.actor.state_dict())

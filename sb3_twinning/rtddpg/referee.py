@@ -4,7 +4,11 @@ Once per real episode the referee receives the real cost J̌_a of the episode th
 twin costs J_a,live and J_a,idle (eq. 13) of both policies after their updates, and the idle policy's
 normalised weight update dw_a. Costs are ≥ 0, lower is better. Mechanisms, in this order:
 
-0. **Model failure.** A non-finite twin cost or a diverged twin fit counts as an RVET fail (below).
+0. **Model failure.** A non-finite twin cost or a diverged twin fit counts as an RVET fail (below). If only
+   the model-based policy's J_a is non-finite (the model-free one is finite), the model-based actor is
+   **reset** by cloning model-free → model-based: nothing else could change its weights while the fail
+   pauses its training, so without the reset the fail would never clear. The prediction for the next
+   (model-free) episode is then J_mf, so RVET can be computed again and clear the fail.
 1. **RVET** (eq. 15) on moving averages (window ``window``) of the live policy's real costs J̌ and of its
    twin costs J predicted for the very weights that then flew:
    RVET_i = (J̌̄_i − J̌̄_{i−1}) / (J̄_i − J̄_{i−1}). The denominator is guarded: if the twin predicts no
@@ -17,8 +21,10 @@ normalised weight update dw_a. Costs are ≥ 0, lower is better. Mechanisms, in 
    suspended and the model-based training is paused; the first RVET inside the bounds clears it.
    RVET needs a real cost of the live policy, so it is skipped during the GP bootstrap episodes.
 2. **Switch**: J_live > T_J · J_idle for C_π consecutive episodes → the idle policy becomes live.
-3. **Clone**: dw_idle < T_w or J_live < T_Ji · J_idle for C_w consecutive episodes → the live policy's
-   weights are copied into the idle one.
+3. **Clone**: dw_idle < T_w or J_live < T_Ji · J_idle for C_w consecutive episodes → the weights of the
+   policy with the lower twin cost (ties: the live one) are copied into the other one ("from the
+   better-performing policy to the weaker one", §3.4). On the T_Ji branch that is always live → idle; on
+   the T_w branch it can be idle → live.
 
 A switch resets both counters; a clone resets its own. "Consecutive" means the counter is reset whenever
 its condition is false in an episode.
@@ -32,7 +38,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from sb3_twinning.rtddpg.policies import MODEL_BASED, MODEL_FREE, POLICY_TYPES
+from sb3_twinning.rtddpg.policies import MODEL_BASED, MODEL_FREE, POLICY_TYPES, other_type
 
 
 @dataclass(frozen=True)
@@ -90,6 +96,8 @@ class RefereeDecision:
     :param rvet: RVET of this episode, or None when it could not be computed (bootstrap, first episode).
     :param rvet_fail: RVET fail is active (model-free forced, model-based training paused).
     :param model_failure: the twin diverged or gave a non-finite cost this episode.
+    :param reset_model_based: the model-based actor must be reset to the model-free weights (mechanism 0:
+        its twin cost alone was non-finite).
     :param switch_count: consecutive episodes with the switch condition.
     :param clone_count: consecutive episodes with the clone condition.
     """
@@ -100,6 +108,7 @@ class RefereeDecision:
     rvet: float | None
     rvet_fail: bool
     model_failure: bool
+    reset_model_based: bool
     switch_count: int
     clone_count: int
 
@@ -173,7 +182,9 @@ class Referee:
         if real_cost is not None and not math.isfinite(real_cost):
             raise ValueError(f"the real episode cost must be finite, got {real_cost!r}")
         cfg = self.config
+        costs = {live: j_live, other_type(live): j_idle}
         model_failure = twin_failed or not (math.isfinite(j_live) and math.isfinite(j_idle))
+        reset_mb = math.isfinite(costs[MODEL_FREE]) and not math.isfinite(costs[MODEL_BASED])
         rvet = None if model_failure else self._update_rvet(real_cost)
         if model_failure:
             self.rvet_fail = True
@@ -187,15 +198,16 @@ class Referee:
 
         if self.rvet_fail:
             self.switch_count = self.clone_count = 0
-            self.predicted_cost = (j_live if live == MODEL_FREE else j_idle) if not model_failure else None
-            return self._decision(MODEL_FREE, live != MODEL_FREE, None, rvet, model_failure)
+            # the model-free policy flies next; its prediction is usable unless the twin itself failed
+            usable = not twin_failed and math.isfinite(costs[MODEL_FREE])
+            self.predicted_cost = costs[MODEL_FREE] if usable else None
+            return self._decision(MODEL_FREE, live != MODEL_FREE, None, rvet, model_failure, reset_mb)
 
         self.switch_count = self.switch_count + 1 if j_live > cfg.t_j * j_idle else 0
         if self.switch_count >= cfg.c_pi:
             self.switch_count = self.clone_count = 0
             self.predicted_cost = j_idle
-            new_live = MODEL_BASED if live == MODEL_FREE else MODEL_FREE
-            return self._decision(new_live, True, None, rvet, False)
+            return self._decision(other_type(live), True, None, rvet, False)
 
         if not math.isfinite(dw_idle):
             raise ValueError(f"dw_idle must be finite, got {dw_idle!r}")
@@ -203,8 +215,9 @@ class Referee:
         cloned_into = None
         if self.clone_count >= cfg.c_w:
             self.clone_count = 0
-            cloned_into = MODEL_BASED if live == MODEL_FREE else MODEL_FREE
-        self.predicted_cost = j_live
+            cloned_into = live if j_idle < j_live else other_type(live)  # from the lower twin cost
+        # the weights flying next are the live policy's, or the idle one's if they were cloned into it
+        self.predicted_cost = min(j_live, j_idle) if cloned_into == live else j_live
         return self._decision(live, False, cloned_into, rvet, False)
 
     def _update_rvet(self, real_cost: float | None) -> float | None:
@@ -223,8 +236,15 @@ class Referee:
         )
 
     def _decision(
-        self, live: str, switched: bool, cloned_into: str | None, rvet: float | None, model_failure: bool
+        self,
+        live: str,
+        switched: bool,
+        cloned_into: str | None,
+        rvet: float | None,
+        model_failure: bool,
+        reset_model_based: bool = False,
     ) -> RefereeDecision:
+        """The decision of this episode with the current counters (arguments as in RefereeDecision)."""
         return RefereeDecision(
             live=live,
             switched=switched,
@@ -232,6 +252,7 @@ class Referee:
             rvet=rvet,
             rvet_fail=self.rvet_fail,
             model_failure=model_failure,
+            reset_model_based=reset_model_based,
             switch_count=self.switch_count,
             clone_count=self.clone_count,
         )

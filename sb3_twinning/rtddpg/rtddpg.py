@@ -31,12 +31,13 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3 import DDPG
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
-from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
+from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 
 from sb3_twinning.rtddpg import defaults
 from sb3_twinning.rtddpg.assimilation_buffer import AssimilationBuffer
+from sb3_twinning.rtddpg.defaults import BootstrapFn
 from sb3_twinning.rtddpg.episode import EpisodeRecord, EpisodeRecorder
 from sb3_twinning.rtddpg.policies import MODEL_BASED, MODEL_FREE, RTPolicy
 from sb3_twinning.rtddpg.referee import Referee, RefereeConfig
@@ -46,15 +47,11 @@ SelfRTDDPG = TypeVar("SelfRTDDPG", bound="RTDDPG")
 
 #: ``mode`` values: full reinforcement twinning, or the model-based branch alone (Alg. 1 steps 1, 3–6).
 MODES = ("rt", "model_based")
-#: ``twin_start`` keywords (any other string or a Path is a weights file).
-TWIN_STARTS = ("as_given", "random", "offline")
 #: Standard deviation of the "random" twin start w_p ~ N(0, σ²) (PolynomialTwin's own default).
 RANDOM_TWIN_STD = 1e-3
 #: Key of ``info`` holding the state the twin is fitted to (``FWMAV-v0``: the cycle-averaged state);
 #: environments without it contribute their observations.
 STATE_INFO_KEY = "state"
-
-BootstrapFn = Callable[[np.random.Generator, int, int, np.ndarray, np.ndarray], np.ndarray]
 
 
 @dataclass
@@ -255,13 +252,7 @@ class RTDDPG(DDPG):
             raise ValueError(f"RT needs a single environment (episodic training), got {self.env.num_envs}")
         assert isinstance(self.action_space, spaces.Box)
         action_dim = int(self.action_space.shape[0])
-        if isinstance(action_noise, str):
-            if action_noise != "default":
-                raise ValueError(
-                    f"action_noise must be an ActionNoise, None or 'default', got {action_noise!r}"
-                )
-            action_noise = NormalActionNoise(np.zeros(action_dim), defaults.NOISE_STD * np.ones(action_dim))
-        self.action_noise = action_noise
+        self.action_noise = defaults.resolve_action_noise(action_noise, action_dim)
 
         self.twin, self.twin_factory = self._resolve_twin(twin, twin_start)
         if self.twin.action_dim != action_dim:
@@ -275,24 +266,13 @@ class RTDDPG(DDPG):
             self._start_twin(twin_start, rng_twin)
 
         if self.n_bootstrap_episodes > 0:
-            if bootstrap_actions is None:
-                from sb3_twinning.envs.gp_actions import gp_action_sequences
-
-                bootstrap_actions = gp_action_sequences
-            low, high = self.action_space.low.astype(np.float64), self.action_space.high.astype(np.float64)
-            shape = (self.n_bootstrap_episodes, self.twin.n_steps, action_dim)
-            seqs = np.asarray(bootstrap_actions(rng_bootstrap, *shape[:2], low, high), dtype=np.float64)
-            if (
-                seqs.shape != shape
-                or not np.all(np.isfinite(seqs))
-                or np.any(seqs < low)
-                or np.any(seqs > high)
-            ):
-                raise ValueError(
-                    f"bootstrap_actions must return finite actions of shape {shape} within the bounds, "
-                    f"got shape {seqs.shape}"
-                )
-            self._bootstrap_sequences = seqs
+            self._bootstrap_sequences = defaults.bootstrap_sequences(
+                bootstrap_actions,
+                rng_bootstrap,
+                self.n_bootstrap_episodes,
+                self.twin.n_steps,
+                self.action_space,
+            )
 
     def _resolve_twin(
         self, twin: DigitalTwin | Callable[[], DigitalTwin] | None, twin_start: str | Path
@@ -330,7 +310,8 @@ class RTDDPG(DDPG):
         path = Path(twin_start)
         if not path.is_file():
             raise ValueError(
-                f"twin_start must be one of {TWIN_STARTS} or an existing weights file, got {twin_start!r}"
+                "twin_start must be 'as_given', 'random', 'offline' or an existing weights file, "
+                f"got {twin_start!r}"
             )
         if path.suffix == ".json":
             weights = json.loads(path.read_text()).get("weights")
@@ -403,22 +384,26 @@ class RTDDPG(DDPG):
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         """Step 2: SB3's DDPG update, skipped in model-based mode and until the bootstrap is over.
 
-        Also logs ``rt/mean_q``, the mean of q(e, a) over the critic's mini-batches (a forward hook on the
-        critic, so the DDPG update itself is SB3's).
+        Also logs ``rt/mean_q``, the mean of q(e, a) over the critic's mini-batches: a forward hook on the
+        critic counts the passes with gradients enabled, i.e. the critic-loss passes and not the no-grad
+        target computation (the definition of ``sb3_twinning.experiments.recorder.EpisodeRecorder``), so
+        the DDPG update itself is SB3's. Nothing is logged when there was no gradient step.
         """
         if self.mode == "model_based" or self.n_real_episodes <= self.n_bootstrap_episodes:
             return
         q_means: list[float] = []
 
         def record_q(_module: th.nn.Module, _inputs: Any, outputs: tuple[th.Tensor, ...]) -> None:
-            q_means.append(float(th.cat(outputs, dim=1).detach().mean()))
+            if th.is_grad_enabled():
+                q_means.append(float(th.cat(outputs, dim=1).detach().mean()))
 
         handle = self.critic.register_forward_hook(record_q)
         try:
             super().train(gradient_steps, batch_size)
         finally:
             handle.remove()
-        self.logger.record("rt/mean_q", float(np.mean(q_means)))
+        if q_means:
+            self.logger.record("rt/mean_q", float(np.mean(q_means)))
 
     # -- learn ---------------------------------------------------------------------------------------
     def rt_callbacks(self) -> list[BaseCallback]:
@@ -468,6 +453,16 @@ class RTDDPG(DDPG):
         tb_log_name: str = "run",
         progress_bar: bool = False,
     ) -> tuple[int, BaseCallback]:
+        """SB3's ``_setup_learn``; (re)starts the episode recorder whenever the env is reset.
+
+        An episode left unfinished by the previous ``learn`` (a callback returned False on one of its steps,
+        so SB3 skipped that step's ``_store_transition`` and the episode was never closed) is discarded: the
+        env is reset and the next episode is recorded from its start.
+        """
+        if len(self._recorder) > 0:
+            # An episode interrupted by a callback returning False (SB3 then skips its last
+            # _store_transition): its record is incomplete, so it is discarded and the env restarted.
+            self._last_obs = None
         env_reset = reset_num_timesteps or self._last_obs is None
         result = super()._setup_learn(
             total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
