@@ -92,6 +92,59 @@ def test_diverging_steps_are_rejected_and_never_reach_the_weights():
     assert len(report.costs) == 1 + 10 - report.n_rejected
 
 
+class _PoisonedBackward:
+    """The twin's compiled kernels, but the backward passes with the given call numbers return a
+    non-finite gradient: a finite cost whose adjoint overflowed."""
+
+    def __init__(self, kernels: object, bad_calls: set[int]) -> None:
+        self._kernels, self._bad, self.calls = kernels, bad_calls, 0
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._kernels, name)
+
+    def _poison(self) -> bool:
+        self.calls += 1
+        return self.calls in self._bad
+
+    def backward_open(self, *args: object) -> np.ndarray:
+        grad = self._kernels.backward_open(*args)
+        if self._poison():
+            grad[0] = np.nan
+        return grad
+
+    def backward_closed(self, *args: object) -> tuple[np.ndarray, np.ndarray]:
+        w_bar, b_bar = self._kernels.backward_closed(*args)
+        if self._poison():
+            w_bar[0, 0] = np.inf
+        return w_bar, b_bar
+
+
+def test_non_finite_gradient_with_finite_cost_is_rejected_not_raised(monkeypatch):
+    data = _synthetic_data(PolynomialTwin("M2", CFG, weights=TRUE_M2), 3)
+    twin = PolynomialTwin("M2", CFG, seed=0)
+    assert np.isfinite(twin.assimilation_cost(data))
+    kernels = twin._kernels
+    monkeypatch.setattr(twin, "_kernels", _PoisonedBackward(kernels, {1, 4}))
+    report = twin.fit(data, 5)  # the first gradient and the second proposal's are not finite
+    assert twin._kernels.calls == 7 and report.n_rejected == 2 and not report.diverged
+    assert len(report.costs) == 1 + 5 - 1 and np.all(np.isfinite(report.costs))
+    assert np.all(np.isfinite(twin.get_weights()))
+    monkeypatch.setattr(twin, "_kernels", _PoisonedBackward(kernels, {1}))
+    assert twin.assimilation_gradient(data) == (np.inf, None)
+
+
+def test_non_finite_policy_gradient_is_rejected_not_raised(monkeypatch):
+    twin = PolynomialTwin("M2", CFG, weights=TRUE_M2)
+    policy = LinearTanhPolicy(np.zeros((3, 6)), np.zeros(3), LOW, HIGH)
+    monkeypatch.setattr(twin, "_kernels", _PoisonedBackward(twin._kernels, {1, 3}))
+    same, report = twin.optimize_policy(policy, 3)  # the starting gradient is not finite
+    assert report.diverged and report.costs.shape == (1,)
+    np.testing.assert_array_equal(same.params, policy.params)
+    improved, report = twin.optimize_policy(policy, 3)  # call 3 = the first proposal's gradient
+    assert not report.diverged and report.n_rejected == 1 and report.costs.shape == (3,)
+    assert np.all(np.isfinite(improved.params))
+
+
 def test_fit_state_round_trip_continues_identically():
     data = _synthetic_data(PolynomialTwin("M2", CFG, weights=TRUE_M2), 3)
     twin = PolynomialTwin("M3", CFG, seed=0)

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -43,6 +47,28 @@ def test_derivation_is_cached_and_uses_the_shared_g2():
     np.testing.assert_allclose(out, expected, atol=1e-15)
 
 
+_DERIVATIONS = """
+import sys
+from sb3_twinning.twin.surrogate import PolynomialTwin
+PolynomialTwin("M1")
+symbolic = sys.modules.get("sb3_twinning.twin.symbolic")
+print(0 if symbolic is None else symbolic.derive.cache_info().misses)
+"""
+
+
+def test_warm_kernel_cache_skips_the_sympy_derivation_in_a_new_process(tmp_path):
+    env = {**os.environ, "SB3_TWINNING_CACHE_DIR": str(tmp_path)}
+
+    def derivations() -> int:
+        out = subprocess.run([sys.executable, "-c", _DERIVATIONS], env=env, capture_output=True, text=True)
+        assert out.returncode == 0, out.stderr
+        return int(out.stdout.split()[-1])
+
+    assert derivations() == 1  # cold cache: derived and written
+    assert len(list((tmp_path / "kernels").glob("*M1*.py"))) == 1
+    assert derivations() == 0  # warm cache: found by the hash of the inputs, sympy never runs
+
+
 def test_free_fall_cycle_averages_are_exact():
     """With ḡ1 = 0 the twin falls freely; RK4 and Simpson are exact for these polynomials in t."""
     twin = PolynomialTwin("M3", CFG, weights=np.zeros(39))
@@ -80,6 +106,7 @@ def test_closed_loop_rollout_follows_the_env_convention():
     np.testing.assert_allclose(actions, policy(states[:-1] - target), rtol=1e-13)
     reward = -np.sum(twin._reward(states[1:] - target))
     assert twin.policy_cost(policy) == pytest.approx(reward, rel=1e-13)
+    assert twin.policy_gradient(policy)[0] == pytest.approx(reward, rel=1e-13)  # the storing path
     # the open-loop replay of the same actions reproduces the closed-loop episode
     np.testing.assert_allclose(twin.simulate(episode).states, episode.states, rtol=1e-12, atol=1e-14)
 

@@ -1,6 +1,6 @@
 """The polynomial closure library of the NLTI twin and its model sets M1–M5 (paper eq. 25, DESIGN §3).
 
-The closure ḡ1 (eq. 24) adds cycle-averaged aerodynamic accelerations to the first three rows
+The closure ḡ1 (eq. 25) adds cycle-averaged aerodynamic accelerations to the first three rows
 (u̇, ẇ, q̇) of the body-frame state equation:
 
     ḡ1_i(s̄, a; w_p) = o_i Σ_j W_ij φ_j(â, v̂),   i = 0, 1, 2,

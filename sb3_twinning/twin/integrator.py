@@ -146,17 +146,14 @@ def _policy(e, w_pi, b_pi, low, high, a, t):
         a[j] = 0.5 * (t[j] + 1.0) * (high[j] - low[j]) + low[j]
 
 
-def forward_closed(s0, w_pi, b_pi, low, high, target, n_cyc, wp, c, substeps, h, quad, bound):
-    """Closed-loop rollout of the policy of eq. (6) on e_k = ȳ_k − s̃ (the forward pass of J_a, eq. 13).
+def _closed_loop(s0, w_pi, b_pi, low, high, target, wp, c, substeps, h, quad, bound, eta, inv_sigma2,
+                 store, nodes, stages, ybar, actions, tanh):  # fmt: skip
+    """The closed-loop episode of eq. (6) on e_k = ȳ_k − s̃ and its J_a = −Σ_{k=1..N} r(e_k) (eq. 13).
 
-    Returns nodes (G+1, 6), stages (G, 4, 6), ȳ (N+1, 6), actions (N, 3), tanh values (N, 3), status.
+    The one loop behind :func:`forward_closed` and :func:`closed_loop_cost`. Fills ȳ (N+1, 6), the
+    actions (N, 3) and tanh values (N, 3); nodes (G+1, 6) and stages (G, 4, 6) only if ``store``.
+    Returns (J_a, status): status 0, or 1 + the cycle in which the rollout diverged (J_a = inf).
     """
-    n_nodes = n_cyc * substeps
-    nodes = np.zeros((n_nodes + 1, 6))
-    stages = np.zeros((n_nodes, 4, 6))
-    ybar = np.zeros((n_cyc + 1, 6))
-    actions = np.zeros((n_cyc, 3))
-    tanh = np.zeros((n_cyc, 3))
     e, x, k1, k2, k3, k4, y = (
         np.empty(6),
         np.empty(6),
@@ -167,18 +164,42 @@ def forward_closed(s0, w_pi, b_pi, low, high, target, n_cyc, wp, c, substeps, h,
         np.empty(6),
     )
     s = s0.copy()
-    nodes[0, :] = s
+    if store:
+        nodes[0, :] = s
     observe(s, y)
     ybar[0, :] = y
-    for k in range(n_cyc):
+    cost = 0.0
+    for k in range(actions.shape[0]):
         for j in range(6):
             e[j] = ybar[k, j] - target[j]
-        a = actions[k]
+        a, g0 = actions[k], k * substeps
         _policy(e, w_pi, b_pi, low, high, a, tanh[k])
-        if not _cycle(s, a, wp, c, substeps, h, quad, bound, k * substeps, nodes, stages, ybar[k + 1],
-                      x, k1, k2, k3, k4, y, True):  # fmt: skip
-            return nodes, stages, ybar, actions, tanh, k + 1
-    return nodes, stages, ybar, actions, tanh, 0
+        if not _cycle(s, a, wp, c, substeps, h, quad, bound, g0, nodes, stages, ybar[k + 1],
+                      x, k1, k2, k3, k4, y, store):  # fmt: skip
+            return np.inf, k + 1
+        for j in range(6):
+            e[j] = ybar[k + 1, j] - target[j]
+        cost -= reward(e, eta, inv_sigma2)
+    return cost, 0
+
+
+def forward_closed(
+    s0, w_pi, b_pi, low, high, target, n_cyc, wp, c, substeps, h, quad, bound, eta, inv_sigma2
+):
+    """Closed-loop rollout of the policy of eq. (6) on e_k = ȳ_k − s̃ (the forward pass of J_a, eq. 13).
+
+    Returns nodes (G+1, 6), stages (G, 4, 6), ȳ (N+1, 6), actions (N, 3), tanh values (N, 3), J_a
+    (inf if diverged) and status.
+    """
+    n_nodes = n_cyc * substeps
+    nodes = np.zeros((n_nodes + 1, 6))
+    stages = np.zeros((n_nodes, 4, 6))
+    ybar = np.zeros((n_cyc + 1, 6))
+    actions = np.zeros((n_cyc, 3))
+    tanh = np.zeros((n_cyc, 3))
+    cost, status = _closed_loop(s0, w_pi, b_pi, low, high, target, wp, c, substeps, h, quad, bound, eta,
+                                inv_sigma2, True, nodes, stages, ybar, actions, tanh)  # fmt: skip
+    return nodes, stages, ybar, actions, tanh, cost, status
 
 
 def reward(e, eta, inv_sigma2):
@@ -198,29 +219,13 @@ def reward(e, eta, inv_sigma2):
 def closed_loop_cost(
     s0, w_pi, b_pi, low, high, target, n_cyc, wp, c, substeps, h, quad, bound, eta, inv_sigma2
 ):
-    """J_a = −Σ_{k=1..N} r(ȳ_k − s̃) of one closed-loop episode (eq. 13), without storing the trajectory.
+    """J_a = −Σ_{k=1..N} r(ȳ_k − s̃) of one closed-loop episode (eq. 13), storing no nodes or stages.
 
     Returns inf if the rollout diverges.
     """
-    dummy_nodes, dummy_stages = np.empty((1, 6)), np.empty((1, 4, 6))
-    e, ybar_row = np.empty(6), np.empty(6)
-    x, k1, k2, k3, k4, y = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
-    a, t = np.empty(3), np.empty(3)
-    s = s0.copy()
-    observe(s, y)
-    ybar_row[:] = y
-    cost = 0.0
-    for k in range(n_cyc):
-        for j in range(6):
-            e[j] = ybar_row[j] - target[j]
-        _policy(e, w_pi, b_pi, low, high, a, t)
-        g0 = k * substeps
-        if not _cycle(s, a, wp, c, substeps, h, quad, bound, g0, dummy_nodes, dummy_stages, ybar_row,
-                      x, k1, k2, k3, k4, y, False):  # fmt: skip
-            return np.inf
-        for j in range(6):
-            e[j] = ybar_row[j] - target[j]
-        cost -= reward(e, eta, inv_sigma2)
+    cost, _ = _closed_loop(s0, w_pi, b_pi, low, high, target, wp, c, substeps, h, quad, bound, eta, inv_sigma2,
+                           False, np.empty((1, 6)), np.empty((1, 4, 6)), np.empty((n_cyc + 1, 6)),
+                           np.empty((n_cyc, 3)), np.empty((n_cyc, 3)))  # fmt: skip
     return cost
 
 

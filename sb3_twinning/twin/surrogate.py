@@ -209,8 +209,15 @@ class PolynomialTwin(DigitalTwin):
     def simulate(self, data: Trajectories) -> Trajectories:
         """Open-loop replay of the recorded actions from the recorded initial states (reported convention).
 
+        Strict variant of :meth:`replay`: it **raises** as soon as one replay of the batch diverges (a
+        state leaves ±``max_abs_state`` or stops being finite), which a twin fitted from near-zero
+        weights or with over-fitted state terms (M4, M5) can do on unseen actions. Code that evaluates
+        many trajectories (test errors, model selection) should call :meth:`replay` and use its ``ok``
+        mask instead.
+
         :param data: recorded trajectories.
-        :raises TwinDivergenceError: if a replay diverges.
+        :return: the twin's trajectories, states (n, N+1, 6) in the reported order, the recorded actions.
+        :raises TwinDivergenceError: if any replay diverges; the message lists the diverged trajectories.
         """
         states, ok = self.replay(data)
         if not np.all(ok):
@@ -239,6 +246,8 @@ class PolynomialTwin(DigitalTwin):
             nodes, stages, actions, weights, self._c, self.substeps, self._h, self._quad, ybar_bar
         )
         grad += (2.0 * self.alpha_p * n_cycles * self.dt) * weights
+        if not np.all(np.isfinite(grad)):  # finite cost, but the backward pass overflowed
+            return math.inf, None
         return cost, grad
 
     def assimilation_cost(self, data: Trajectories) -> float:
@@ -249,7 +258,10 @@ class PolynomialTwin(DigitalTwin):
         return self._assimilation(data, self._weights, False)[0]
 
     def assimilation_gradient(self, data: Trajectories, weights: np.ndarray | None = None) -> tuple:
-        """J_p and dJ_p/dw_p by the adjoint of eqs. (11)–(12); (inf, None) if a replay diverges.
+        """J_p (eq. 10) and dJ_p/dw_p by the adjoint of eqs. (11)–(12).
+
+        A replay that diverges, or a gradient that is not finite, gives (inf, None): the point is unusable
+        for a gradient step either way.
 
         :param data: recorded trajectories.
         :param weights: w_p to evaluate at (default: the current weights).
@@ -262,8 +274,9 @@ class PolynomialTwin(DigitalTwin):
 
         A step whose rollout diverges (or gives a non-finite gradient) is rejected: weights and moments
         stay, the step size of the rest of the call is halved, and ``n_rejected`` counts it. If the
-        starting weights already diverge they are halved towards 0 (free fall, always finite) until
-        the cost is finite, each halving counted as a rejection. The ADAM moments persist across calls.
+        starting weights already diverge (or their gradient is not finite) they are halved towards 0
+        (free fall, always finite) until cost and gradient are finite, each halving counted as a
+        rejection. Never raises for a divergence. The ADAM moments persist across calls.
 
         :param data: recorded trajectories (the assimilation buffer).
         :param n_iter: n_G ≥ 0.
@@ -283,7 +296,7 @@ class PolynomialTwin(DigitalTwin):
         for _ in range(int(n_iter)):
             proposal, pending = self._adam.propose(w, grad, lr_scale)
             new_cost, new_grad = self._assimilation(data, proposal, True)
-            if new_grad is None or not np.all(np.isfinite(new_grad)):
+            if new_grad is None:
                 rejected += 1
                 lr_scale *= 0.5
                 continue
@@ -306,28 +319,29 @@ class PolynomialTwin(DigitalTwin):
         return self._kernels.forward_closed(
             self._s0_body(), policy.weight, policy.bias, policy.low, policy.high,
             self._target, self.n_steps, self._weights, self._c, self.substeps, self._h, self._quad,
-            self.max_abs_state,
+            self.max_abs_state, self._reward.eta, self._reward.inv_sigma2,
         )  # fmt: skip
 
     def policy_gradient(self, policy: LinearTanhPolicy) -> tuple:
-        """J_a (eq. 13) and dJ_a/dw_a (eq. 14, w_a = ``policy.params``); (inf, None) if it diverges.
+        """J_a (eq. 13) and dJ_a/dw_a (eq. 14, w_a = ``policy.params``).
+
+        A diverging episode, or a gradient that is not finite, gives (inf, None).
 
         :param policy: the policy of eq. (6).
         """
-        nodes, stages, ybar, actions, tanh, status = self._forward_closed(policy)
-        if status:
-            return math.inf, None
-        e = ybar[1:] - self._target
-        cost = -float(np.sum(self._reward(e)))
-        if not math.isfinite(cost):
+        nodes, stages, ybar, actions, tanh, cost, status = self._forward_closed(policy)
+        if status or not math.isfinite(cost):
             return math.inf, None
         ybar_bar = np.zeros_like(ybar)
-        ybar_bar[1:] = -self._reward.gradient(e)
+        ybar_bar[1:] = -self._reward.gradient(ybar[1:] - self._target)
         w_bar, b_bar = self._kernels.backward_closed(
             nodes, stages, actions, tanh, ybar, policy.weight, policy.low, policy.high,
             self._target, self._weights, self._c, self.substeps, self._h, self._quad, ybar_bar,
         )  # fmt: skip
-        return cost, np.concatenate([w_bar.ravel(), b_bar])
+        grad = np.concatenate([w_bar.ravel(), b_bar])
+        if not np.all(np.isfinite(grad)):  # finite cost, but the backward pass overflowed
+            return math.inf, None
+        return cost, grad
 
     def policy_cost(self, policy: LinearTanhPolicy) -> float:
         """J_a = −Σ_k r(e_k) of one closed-loop twin episode (inf if it diverges).
@@ -348,7 +362,9 @@ class PolynomialTwin(DigitalTwin):
     def optimize_policy(self, policy: LinearTanhPolicy, n_iter: int) -> tuple[LinearTanhPolicy, PolicyReport]:
         """``n_iter`` ADAM iterations on w_a with adjoint gradients of J_a (eqs. 13–14), fresh moments.
 
-        Diverging steps are rejected like in :meth:`fit`. Returns the last accepted policy.
+        Diverging steps (or non-finite gradients) are rejected like in :meth:`fit`; if the starting
+        policy already diverges, the report says so and the policy is returned unchanged. Never raises
+        for a divergence. Returns the last accepted policy.
 
         :param policy: the starting policy (not modified).
         :param n_iter: n_mb ≥ 0.
@@ -363,7 +379,7 @@ class PolynomialTwin(DigitalTwin):
         for _ in range(int(n_iter)):
             proposal, pending = adam.propose(params, grad, lr_scale)
             new_cost, new_grad = self.policy_gradient(policy.with_params(proposal))
-            if new_grad is None or not np.all(np.isfinite(new_grad)):
+            if new_grad is None:
                 rejected += 1
                 lr_scale *= 0.5
                 continue
@@ -375,10 +391,13 @@ class PolynomialTwin(DigitalTwin):
     def rollout(self, policy: LinearTanhPolicy) -> Trajectories:
         """One closed-loop twin episode in the real environment's reporting convention.
 
+        Raises on divergence like :meth:`simulate`; :meth:`policy_cost` is the non-raising alternative
+        (inf for a diverging episode).
+
         :param policy: the policy of eq. (6).
-        :raises TwinDivergenceError: if the episode diverges.
+        :raises TwinDivergenceError: if the episode diverges (the message names the cycle).
         """
-        _, _, ybar, actions, _, status = self._forward_closed(policy)
+        _, _, ybar, actions, _, _, status = self._forward_closed(policy)
         if status:
             raise TwinDivergenceError(f"closed-loop twin episode diverged in cycle {status}")
         return Trajectories(ybar, actions)
