@@ -183,3 +183,21 @@ def test_an_episode_interrupted_by_a_callback_is_discarded():
     # the interrupted bootstrap episode is replayed from the start of its sequence
     stored = model.policy.unscale_action(model.replay_buffer.actions[2 * N_STEPS - 1 : 3 * N_STEPS - 1, 0])
     np.testing.assert_allclose(stored, model._bootstrap_sequences[1], rtol=1e-5, atol=1e-6)
+
+
+def test_clone_copies_the_better_idle_policy_into_the_live_one():
+    # the idle model-based actor is optimised in the (exact) twin beforehand and then frozen (n_mb = 0,
+    # so dw_idle = 0 < T_w every episode); T_J = 100 prevents a switch: the clone must go idle -> live
+    model = make_toy_rt(referee={"c_w": 1, "t_j": 100.0}, n_mb_iterations=0, action_noise=None)
+    good, _ = model.twin.optimize_policy(model.policy.get_linear_policy(MB), 100)
+    model.policy.set_linear_policy(MB, good)
+    rows = with_rows(model)
+    probe = Probe(rows)
+    model.learn(2 * N_STEPS, callback=probe)
+    snap = probe.after_referee[0]
+    row = snap["row"]
+    assert row["twin/j_model_based"] < row["twin/j_model_free"]
+    assert row["rt/clone"] == 1.0 and row["rt/clone_into_model_based"] == 0.0 and snap["live"] == MF
+    np.testing.assert_allclose(snap[MF], good.params, rtol=1e-6)
+    np.testing.assert_array_equal(snap[MB], snap[MF])
+    np.testing.assert_array_equal(snap["target"], snap[MF])

@@ -2,7 +2,8 @@
 
 Shared by :class:`~sb3_twinning.rtddpg.RTDDPG` and the model-free baseline
 (:func:`~sb3_twinning.rtddpg.baseline.make_ddpg_baseline`) so that the comparison uses the same DDPG, and
-mirrored in ``hyperparams/rtddpg.yml`` / ``hyperparams/ddpg.yml``.
+mirrored in ``hyperparams/rtddpg.yml`` / ``hyperparams/ddpg.yml``. Both also resolve their exploration noise
+(:func:`resolve_action_noise`) and their bootstrap sequences (:func:`bootstrap_sequences`) here.
 
 From Table 1: N_ep = 250 episodes of N_c = 30 cycles, replay buffer N_R = 2000 (FIFO), n_a = n_q = 30
 actor/critic updates per episode, N_e = 5 assimilation trajectories and bootstrap episodes, n_G = 50,
