@@ -112,7 +112,7 @@ def test_drag_never_does_positive_work_and_lift_is_perpendicular():
         assert drag @ v <= 0
         assert drag @ v == pytest.approx(-np.linalg.norm(drag) * speed)
         assert abs(lift @ v) < 1e-9 * speed**3
-        # Magnitudes are U² C_D(α_e) and U² C_L(α_e) (eqs. 21–22).
+        # Magnitudes are U² C_D(α_e) and U² C_L(α_e) (eqs. 20–21).
         cd = CFG.drag_base + CFG.drag_slope * (1 - math.cos(2 * alpha_e))
         assert np.linalg.norm(drag) == pytest.approx(speed**2 * cd, rel=1e-12)
         assert np.linalg.norm(lift) == pytest.approx(

@@ -7,7 +7,7 @@ element at distance r from the body centre, the velocity relative to (still) air
 
 Its spanwise part is dropped; in the chord plane v⊥ = v_n n + v_c ĉ, U = ‖v⊥‖, and the effective
 angle of attack α_e satisfies sin α_e = |v_n| / U. With C_L = a sin 2α_e and
-C_D = b + c (1 − cos 2α_e) (eqs. 21–22), drag along −v⊥ and lift perpendicular to v⊥ on the side
+C_D = b + c (1 − cos 2α_e) (eqs. 20–21), drag along −v⊥ and lift perpendicular to v⊥ on the side
 of the chord normal that opposes the motion, the element force is the sign-free expression
 
     dF = −½ ρ c(r) dr [ (b U + 2c v_n²/U) v⊥ + 2a (v_n v_c / U) (v_c n − v_n ĉ) ],

@@ -36,9 +36,9 @@ class FWMAVConfig:
     :param root_offset: ΔR, distance from the body centre to the wing root along the span [m].
     :param cop_shift: shift of each wing's centre of pressure along the body x axis [m]
         (paper case 3 "cop bias": 0.003). Positive is forward (towards the nose).
-    :param lift_slope: a in C_L = a sin(2 α_e) (eq. 21).
-    :param drag_base: b in C_D = b + c (1 - cos 2 α_e) (eq. 22).
-    :param drag_slope: c in C_D (eq. 22).
+    :param lift_slope: a in C_L = a sin(2 α_e) (eq. 20).
+    :param drag_base: b in C_D = b + c (1 - cos 2 α_e) (eq. 21).
+    :param drag_slope: c in C_D (eq. 21).
     :param flap_frequency: f_c, flapping frequency [Hz]; one action per cycle, Δt = 1 / f_c.
     :param pitch_amplitude: A_α, wing pitching amplitude (eq. 5) [rad].
     :param action_low: a_min = [A_φ, β, A_off] lower bounds [rad].
