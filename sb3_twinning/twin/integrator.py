@@ -112,15 +112,8 @@ def forward_open(s0, actions, wp, c, substeps, h, quad, bound):
     stages = np.zeros((n, n_nodes, 4, 6))
     ybar = np.zeros((n, n_cyc + 1, 6))
     status = np.zeros(n, dtype=np.int64)
-    s, x, k1, k2, k3, k4, y = (
-        np.empty(6),
-        np.empty(6),
-        np.empty(6),
-        np.empty(6),
-        np.empty(6),
-        np.empty(6),
-        np.empty(6),
-    )
+    w = np.empty((7, 6))  # work vectors of one RK4 step
+    s, x, k1, k2, k3, k4, y = w[0], w[1], w[2], w[3], w[4], w[5], w[6]
     for i in range(n):
         s[:] = s0[i]
         nodes[i, 0, :] = s
@@ -154,15 +147,8 @@ def _closed_loop(s0, w_pi, b_pi, low, high, target, wp, c, substeps, h, quad, bo
     actions (N, 3) and tanh values (N, 3); nodes (G+1, 6) and stages (G, 4, 6) only if ``store``.
     Returns (J_a, status): status 0, or 1 + the cycle in which the rollout diverged (J_a = inf).
     """
-    e, x, k1, k2, k3, k4, y = (
-        np.empty(6),
-        np.empty(6),
-        np.empty(6),
-        np.empty(6),
-        np.empty(6),
-        np.empty(6),
-        np.empty(6),
-    )
+    w = np.empty((7, 6))  # work vectors of one RK4 step
+    e, x, k1, k2, k3, k4, y = w[0], w[1], w[2], w[3], w[4], w[5], w[6]
     s = s0.copy()
     if store:
         nodes[0, :] = s
