@@ -13,9 +13,9 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_twinning  # noqa: F401
-from sb3_twinning.envs.config import FWMAVConfig
-from sb3_twinning.envs.dynamics import PhysicsParams, integrate_open_loop
-from sb3_twinning.envs.gp_actions import gp_action_sequences
+from sb3_twinning.common.gp_actions import gp_action_sequences
+from sb3_twinning.envs.fwmav.config import FWMAVConfig
+from sb3_twinning.envs.fwmav.dynamics import PhysicsParams, integrate_open_loop
 
 
 def median_rate(fn, n_cycles: int, repeats: int) -> float:

@@ -26,10 +26,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 import sb3_twinning  # noqa: F401
 from sb3_twinning import RTDDPG
-from sb3_twinning.envs.config import FWMAVConfig
+from sb3_twinning.common.defaults import N_BOOTSTRAP
+from sb3_twinning.envs.fwmav.config import FWMAVConfig
+from sb3_twinning.envs.fwmav.default_twin import offline_weights
 from sb3_twinning.rtddpg import make_ddpg_baseline
-from sb3_twinning.rtddpg.defaults import N_BOOTSTRAP
-from sb3_twinning.rtddpg.fwmav_twin import offline_weights
 
 N_C = 30
 

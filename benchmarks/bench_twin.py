@@ -16,10 +16,10 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_twinning  # noqa: F401  (registers FWMAV-v0)
-from sb3_twinning.envs.config import FWMAVConfig
-from sb3_twinning.envs.database import generate_database
-from sb3_twinning.twin.base import LinearTanhPolicy
-from sb3_twinning.twin.surrogate import PolynomialTwin
+from sb3_twinning.common.twin import LinearTanhPolicy
+from sb3_twinning.envs.fwmav.config import FWMAVConfig
+from sb3_twinning.envs.fwmav.database import generate_database
+from sb3_twinning.envs.fwmav.twin import FWMAVTwin
 
 
 def median_seconds(fn: Callable[[], object], repeats: int) -> float:
@@ -61,7 +61,7 @@ def main() -> None:
     cfg = FWMAVConfig()
     low, high = np.array(cfg.action_low), np.array(cfg.action_high)
     data = generate_database(5, seed=0)
-    twin = PolynomialTwin(args.model, cfg, seed=0)
+    twin = FWMAVTwin(args.model, cfg, seed=0)
     twin.fit(data, 300)  # realistic (calibrated) weights
     policy = LinearTanhPolicy(np.random.default_rng(0).normal(0, 0.3, (3, 6)), np.zeros(3), low, high)
     env = gym.make("FWMAV-v0")

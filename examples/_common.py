@@ -6,11 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
-from sb3_twinning.envs.config import FWMAVConfig
-from sb3_twinning.envs.database import generate_database
-from sb3_twinning.twin.calibration import calibrate
-from sb3_twinning.twin.io import save_twin
-from sb3_twinning.twin.surrogate import PolynomialTwin
+from sb3_twinning.envs.fwmav.config import FWMAVConfig
+from sb3_twinning.envs.fwmav.database import generate_database
+from sb3_twinning.envs.fwmav.twin import FWMAVTwin
+from sb3_twinning.envs.fwmav.twin_io import save_twin
+from sb3_twinning.twins.calibration import calibrate
 
 
 def calibrate_offline_twin(path: Path, iterations: int, config: FWMAVConfig | None = None) -> Path:
@@ -21,7 +21,7 @@ def calibrate_offline_twin(path: Path, iterations: int, config: FWMAVConfig | No
     :param iterations: ADAM iterations.
     :param config: drone constants the database is simulated with.
     """
-    twin = PolynomialTwin("M3", config, init_scale=0.0)
+    twin = FWMAVTwin("M3", config, init_scale=0.0)
     report = calibrate(twin, generate_database(100, seed=0, config=config), n_iter=iterations)
     print(f"offline M3 twin: J_p {report.costs[0]:.3g} -> {report.costs[-1]:.3g} in {iterations} iterations")
     path.parent.mkdir(parents=True, exist_ok=True)

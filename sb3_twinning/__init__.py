@@ -1,12 +1,19 @@
-"""sb3-twinning: reinforcement twinning for Stable-Baselines3 and the flapping-wing drone FWMAV-v0."""
+"""sb3-twinning: reinforcement twinning for Stable-Baselines3 and the flapping-wing drone FWMAV-v0.
+
+Layout (``docs/architecture.md``): :mod:`sb3_twinning.common` is the drone-free RT core,
+:mod:`sb3_twinning.callbacks` the RT steps as SB3 callbacks, :mod:`sb3_twinning.rtddpg` the algorithm,
+:mod:`sb3_twinning.twins` the generic polynomial twin, :mod:`sb3_twinning.envs.fwmav` the drone (env and
+its twin), :mod:`sb3_twinning.experiments` the paper's studies.
+"""
 
 from gymnasium.envs.registration import register, registry
 
-__version__ = "0.1.0"
+__version__ = "0.2.0.dev0"
 
 if "FWMAV-v0" not in registry:
-    register(id="FWMAV-v0", entry_point="sb3_twinning.envs.fwmav:FWMAVEnv")
+    register(id="FWMAV-v0", entry_point="sb3_twinning.envs.fwmav.env:FWMAVEnv")
 
+from sb3_twinning.common.baseline import make_ddpg_baseline  # noqa: E402
 from sb3_twinning.rtddpg import RTDDPG, RTPolicy  # noqa: E402
 
-__all__ = ["RTDDPG", "RTPolicy", "__version__"]
+__all__ = ["RTDDPG", "RTPolicy", "__version__", "make_ddpg_baseline"]

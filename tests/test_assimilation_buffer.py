@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from sb3_twinning.rtddpg.assimilation_buffer import AssimilationBuffer, buffer_variance
-from sb3_twinning.twin.base import Trajectories
+from sb3_twinning.common.assimilation_buffer import AssimilationBuffer, buffer_variance
+from sb3_twinning.common.trajectories import Trajectories
 
 
 def traj(level: float, n_steps: int = 4) -> Trajectories:

@@ -11,11 +11,11 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import sb3_twinning  # noqa: F401  (registers FWMAV-v0)
-from sb3_twinning.envs.config import DEG, FWMAVConfig
-from sb3_twinning.envs.database import generate_database
-from sb3_twinning.envs.fwmav import FWMAVEnv
-from sb3_twinning.envs.gp_actions import gp_action_sequences
-from sb3_twinning.envs.reward import TrackingReward
+from sb3_twinning.common.gp_actions import gp_action_sequences
+from sb3_twinning.common.reward import TrackingReward
+from sb3_twinning.envs.fwmav.config import DEG, FWMAVConfig
+from sb3_twinning.envs.fwmav.database import generate_database
+from sb3_twinning.envs.fwmav.env import FWMAVEnv
 
 HOVER = np.array([63 * DEG, 0.0, 0.0])
 

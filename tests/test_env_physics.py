@@ -8,18 +8,18 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from sb3_twinning.envs.aerodynamics import element_force, wing_loads
-from sb3_twinning.envs.analysis import (
+from sb3_twinning.envs.fwmav.aerodynamics import element_force, wing_loads
+from sb3_twinning.envs.fwmav.analysis import (
     cop_moment_at_hover,
     hover_amplitude,
     mean_loads_at_rest,
     pitch_authority,
 )
-from sb3_twinning.envs.config import DEG, FWMAVConfig
-from sb3_twinning.envs.database import generate_database
-from sb3_twinning.envs.dynamics import PhysicsParams, integrate_cycle, integrate_open_loop
-from sb3_twinning.envs.fwmav import FWMAVEnv
-from sb3_twinning.envs.kinematics import flapping_angles
+from sb3_twinning.envs.fwmav.config import DEG, FWMAVConfig
+from sb3_twinning.envs.fwmav.database import generate_database
+from sb3_twinning.envs.fwmav.dynamics import PhysicsParams, integrate_cycle, integrate_open_loop
+from sb3_twinning.envs.fwmav.env import FWMAVEnv
+from sb3_twinning.envs.fwmav.kinematics import flapping_angles
 
 CFG = FWMAVConfig()
 

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sb3_twinning.envs.config import FWMAVConfig
+from sb3_twinning.envs.fwmav.config import FWMAVConfig
+from sb3_twinning.envs.fwmav.twin import FWMAVTwin
+from sb3_twinning.envs.fwmav.twin_io import save_twin
 from sb3_twinning.experiments.cases import CASES, OFFLINE_TWIN, build_model, canonical_jobs, run_job
 from sb3_twinning.experiments.cli import load_hyperparams, main
 from sb3_twinning.experiments.records import EPISODE_FIELDS, load_case
 from sb3_twinning.experiments.runner import Job
-from sb3_twinning.twin.io import save_twin
-from sb3_twinning.twin.surrogate import PolynomialTwin
 
 EPISODES = 7  # 5 GP bootstrap episodes + 2 learned ones
 
@@ -45,7 +45,7 @@ def test_job_records_every_field(method):
 
 def test_biased_case_uses_the_given_twin_and_biased_drone(tmp_path):
     twin_file = tmp_path / OFFLINE_TWIN
-    given = PolynomialTwin("M3", FWMAVConfig(), seed=1)
+    given = FWMAVTwin("M3", FWMAVConfig(), seed=1)
     save_twin(given, twin_file)
     model = build_model(CASES["case3"]["rt_mass_bias"], 0, twin_file)
     assert model.env.get_attr("config")[0].mass_scale == pytest.approx(1.33)

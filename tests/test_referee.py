@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from sb3_twinning.rtddpg.referee import Referee, RefereeConfig, rvet_ratio
+from sb3_twinning.common.referee import Referee, RefereeConfig, rvet_ratio
 
 MF, MB = "model_free", "model_based"
 

@@ -246,7 +246,8 @@ def test_hyperparam_files_match_the_defaults():
 
     import yaml
 
-    from sb3_twinning.rtddpg import RefereeConfig, defaults
+    from sb3_twinning.common import defaults
+    from sb3_twinning.common.referee import RefereeConfig
 
     root = Path(__file__).resolve().parents[1] / "hyperparams"
     files = {

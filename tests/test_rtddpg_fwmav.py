@@ -4,15 +4,15 @@ import numpy as np
 import pytest
 
 from sb3_twinning import RTDDPG
-from sb3_twinning.envs.fwmav import FWMAVEnv
+from sb3_twinning.envs.fwmav.env import FWMAVEnv
+from sb3_twinning.envs.fwmav.twin import FWMAVTwin
+from sb3_twinning.envs.fwmav.twin_io import save_twin
 from sb3_twinning.rtddpg import make_ddpg_baseline
-from sb3_twinning.twin.io import save_twin
-from sb3_twinning.twin.surrogate import PolynomialTwin
 
 
 def test_default_construction_and_a_few_episodes(tmp_path):
     model = RTDDPG("FWMAV-v0", seed=0, device="cpu", n_bootstrap_episodes=2)
-    assert isinstance(model.twin, PolynomialTwin) and model.twin.model.name == "M3"
+    assert isinstance(model.twin, FWMAVTwin) and model.twin.model.name == "M3"
     assert model.twin.get_weights().size == 39
     assert model.buffer_size == 2000 and model.gradient_steps == 30 and model.n_twin_iterations == 50
     assert model.n_mb_iterations == 30 and model.assimilation_buffer.capacity == 5
@@ -25,7 +25,7 @@ def test_default_construction_and_a_few_episodes(tmp_path):
 
 
 def test_twin_file_start_and_mode_model_based(tmp_path):
-    twin = PolynomialTwin("M3", seed=5)
+    twin = FWMAVTwin("M3", seed=5)
     save_twin(twin, tmp_path / "m3.json")
     model = RTDDPG("FWMAV-v0", twin_start=tmp_path / "m3.json", mode="model_based", n_bootstrap_episodes=1)
     np.testing.assert_allclose(model.twin.get_weights(), twin.get_weights())
@@ -45,7 +45,7 @@ def test_baseline_on_fwmav_shares_the_bootstrap():
 
 
 def test_offline_start_is_calibrated():
-    from sb3_twinning.envs.database import generate_database
+    from sb3_twinning.envs.fwmav.database import generate_database
 
     model = RTDDPG("FWMAV-v0", twin_start="offline", seed=0)
     near_zero = RTDDPG("FWMAV-v0", seed=0)
@@ -64,7 +64,7 @@ def test_paper_setting_converges():
 
 
 def test_saved_model_does_not_need_the_twin_file(tmp_path):
-    twin = PolynomialTwin("M3", seed=6)
+    twin = FWMAVTwin("M3", seed=6)
     save_twin(twin, tmp_path / "m3.json")
     model = RTDDPG("FWMAV-v0", twin_start=tmp_path / "m3.json", n_bootstrap_episodes=1)
     model.save(tmp_path / "rt.zip")

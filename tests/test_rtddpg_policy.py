@@ -7,8 +7,8 @@ from gymnasium import spaces
 from torch import nn
 
 from sb3_twinning import RTPolicy
-from sb3_twinning.rtddpg.conversion import actor_to_policy, policy_to_actor
-from sb3_twinning.twin.base import LinearTanhPolicy
+from sb3_twinning.common.conversion import actor_to_policy, policy_to_actor
+from sb3_twinning.common.twin import LinearTanhPolicy
 
 OBS = spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float32)
 ACT = spaces.Box(

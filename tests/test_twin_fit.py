@@ -8,13 +8,15 @@ import json
 import numpy as np
 import pytest
 
-from sb3_twinning.envs.config import FWMAVConfig
-from sb3_twinning.envs.gp_actions import gp_action_sequences
+from sb3_twinning.common.gp_actions import gp_action_sequences
+from sb3_twinning.common.trajectories import Trajectories
+from sb3_twinning.common.twin import LinearTanhPolicy
+from sb3_twinning.envs.fwmav.config import FWMAVConfig
+from sb3_twinning.envs.fwmav.twin import FWMAVTwin
+from sb3_twinning.envs.fwmav.twin_io import load_twin, save_twin
 from sb3_twinning.experiments.model_selection import COLUMNS, FitSettings, run
-from sb3_twinning.twin.base import LinearTanhPolicy, Trajectories
-from sb3_twinning.twin.calibration import calibrate
-from sb3_twinning.twin.io import load_twin, save_twin
-from sb3_twinning.twin.surrogate import PolynomialTwin, TwinDivergenceError
+from sb3_twinning.twins.calibration import calibrate
+from sb3_twinning.twins.polynomial import TwinDivergenceError
 
 CFG = FWMAVConfig()
 LOW, HIGH = np.array(CFG.action_low), np.array(CFG.action_high)
@@ -26,7 +28,7 @@ TRUE_M2 = np.array(
 ).ravel()  # fmt: skip
 
 
-def _synthetic_data(twin: PolynomialTwin, n: int, seed: int = 0) -> Trajectories:
+def _synthetic_data(twin: FWMAVTwin, n: int, seed: int = 0) -> Trajectories:
     """Open-loop GP episodes of ``twin`` from random initial velocities (they decorrelate q from A_off)."""
     rng = np.random.default_rng(seed)
     states = np.zeros((n, CFG.n_cycles + 1, 6))
@@ -34,7 +36,7 @@ def _synthetic_data(twin: PolynomialTwin, n: int, seed: int = 0) -> Trajectories
     return twin.simulate(Trajectories(states, gp_action_sequences(rng, n, CFG.n_cycles, LOW, HIGH)))
 
 
-def _staged_fit(twin: PolynomialTwin, data: Trajectories, schedule: tuple) -> None:
+def _staged_fit(twin: FWMAVTwin, data: Trajectories, schedule: tuple) -> None:
     for lr, n_iter in schedule:
         twin.lr = lr
         report = twin.fit(data, n_iter)
@@ -42,8 +44,8 @@ def _staged_fit(twin: PolynomialTwin, data: Trajectories, schedule: tuple) -> No
 
 
 def test_fit_recovers_the_weights_of_a_synthetic_system():
-    data = _synthetic_data(PolynomialTwin("M2", CFG, weights=TRUE_M2), 20)
-    twin = PolynomialTwin("M2", CFG, seed=1, alpha_p=0.0)  # near-zero start
+    data = _synthetic_data(FWMAVTwin("M2", CFG, weights=TRUE_M2), 20)
+    twin = FWMAVTwin("M2", CFG, seed=1, alpha_p=0.0)  # near-zero start
     start_error = np.max(np.abs(twin.get_weights() - TRUE_M2))
     _staged_fit(twin, data, ((0.05, 200), (0.02, 300), (0.01, 300), (0.005, 300), (0.002, 400), (0.001, 500)))
     assert start_error > 1.0
@@ -57,15 +59,15 @@ def test_fit_recovers_m3_weights_from_a_perturbed_start():
     true_w = np.concatenate(
         [TRUE_M2.reshape(3, 6)[:, :3], rng.normal(0, 0.05, (3, 7)), TRUE_M2.reshape(3, 6)[:, 3:]], 1
     )
-    data = _synthetic_data(PolynomialTwin("M3", CFG, weights=true_w.ravel()), 20, seed=3)
-    twin = PolynomialTwin("M3", CFG, weights=true_w.ravel() + rng.normal(0, 0.05, 39), alpha_p=0.0)
+    data = _synthetic_data(FWMAVTwin("M3", CFG, weights=true_w.ravel()), 20, seed=3)
+    twin = FWMAVTwin("M3", CFG, weights=true_w.ravel() + rng.normal(0, 0.05, 39), alpha_p=0.0)
     _staged_fit(twin, data, ((0.01, 2000), (0.003, 3000), (0.001, 5000)))
     assert np.max(np.abs(twin.get_weights() - true_w.ravel())) < 2e-2
 
 
 def test_fit_lowers_the_cost_and_reports_each_iteration():
-    data = _synthetic_data(PolynomialTwin("M2", CFG, weights=TRUE_M2), 5)
-    twin = PolynomialTwin("M2", CFG, seed=0)
+    data = _synthetic_data(FWMAVTwin("M2", CFG, weights=TRUE_M2), 5)
+    twin = FWMAVTwin("M2", CFG, seed=0)
     report = twin.fit(data, 50)
     assert report.costs.shape == (51,) and np.all(np.isfinite(report.costs))
     assert report.costs[-1] < 0.2 * report.costs[0]
@@ -73,9 +75,9 @@ def test_fit_lowers_the_cost_and_reports_each_iteration():
 
 
 def test_diverging_start_is_pulled_back_and_reported():
-    data = _synthetic_data(PolynomialTwin("M2", CFG, weights=TRUE_M2), 3)
+    data = _synthetic_data(FWMAVTwin("M2", CFG, weights=TRUE_M2), 3)
     wild = np.random.default_rng(0).normal(0.0, 3.0, 57)
-    twin = PolynomialTwin("M4", CFG, weights=wild)
+    twin = FWMAVTwin("M4", CFG, weights=wild)
     assert twin.assimilation_cost(data) == np.inf
     report = twin.fit(data, 5)
     assert report.n_rejected > 0 and not report.diverged
@@ -84,8 +86,8 @@ def test_diverging_start_is_pulled_back_and_reported():
 
 
 def test_diverging_steps_are_rejected_and_never_reach_the_weights():
-    data = _synthetic_data(PolynomialTwin("M2", CFG, weights=TRUE_M2), 3)
-    twin = PolynomialTwin("M4", CFG, seed=0, lr=50.0)  # absurd steps: quadratic state terms blow up
+    data = _synthetic_data(FWMAVTwin("M2", CFG, weights=TRUE_M2), 3)
+    twin = FWMAVTwin("M4", CFG, seed=0, lr=50.0)  # absurd steps: quadratic state terms blow up
     report = twin.fit(data, 10)
     assert report.n_rejected > 0
     assert np.all(np.isfinite(twin.get_weights())) and np.all(np.isfinite(report.costs))
@@ -120,8 +122,8 @@ class _PoisonedBackward:
 
 
 def test_non_finite_gradient_with_finite_cost_is_rejected_not_raised(monkeypatch):
-    data = _synthetic_data(PolynomialTwin("M2", CFG, weights=TRUE_M2), 3)
-    twin = PolynomialTwin("M2", CFG, seed=0)
+    data = _synthetic_data(FWMAVTwin("M2", CFG, weights=TRUE_M2), 3)
+    twin = FWMAVTwin("M2", CFG, seed=0)
     assert np.isfinite(twin.assimilation_cost(data))
     kernels = twin._kernels
     monkeypatch.setattr(twin, "_kernels", _PoisonedBackward(kernels, {1, 4}))
@@ -134,7 +136,7 @@ def test_non_finite_gradient_with_finite_cost_is_rejected_not_raised(monkeypatch
 
 
 def test_non_finite_policy_gradient_is_rejected_not_raised(monkeypatch):
-    twin = PolynomialTwin("M2", CFG, weights=TRUE_M2)
+    twin = FWMAVTwin("M2", CFG, weights=TRUE_M2)
     policy = LinearTanhPolicy(np.zeros((3, 6)), np.zeros(3), LOW, HIGH)
     monkeypatch.setattr(twin, "_kernels", _PoisonedBackward(twin._kernels, {1, 3}))
     same, report = twin.optimize_policy(policy, 3)  # the starting gradient is not finite
@@ -146,8 +148,8 @@ def test_non_finite_policy_gradient_is_rejected_not_raised(monkeypatch):
 
 
 def test_fit_state_round_trip_continues_identically():
-    data = _synthetic_data(PolynomialTwin("M2", CFG, weights=TRUE_M2), 3)
-    twin = PolynomialTwin("M3", CFG, seed=0)
+    data = _synthetic_data(FWMAVTwin("M2", CFG, weights=TRUE_M2), 3)
+    twin = FWMAVTwin("M3", CFG, seed=0)
     twin.fit(data, 5)
     state = twin.get_state()
     twin.fit(data, 5)
@@ -158,7 +160,7 @@ def test_fit_state_round_trip_continues_identically():
 
 
 def test_optimize_policy_lowers_the_control_cost():
-    twin = PolynomialTwin("M2", CFG, weights=TRUE_M2)
+    twin = FWMAVTwin("M2", CFG, weights=TRUE_M2)
     policy = LinearTanhPolicy(np.zeros((3, 6)), np.zeros(3), LOW, HIGH)
     improved, report = twin.optimize_policy(policy, 30)
     assert report.costs.shape == (31,) and report.n_rejected == 0 and not report.diverged
@@ -168,7 +170,7 @@ def test_optimize_policy_lowers_the_control_cost():
 
 
 def test_diverging_policy_rollout_raises_and_costs_inf():
-    twin = PolynomialTwin("M4", CFG, weights=np.random.default_rng(0).normal(0.0, 3.0, 57))
+    twin = FWMAVTwin("M4", CFG, weights=np.random.default_rng(0).normal(0.0, 3.0, 57))
     policy = LinearTanhPolicy(np.zeros((3, 6)), np.zeros(3), LOW, HIGH)
     assert twin.policy_cost(policy) == np.inf
     assert twin.policy_gradient(policy) == (np.inf, None)
@@ -179,7 +181,7 @@ def test_diverging_policy_rollout_raises_and_costs_inf():
 
 
 def test_save_load_round_trip(tmp_path):
-    twin = PolynomialTwin("M3", CFG, seed=4, init_scale=0.02, substeps=4, alpha_p=1e-4)
+    twin = FWMAVTwin("M3", CFG, seed=4, init_scale=0.02, substeps=4, alpha_p=1e-4)
     path = tmp_path / "m3.json"
     save_twin(twin, path)
     content = json.loads(path.read_text())
@@ -192,7 +194,7 @@ def test_save_load_round_trip(tmp_path):
     loaded = load_twin(path)
     np.testing.assert_array_equal(loaded.get_weights(), twin.get_weights())
     assert loaded.substeps == 4 and loaded.alpha_p == 1e-4
-    data = _synthetic_data(PolynomialTwin("M2", CFG, weights=TRUE_M2), 2)
+    data = _synthetic_data(FWMAVTwin("M2", CFG, weights=TRUE_M2), 2)
     assert loaded.assimilation_cost(data) == twin.assimilation_cost(data)
     content["features"][0] = "beta"
     path.write_text(json.dumps(content))
@@ -204,8 +206,8 @@ def test_save_load_round_trip(tmp_path):
 
 
 def test_calibrate_decays_the_rate_and_restores_it():
-    data = _synthetic_data(PolynomialTwin("M2", CFG, weights=TRUE_M2), 5)
-    twin = PolynomialTwin("M2", CFG, seed=0, lr=0.02)
+    data = _synthetic_data(FWMAVTwin("M2", CFG, weights=TRUE_M2), 5)
+    twin = FWMAVTwin("M2", CFG, seed=0, lr=0.02)
     report = calibrate(twin, data, n_iter=100, lr=0.05, lr_final=0.005, blocks=4)
     assert twin.lr == 0.02 and report.costs.shape == (101,) and not report.diverged
     assert report.costs[-1] < 0.2 * report.costs[0]

@@ -12,18 +12,20 @@ import numpy as np
 import pytest
 import torch
 
-from sb3_twinning.envs.config import FWMAVConfig
-from sb3_twinning.envs.frames import g2, inertial_velocity
-from sb3_twinning.envs.gp_actions import gp_action_sequences
-from sb3_twinning.twin.base import LinearTanhPolicy, Trajectories
-from sb3_twinning.twin.surrogate import PolynomialTwin, simpson_weights
+from sb3_twinning.common.gp_actions import gp_action_sequences
+from sb3_twinning.common.trajectories import Trajectories
+from sb3_twinning.common.twin import LinearTanhPolicy
+from sb3_twinning.envs.fwmav.config import FWMAVConfig
+from sb3_twinning.envs.fwmav.frames import g2, inertial_velocity
+from sb3_twinning.envs.fwmav.twin import FWMAVTwin
+from sb3_twinning.twins.polynomial import simpson_weights
 
 CFG = FWMAVConfig()
 LOW, HIGH = np.array(CFG.action_low), np.array(CFG.action_high)
 
 
 def _weights(model: str, seed: int = 3) -> np.ndarray:
-    n = PolynomialTwin(model, CFG).model.n_weights
+    n = FWMAVTwin(model, CFG).model.n_weights
     return np.random.default_rng(seed).normal(0.0, 0.02, n)
 
 
@@ -56,7 +58,7 @@ def _rel_err(a: np.ndarray, b: np.ndarray) -> float:
 @pytest.mark.parametrize("model", ["M1", "M3", "M5"])
 def test_assimilation_gradient_matches_finite_differences(model):
     weights = np.array([0.5, 2.0, 1.0, 3.0, 1.0, 0.2])  # non-uniform state weights q_j of J_p
-    twin = PolynomialTwin(model, CFG, weights=_weights(model), alpha_p=1e-3, state_weights=weights)
+    twin = FWMAVTwin(model, CFG, weights=_weights(model), alpha_p=1e-3, state_weights=weights)
     data = _data()
     cost, grad = twin.assimilation_gradient(data)
     assert np.isfinite(cost) and grad.shape == (twin.model.n_weights,)
@@ -66,7 +68,7 @@ def test_assimilation_gradient_matches_finite_differences(model):
 
 @pytest.mark.parametrize("model", ["M3", "M5"])
 def test_policy_gradient_matches_finite_differences(model):
-    twin = PolynomialTwin(model, CFG, weights=_weights(model))
+    twin = FWMAVTwin(model, CFG, weights=_weights(model))
     policy = _policy()
     cost, grad = twin.policy_gradient(policy)
     assert np.isfinite(cost) and grad.shape == (21,)
@@ -79,7 +81,7 @@ def test_gradient_converges_as_the_grid_is_refined():
     data, weights = _data(2), _weights("M3")
 
     def grads(substeps: int) -> tuple[np.ndarray, np.ndarray]:
-        twin = PolynomialTwin("M3", CFG, weights=weights, substeps=substeps)
+        twin = FWMAVTwin("M3", CFG, weights=weights, substeps=substeps)
         return twin.assimilation_gradient(data)[1], twin.policy_gradient(_policy())[1]
 
     ref_p, ref_a = grads(64)
@@ -90,9 +92,9 @@ def test_gradient_converges_as_the_grid_is_refined():
     assert np.all(errors[1] < errors[0] / 8) and np.all(errors[2] < errors[1] / 8)
 
 
-def _torch_assimilation_cost(twin: PolynomialTwin, data: Trajectories, w: torch.Tensor) -> torch.Tensor:
+def _torch_assimilation_cost(twin: FWMAVTwin, data: Trajectories, w: torch.Tensor) -> torch.Tensor:
     """J_p of the same discrete forward pass (RK4, Simpson cycle averages) written with torch ops."""
-    c = torch.as_tensor(twin._c)
+    c = torch.as_tensor(twin._constants)
     gravity, a_inv, v_inv, out = c[0], c[1:4], c[4:7], c[7:10]
     weights = w.reshape(3, -1)
     quad, h = torch.as_tensor(simpson_weights(twin.substeps)), twin.dt / twin.substeps
@@ -133,7 +135,7 @@ def _torch_assimilation_cost(twin: PolynomialTwin, data: Trajectories, w: torch.
 
 
 def test_assimilation_gradient_matches_torch_autograd():
-    twin = PolynomialTwin("M4", CFG, weights=0.2 * _weights("M4"), alpha_p=1e-2)
+    twin = FWMAVTwin("M4", CFG, weights=0.2 * _weights("M4"), alpha_p=1e-2)
     data = _data()
     cost, grad = twin.assimilation_gradient(data)
     w = torch.tensor(twin.get_weights(), requires_grad=True)
@@ -145,7 +147,7 @@ def test_assimilation_gradient_matches_torch_autograd():
 
 def test_jacobian_kernels_match_finite_differences_of_rhs():
     """The sympy-derived λᵀ∂f/∂s, λᵀ∂f/∂a, λᵀ∂f/∂w_p kernels against differences of the rhs kernel."""
-    twin = PolynomialTwin("M5", CFG, weights=_weights("M5"))
+    twin = FWMAVTwin("M5", CFG, weights=_weights("M5"))
     k, rng = twin._kernels, np.random.default_rng(4)
     s, a, lam, wp = (
         rng.normal(0, 1, 6),
@@ -156,12 +158,12 @@ def test_jacobian_kernels_match_finite_differences_of_rhs():
 
     def f(s_, a_, w_):
         out = np.zeros(6)
-        k.rhs(s_, a_, w_, twin._c, out)
+        k.rhs(s_, a_, w_, twin._constants, out)
         return lam @ out
 
     s_bar, w_bar, a_bar, s_bar2 = np.zeros(6), np.zeros(wp.size), np.zeros(3), np.zeros(6)
-    k.vjp_w(s, a, wp, twin._c, lam, s_bar, w_bar)
-    k.vjp_a(s, a, wp, twin._c, lam, s_bar2, a_bar)
+    k.vjp_w(s, a, wp, twin._constants, lam, s_bar, w_bar)
+    k.vjp_a(s, a, wp, twin._constants, lam, s_bar2, a_bar)
     np.testing.assert_allclose(s_bar, s_bar2)
     assert _rel_err(s_bar, _central_fd(lambda x: f(x, a, wp), s)) < 1e-7
     assert _rel_err(a_bar, _central_fd(lambda x: f(s, x, wp), a, 1e-8)) < 1e-6

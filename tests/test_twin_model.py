@@ -8,14 +8,17 @@ import sys
 
 import numpy as np
 import pytest
+from lambdified import numpy_dynamics
 
-from sb3_twinning.envs.config import FWMAVConfig
-from sb3_twinning.envs.frames import g2
-from sb3_twinning.envs.gp_actions import gp_action_sequences
-from sb3_twinning.twin.base import LinearTanhPolicy, Trajectories
-from sb3_twinning.twin.closure import MODEL_SETS, ClosureModel, FeatureScaling, get_model
-from sb3_twinning.twin.surrogate import PolynomialTwin, simpson_weights
-from sb3_twinning.twin.symbolic import derive, numpy_dynamics
+from sb3_twinning.common.gp_actions import gp_action_sequences
+from sb3_twinning.common.trajectories import Trajectories
+from sb3_twinning.common.twin import LinearTanhPolicy
+from sb3_twinning.envs.fwmav.closure import MODEL_SETS, FeatureScaling, drone_model, get_model
+from sb3_twinning.envs.fwmav.config import FWMAVConfig
+from sb3_twinning.envs.fwmav.frames import g2
+from sb3_twinning.envs.fwmav.twin import FWMAV_SYSTEM, FWMAVTwin
+from sb3_twinning.twins.polynomial import simpson_weights
+from sb3_twinning.twins.symbolic import derive
 
 CFG = FWMAVConfig()
 LOW, HIGH = np.array(CFG.action_low), np.array(CFG.action_high)
@@ -38,20 +41,20 @@ def test_feature_library_is_designs():
 
 def test_derivation_is_cached_and_uses_the_shared_g2():
     model = get_model("M3")
-    assert derive(model) is derive(get_model("M3"))
-    twin = PolynomialTwin("M3", CFG, weights=np.zeros(39))
+    assert derive(FWMAV_SYSTEM, model) is derive(FWMAV_SYSTEM, get_model("M3"))
+    twin = FWMAVTwin("M3", CFG, weights=np.zeros(39))
     s = np.array([0.3, -0.7, 0.4, 1.0, 2.0, 0.25])
     out = np.zeros(6)
-    twin._kernels.rhs(s, LOW, twin.get_weights(), twin._c, out)
+    twin._kernels.rhs(s, LOW, twin.get_weights(), twin._constants, out)
     expected = g2(s[0], s[1], s[2], np.sin(s[5]), np.cos(s[5]), CFG.gravity)
     np.testing.assert_allclose(out, expected, atol=1e-15)
 
 
 _DERIVATIONS = """
 import sys
-from sb3_twinning.twin.surrogate import PolynomialTwin
-PolynomialTwin("M1")
-symbolic = sys.modules.get("sb3_twinning.twin.symbolic")
+from sb3_twinning.envs.fwmav.twin import FWMAVTwin
+FWMAVTwin("M1")
+symbolic = sys.modules.get("sb3_twinning.twins.symbolic")
 print(0 if symbolic is None else symbolic.derive.cache_info().misses)
 """
 
@@ -65,13 +68,13 @@ def test_warm_kernel_cache_skips_the_sympy_derivation_in_a_new_process(tmp_path)
         return int(out.stdout.split()[-1])
 
     assert derivations() == 1  # cold cache: derived and written
-    assert len(list((tmp_path / "kernels").glob("*M1*.py"))) == 1
+    assert len(list((tmp_path / "kernels").glob("sb3_twinning_kernels_*.py"))) == 1
     assert derivations() == 0  # warm cache: found by the hash of the inputs, sympy never runs
 
 
 def test_free_fall_cycle_averages_are_exact():
     """With ḡ1 = 0 the twin falls freely; RK4 and Simpson are exact for these polynomials in t."""
-    twin = PolynomialTwin("M3", CFG, weights=np.zeros(39))
+    twin = FWMAVTwin("M3", CFG, weights=np.zeros(39))
     data = Trajectories(np.zeros((1, 31, 6)), np.tile(LOW, (1, 30, 1)))
     states = twin.simulate(data).states[0]
     k, dt, g = np.arange(1, 31), CFG.dt, CFG.gravity
@@ -87,9 +90,9 @@ def test_simpson_weights():
         simpson_weights(3)
 
 
-def _twin_and_policy() -> tuple[PolynomialTwin, LinearTanhPolicy]:
+def _twin_and_policy() -> tuple[FWMAVTwin, LinearTanhPolicy]:
     rng = np.random.default_rng(0)
-    twin = PolynomialTwin(
+    twin = FWMAVTwin(
         "M3", CFG, weights=rng.normal(0, 0.02, 39), initial_state=[0.1, 0.0, 0.0, 0.0, 0.0, 0.05]
     )
     return twin, LinearTanhPolicy(rng.normal(0, 0.5, (3, 6)), rng.normal(0, 0.5, 3), LOW, HIGH)
@@ -113,20 +116,20 @@ def test_closed_loop_rollout_follows_the_env_convention():
 
 def test_twin_rejects_bad_input():
     with pytest.raises(ValueError, match="unknown closure model 'M9'"):
-        PolynomialTwin("M9")
+        FWMAVTwin("M9")
     with pytest.raises(ValueError, match="substeps"):
-        PolynomialTwin("M3", substeps=3)
+        FWMAVTwin("M3", substeps=3)
     with pytest.raises(ValueError, match="39 finite numbers"):
-        PolynomialTwin("M3", weights=np.zeros(30))
+        FWMAVTwin("M3", weights=np.zeros(30))
     with pytest.raises(ValueError, match="39 finite numbers"):
-        PolynomialTwin("M3", weights=np.full(39, np.nan))
+        FWMAVTwin("M3", weights=np.full(39, np.nan))
     with pytest.raises(ValueError, match="alpha_p"):
-        PolynomialTwin("M3", alpha_p=-1.0)
+        FWMAVTwin("M3", alpha_p=-1.0)
     with pytest.raises(ValueError, match="velocity"):
         FeatureScaling((1, 1, 1), (1, 0, 1), (1, 1, 1))
     with pytest.raises(ValueError, match="duplicate"):
-        ClosureModel("X", (MODEL_SETS["M1"][0],) * 2)
-    twin = PolynomialTwin("M3")
+        drone_model("X", (MODEL_SETS["M1"][0],) * 2)
+    twin = FWMAVTwin("M3")
     with pytest.raises(ValueError, match="n_iter"):
         twin.fit(Trajectories(np.zeros((1, 31, 6)), np.tile(LOW, (1, 30, 1))), -1)
     with pytest.raises(ValueError, match="6 state and 3 action"):
@@ -139,7 +142,7 @@ def test_batched_replay_equals_one_by_one():
     rng = np.random.default_rng(5)
     actions = gp_action_sequences(rng, 4, 30, LOW, HIGH)
     data = Trajectories(np.zeros((4, 31, 6)), actions)
-    twin = PolynomialTwin("M5", CFG, weights=rng.normal(0, 0.002, 84))
+    twin = FWMAVTwin("M5", CFG, weights=rng.normal(0, 0.002, 84))
     batch = twin.simulate(data).states
     for i in range(4):
         np.testing.assert_array_equal(twin.simulate(data[i : i + 1]).states[0], batch[i])
@@ -147,11 +150,11 @@ def test_batched_replay_equals_one_by_one():
 
 def test_vectorised_numpy_jacobians_agree_with_the_compiled_kernels():
     """numpy_dynamics (sympy.lambdify, batched) and the numba VJP kernels come from the same derivation."""
-    twin = PolynomialTwin("M5", CFG, weights=np.random.default_rng(1).normal(0, 0.05, 84))
-    nd = numpy_dynamics(twin.model)
+    twin = FWMAVTwin("M5", CFG, weights=np.random.default_rng(1).normal(0, 0.05, 84))
+    nd = numpy_dynamics(FWMAV_SYSTEM, twin.model)
     rng = np.random.default_rng(2)
     s, a, lam = rng.normal(0, 1, (5, 6)), LOW + (HIGH - LOW) * rng.random((5, 3)), rng.normal(0, 1, (5, 6))
-    wp, c = twin.get_weights(), twin._c
+    wp, c = twin.get_weights(), twin._constants
     jac_s, jac_a, jac_w = nd.jac_s(s, a, wp, c), nd.jac_a(s, a, wp, c), nd.jac_w(s, a, wp, c)
     assert nd.f(s, a, wp, c).shape == (5, 6) and jac_s.shape == (5, 6, 6) and jac_w.shape == (5, 6, 84)
     for i in range(5):

@@ -13,11 +13,12 @@ from __future__ import annotations
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from sb3_twinning.rtddpg.policies import MODEL_BASED
+from sb3_twinning.common.policy_types import MODEL_BASED
+from sb3_twinning.common.rt_model import as_rt_model
 
 
 class ModelBasedUpdateCallback(BaseCallback):
-    """Steps 5–6 of Algorithm 1 for an :class:`~sb3_twinning.rtddpg.RTDDPG` model.
+    """Steps 5–6 of Algorithm 1 for an RT model (:class:`~sb3_twinning.common.rt_model.RTModel`).
 
     :param verbose: SB3 verbosity.
     """
@@ -26,7 +27,7 @@ class ModelBasedUpdateCallback(BaseCallback):
         return True
 
     def _on_rollout_end(self) -> None:
-        model = self.model
+        model = as_rt_model(self.model)
         pending = model.pending_episode
         if pending is None:
             return

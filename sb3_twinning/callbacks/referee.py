@@ -4,9 +4,9 @@ Runs at ``on_rollout_start`` (SB3 calls it after ``train()``, i.e. after step 2 
 at ``on_training_end`` (after the last episode's ``train()``), when an episode is pending. It evaluates both
 actors for one twin episode (J_a,live, J_a,idle, eq. 13), computes the idle actor's normalised update
 dw_a = ‖w_after − w_before‖ / max(‖w_before‖, 1e-12) over the episode, feeds the referee
-(:class:`~sb3_twinning.rtddpg.referee.Referee`), applies its switch, clone (from the policy with the lower
+(:class:`~sb3_twinning.common.referee.Referee`), applies its switch, clone (from the policy with the lower
 twin cost into the other) and model-based reset (model-free → model-based) through the
-:class:`~sb3_twinning.rtddpg.policies.RTPolicy`, and writes one TensorBoard row (step = ``num_timesteps``).
+dual-actor policy (:class:`~sb3_twinning.common.rt_model.DualActorPolicy`), and writes one TensorBoard row (step = ``num_timesteps``).
 In ``mode="model_based"`` it only evaluates and logs (the model-based actor stays live).
 
 Tags: ``rt/live_model_based``, ``rt/switch``, ``rt/clone``, ``rt/clone_into_model_based``, ``rt/mb_reset``,
@@ -20,7 +20,9 @@ from __future__ import annotations
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from sb3_twinning.rtddpg.policies import MODEL_BASED, MODEL_FREE, other_type
+from sb3_twinning.common.policy_types import MODEL_BASED, MODEL_FREE, POLICY_TYPES, counterpart
+from sb3_twinning.common.rt_model import as_rt_model
+from sb3_twinning.common.twin import safe_policy_cost
 
 
 def normalised_update(before: np.ndarray, after: np.ndarray) -> float:
@@ -33,7 +35,7 @@ def normalised_update(before: np.ndarray, after: np.ndarray) -> float:
 
 
 class RefereeCallback(BaseCallback):
-    """Step 7 of Algorithm 1 for an :class:`~sb3_twinning.rtddpg.RTDDPG` model.
+    """Step 7 of Algorithm 1 for an RT model (:class:`~sb3_twinning.common.rt_model.RTModel`).
 
     :param verbose: SB3 verbosity.
     """
@@ -48,14 +50,14 @@ class RefereeCallback(BaseCallback):
         self._close_episode()
 
     def _close_episode(self) -> None:
-        model = self.model
+        model = as_rt_model(self.model)
         pending = model.pending_episode
         if pending is None:
             return
         model.pending_episode = None
         policy, record, log = model.policy, pending.record, self.logger.record
         costs = {
-            w: model.twin_cost(model.twin, policy.get_linear_policy(w)) for w in (MODEL_FREE, MODEL_BASED)
+            w: safe_policy_cost(model.twin, policy.get_linear_policy(w)) for w in POLICY_TYPES
         }
         live, idle = policy.live, policy.idle
         real = None if record is None or record.bootstrap else record.cost
@@ -75,7 +77,7 @@ class RefereeCallback(BaseCallback):
             if decision.live != live:
                 policy.set_live(decision.live)
             if decision.cloned_into is not None:
-                policy.clone(source=other_type(decision.cloned_into))
+                policy.clone(source=counterpart(decision.cloned_into))
             log("rt/dw_idle", dw_idle)
             log("rt/switch", float(decision.switched))
             log("rt/clone", float(decision.cloned_into is not None))

@@ -13,9 +13,11 @@ from __future__ import annotations
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_twinning.common.rt_model import as_rt_model
+
 
 class TwinAssimilationCallback(BaseCallback):
-    """Steps 3–4 of Algorithm 1 for an :class:`~sb3_twinning.rtddpg.RTDDPG` model.
+    """Steps 3–4 of Algorithm 1 for an RT model (:class:`~sb3_twinning.common.rt_model.RTModel`).
 
     :param verbose: SB3 verbosity.
     """
@@ -24,7 +26,7 @@ class TwinAssimilationCallback(BaseCallback):
         return True
 
     def _on_rollout_end(self) -> None:
-        model = self.model
+        model = as_rt_model(self.model)
         pending = model.pending_episode
         if pending is None or pending.record is None:
             return

@@ -1,1 +1,1 @@
-"""FWMAV-v0: the flapping-wing drone (paper §2, §4.1) as a gymnasium environment."""
+"""Environments: ``FWMAV-v0``, the flapping-wing drone of the paper (:mod:`sb3_twinning.envs.fwmav`)."""

@@ -1,80 +1,10 @@
-"""Trim and authority analysis of the drone from its cycle-averaged loads with the body held at rest."""
+"""Moved to :mod:`sb3_twinning.envs.fwmav.analysis` in 0.2; this alias keeps 0.1 imports working."""
 
-from __future__ import annotations
+from sb3_twinning.envs.fwmav.analysis import (
+    cop_moment_at_hover,
+    hover_amplitude,
+    mean_loads_at_rest,
+    pitch_authority,
+)
 
-import itertools
-import math
-
-import numpy as np
-
-from sb3_twinning.envs.aerodynamics import wing_loads
-from sb3_twinning.envs.config import FWMAVConfig
-from sb3_twinning.envs.dynamics import PhysicsParams
-from sb3_twinning.envs.kinematics import flapping_angles
-
-
-def mean_loads_at_rest(config: FWMAVConfig, action: np.ndarray, n: int = 400) -> np.ndarray:
-    """Cycle-mean (F_x^b, F_z^b, T_y^b) of eqs. (18)–(22) with u = w = q = 0 (midpoint rule in time).
-
-    :param config: drone constants.
-    :param action: [A_φ, β, A_off] [rad].
-    :param n: time samples per cycle.
-    """
-    amp, beta, offset = (float(v) for v in action)
-    p = PhysicsParams(config)
-    omega = 2 * math.pi * config.flap_frequency
-    total = np.zeros(3)
-    for t in (np.arange(n) + 0.5) / n * config.dt:
-        phi, phi_dot, alpha = flapping_angles(t, omega, amp, offset, config.pitch_amplitude)
-        total += wing_loads(
-            0.0, 0.0, 0.0, phi, phi_dot, alpha, beta, p.radii, p.weights, 0.5 * config.air_density,
-            config.lift_slope, config.drag_base, config.drag_slope, config.r2, config.cop_shift,
-        )  # fmt: skip
-    return total / n
-
-
-def hover_amplitude(config: FWMAVConfig, tol: float = 1e-6) -> float:
-    """A_φ at which the at-rest mean lift equals the weight with β = A_off = 0 (bisection in the bounds).
-
-    :param config: drone constants.
-    :param tol: bracket width [rad].
-    :raises ValueError: if the weight cannot be balanced within the A_φ bounds.
-    """
-    lo, hi = config.action_low[0], config.action_high[0]
-    weight = config.mass * config.gravity
-
-    def lift(amp: float) -> float:
-        return -mean_loads_at_rest(config, np.array([amp, 0.0, 0.0]))[1]
-
-    if not lift(lo) <= weight <= lift(hi):
-        raise ValueError(
-            f"the weight {weight:.4g} N cannot be balanced with A_phi in [{lo:.3f}, {hi:.3f}] rad"
-        )
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if lift(mid) > weight else (mid, hi)
-    return 0.5 * (lo + hi)
-
-
-def pitch_authority(config: FWMAVConfig, n: int = 200) -> float:
-    """Largest |cycle-mean pitch moment| the actions produce at rest (over the corners of the action box,
-    and β = A_off = 0), for a drone without centre-of-pressure shift [N m].
-
-    :param config: drone constants (``cop_shift`` is ignored).
-    :param n: time samples per cycle.
-    """
-    base = config.replace(cop_shift=0.0)
-    corners = itertools.product(*zip(base.action_low, base.action_high, strict=True))
-    return max(abs(mean_loads_at_rest(base, np.array(c), n)[2]) for c in corners)
-
-
-def cop_moment_at_hover(config: FWMAVConfig) -> float:
-    """Cycle-mean pitch moment of the ``cop_shift`` at the hover amplitude (≈ cop_shift × weight) [N m].
-
-    :param config: drone constants.
-    """
-    amp = hover_amplitude(config)
-    action = np.array([amp, 0.0, 0.0])
-    return float(
-        mean_loads_at_rest(config, action)[2] - mean_loads_at_rest(config.replace(cop_shift=0.0), action)[2]
-    )
+__all__ = ["cop_moment_at_hover", "hover_amplitude", "mean_loads_at_rest", "pitch_authority"]

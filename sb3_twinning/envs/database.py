@@ -1,43 +1,5 @@
-"""Open-loop trajectory database of ``FWMAV-v0`` under GP actions (paper §5.1)."""
+"""Moved to :mod:`sb3_twinning.envs.fwmav.database` in 0.2; this alias keeps 0.1 imports working."""
 
-from __future__ import annotations
+from sb3_twinning.envs.fwmav.database import generate_database
 
-from typing import Any
-
-import numpy as np
-
-from sb3_twinning.envs.config import FWMAVConfig
-from sb3_twinning.envs.dynamics import PhysicsParams, integrate_open_loop
-from sb3_twinning.envs.gp_actions import GP_LENGTH_SCALE, GP_STD_FRACTION, gp_action_sequences
-from sb3_twinning.twin.base import Trajectories
-
-
-def generate_database(
-    n_trajectories: int = 100,
-    seed: int = 0,
-    length_scale: float = GP_LENGTH_SCALE,
-    std_fraction: float = GP_STD_FRACTION,
-    config: FWMAVConfig | None = None,
-    **env_kwargs: Any,
-) -> Trajectories:
-    """Simulate ``n_trajectories`` episodes from rest with GP actions, batched and in parallel.
-
-    The result is identical to stepping ``FWMAV-v0`` with the same actions (the same cycle kernel).
-
-    :param n_trajectories: number of episodes.
-    :param seed: seed of the GP draw.
-    :param length_scale: GP length scale in cycles.
-    :param std_fraction: GP standard deviation as a fraction of each action range.
-    :param config: drone constants; ``env_kwargs`` override fields of it (as for ``gym.make``).
-    :param env_kwargs: :class:`FWMAVConfig` fields, e.g. ``mass_scale=1.33``.
-    :return: cycle-averaged states (n, N_c + 1, 6) with s_0 = 0, and the applied actions (n, N_c, 3).
-    """
-    cfg = (config or FWMAVConfig()).replace(**env_kwargs)
-    rng = np.random.default_rng(seed)
-    actions = gp_action_sequences(
-        rng, n_trajectories, cfg.n_cycles, np.asarray(cfg.action_low), np.asarray(cfg.action_high),
-        length_scale=length_scale, std_fraction=std_fraction,
-    )  # fmt: skip
-    physics = PhysicsParams(cfg)
-    states, _ = integrate_open_loop(actions, physics.vector, physics.radii, physics.weights, cfg.substeps)
-    return Trajectories(states, actions)
+__all__ = ["generate_database"]

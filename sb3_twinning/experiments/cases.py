@@ -21,7 +21,7 @@ from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_twinning  # noqa: F401  (registers FWMAV-v0)
-from sb3_twinning.envs.config import FWMAVConfig
+from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.experiments.recorder import EpisodeRecorder, RowCapture, episode_arrays
 from sb3_twinning.experiments.runner import Job, ProgressSink
 
@@ -98,9 +98,9 @@ def write_offline_twin(out: Path) -> Path:
 
     :param out: experiment folder; the file is reused when it exists.
     """
-    from sb3_twinning.rtddpg.fwmav_twin import DEFAULT_MODEL_SET, offline_weights
-    from sb3_twinning.twin.io import save_twin
-    from sb3_twinning.twin.surrogate import PolynomialTwin
+    from sb3_twinning.envs.fwmav.default_twin import DEFAULT_MODEL_SET, offline_weights
+    from sb3_twinning.envs.fwmav.twin import FWMAVTwin
+    from sb3_twinning.envs.fwmav.twin_io import save_twin
 
     path = Path(out) / OFFLINE_TWIN
     if not path.exists():
@@ -108,7 +108,7 @@ def write_offline_twin(out: Path) -> Path:
         weights = np.array(offline_weights(config, DEFAULT_MODEL_SET))
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(".tmp")
-        save_twin(PolynomialTwin(DEFAULT_MODEL_SET, config, weights=weights), tmp)
+        save_twin(FWMAVTwin(DEFAULT_MODEL_SET, config, weights=weights), tmp)
         tmp.replace(path)
     return path
 
@@ -116,13 +116,13 @@ def write_offline_twin(out: Path) -> Path:
 def offline_twin_accuracy(twin_file: Path, n_trajectories: int = 80, seed: int = 1) -> dict[str, float]:
     """Pearson ρ (x, z, θ) and test error of a saved twin on fresh open-loop GP trajectories (§5.1 metrics).
 
-    :param twin_file: a :func:`~sb3_twinning.twin.io.save_twin` file.
+    :param twin_file: a :func:`~sb3_twinning.envs.fwmav.twin_io.save_twin` file.
     :param n_trajectories: test trajectories.
     :param seed: database seed (the calibration used seed 0).
     """
-    from sb3_twinning.envs.database import generate_database
+    from sb3_twinning.envs.fwmav.database import generate_database
+    from sb3_twinning.envs.fwmav.twin_io import load_twin
     from sb3_twinning.experiments.model_selection import metrics
-    from sb3_twinning.twin.io import load_twin
 
     twin = load_twin(twin_file)
     data = generate_database(n_trajectories, seed=seed)
@@ -213,7 +213,7 @@ def run_job(job: Job, sink: ProgressSink | None, twin_file: Path | None = None) 
     :param sink: progress sink (one ``put(1)`` per episode).
     :param twin_file: the offline twin for ``twin_start="unbiased_offline"``.
     """
-    from sb3_twinning.rtddpg.defaults import N_BOOTSTRAP
+    from sb3_twinning.common.defaults import N_BOOTSTRAP
 
     try:
         spec = CASES[job.case][job.method]

@@ -166,13 +166,13 @@ def print_summary(case: str, results: dict, groups: dict[str, str] | None = None
 def case_notes(case: str, twin_file: Path | None = None) -> list[str]:
     """Findings about a case that explain its results: the accuracy of the offline twin it starts from,
     and for biased drones whether the actions can trim the bias in pitch at all
-    (:func:`~sb3_twinning.envs.analysis.pitch_authority`).
+    (:func:`~sb3_twinning.envs.fwmav.analysis.pitch_authority`).
 
     :param case: case name.
     :param twin_file: the offline twin file, if the case uses it.
     """
-    from sb3_twinning.envs.analysis import cop_moment_at_hover, pitch_authority
-    from sb3_twinning.envs.config import FWMAVConfig
+    from sb3_twinning.envs.fwmav.analysis import cop_moment_at_hover, pitch_authority
+    from sb3_twinning.envs.fwmav.config import FWMAVConfig
     from sb3_twinning.experiments.cases import CASES, offline_twin_accuracy
 
     lines = []

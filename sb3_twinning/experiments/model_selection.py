@@ -5,12 +5,12 @@
 - ``DIR/table.csv``: model, n_weights, rho_x, rho_z, rho_theta (Pearson ρ between real and open-loop twin
   positions over all test points k = 1..N_c), test_error (the data term of J_p, eq. 10, averaged over
   the test trajectories: Σ_k Δt ‖ȳ_k − š_k‖²), plus train_cost, n_test_diverged and fit_seconds;
-- ``DIR/weights_<model>.json`` (:mod:`sb3_twinning.twin.io` format) and ``DIR/database.npz``;
+- ``DIR/weights_<model>.json`` (:mod:`sb3_twinning.envs.fwmav.twin_io` format) and ``DIR/database.npz``;
 - ``DIR/fig4_trajectories.png`` and ``DIR/fig5_scatter.png`` (:mod:`~sb3_twinning.experiments.twin_figures`).
 
 Each model starts from near-zero weights (N(0, 1e-3²)) and runs ``--n-iter`` ADAM iterations whose
 learning rate decays geometrically from ``--lr`` to ``--lr-final`` (in 20 blocks,
-:func:`sb3_twinning.twin.calibration.calibrate`); models run in parallel processes (``--jobs``).
+:func:`sb3_twinning.twins.calibration.calibrate`); models run in parallel processes (``--jobs``).
 """
 
 from __future__ import annotations
@@ -25,13 +25,13 @@ from pathlib import Path
 
 import numpy as np
 
-from sb3_twinning.envs.database import generate_database
-from sb3_twinning.envs.gp_actions import GP_LENGTH_SCALE, GP_STD_FRACTION
-from sb3_twinning.twin.base import Trajectories
-from sb3_twinning.twin.calibration import calibrate
-from sb3_twinning.twin.closure import MODEL_SETS
-from sb3_twinning.twin.io import twin_to_dict
-from sb3_twinning.twin.surrogate import PolynomialTwin
+from sb3_twinning.common.gp_actions import GP_LENGTH_SCALE, GP_STD_FRACTION
+from sb3_twinning.common.trajectories import Trajectories
+from sb3_twinning.envs.fwmav.closure import MODEL_SETS
+from sb3_twinning.envs.fwmav.database import generate_database
+from sb3_twinning.envs.fwmav.twin import FWMAVTwin
+from sb3_twinning.envs.fwmav.twin_io import twin_to_dict
+from sb3_twinning.twins.calibration import calibrate
 
 #: Columns of ``table.csv``.
 COLUMNS = ("model", "n_weights", "rho_x", "rho_z", "rho_theta", "test_error", "train_cost", "n_test_diverged",
@@ -61,7 +61,7 @@ class FitSettings:
     normalise_states: bool = False
 
 
-def fit_model(model: str, train: Trajectories, settings: FitSettings) -> tuple[PolynomialTwin, float, float]:
+def fit_model(model: str, train: Trajectories, settings: FitSettings) -> tuple[FWMAVTwin, float, float]:
     """Fit one closure from near-zero weights (Algorithm 1 step 4 run offline, :func:`calibrate`).
 
     :param model: ``"M1"`` … ``"M5"``.
@@ -73,7 +73,7 @@ def fit_model(model: str, train: Trajectories, settings: FitSettings) -> tuple[P
     if settings.normalise_states:
         weights = 1.0 / np.var(train.states[:, 1:].reshape(-1, train.states.shape[2]), axis=0)
         weights /= weights.mean()
-    twin = PolynomialTwin(model, init_scale=1e-3, seed=settings.seed, alpha_p=settings.alpha_p,
+    twin = FWMAVTwin(model, init_scale=1e-3, seed=settings.seed, alpha_p=settings.alpha_p,
                           substeps=settings.substeps, state_weights=weights)  # fmt: skip
     start = time.perf_counter()
     report = calibrate(twin, train, settings.n_iter, settings.lr, settings.lr_final)

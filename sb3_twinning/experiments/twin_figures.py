@@ -10,8 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from sb3_twinning.envs.config import FWMAVConfig  # noqa: E402
-from sb3_twinning.twin.base import Trajectories  # noqa: E402
+from sb3_twinning.common.trajectories import Trajectories  # noqa: E402
+from sb3_twinning.envs.fwmav.config import FWMAVConfig  # noqa: E402
 
 _LABELS = (("x", 3, "m"), ("z", 4, "m"), ("θ", 5, "rad"))
 

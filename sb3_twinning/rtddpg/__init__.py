@@ -1,14 +1,19 @@
-"""sb3_twinning.rtddpg: reinforcement twinning on SB3's DDPG (paper §3)."""
+"""sb3_twinning.rtddpg: reinforcement twinning on SB3's DDPG (paper §3), laid out like ``sb3_contrib.tqc``.
 
-from sb3_twinning.rtddpg.assimilation_buffer import AssimilationBuffer
-from sb3_twinning.rtddpg.baseline import make_ddpg_baseline
-from sb3_twinning.rtddpg.policies import RTPolicy
-from sb3_twinning.rtddpg.referee import Referee, RefereeConfig, RefereeDecision
+The RT machinery it runs (twin interface, buffers, referee, callbacks) is in :mod:`sb3_twinning.common` and
+:mod:`sb3_twinning.callbacks`; the names below that live there are re-exported for code written against 0.1.
+"""
+
+from sb3_twinning.common.assimilation_buffer import AssimilationBuffer
+from sb3_twinning.common.baseline import make_ddpg_baseline
+from sb3_twinning.common.referee import Referee, RefereeConfig, RefereeDecision
+from sb3_twinning.rtddpg.policies import MlpPolicy, RTPolicy
 from sb3_twinning.rtddpg.rtddpg import RTDDPG
 
 __all__ = [
     "RTDDPG",
     "AssimilationBuffer",
+    "MlpPolicy",
     "RTPolicy",
     "Referee",
     "RefereeConfig",

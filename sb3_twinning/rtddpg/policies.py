@@ -20,29 +20,10 @@ from gymnasium import spaces
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from stable_baselines3.td3.policies import Actor, TD3Policy
 
-from sb3_twinning.rtddpg.conversion import actor_to_policy, policy_to_actor
-from sb3_twinning.twin.base import LinearTanhPolicy
-
-MODEL_FREE = "model_free"
-MODEL_BASED = "model_based"
-POLICY_TYPES = (MODEL_FREE, MODEL_BASED)
-
-#: eq. (6) actor (no hidden layer) and the §3.2 critic (2 × 256 ReLU).
-DEFAULT_NET_ARCH: dict[str, list[int]] = {"pi": [], "qf": [256, 256]}
-
-
-def _check_type(which: str) -> str:
-    if which not in POLICY_TYPES:
-        raise ValueError(f"policy type must be one of {POLICY_TYPES}, got {which!r}")
-    return which
-
-
-def other_type(which: str) -> str:
-    """The other policy type: model-free ⇄ model-based.
-
-    :param which: ``"model_free"`` or ``"model_based"``.
-    """
-    return MODEL_FREE if _check_type(which) == MODEL_BASED else MODEL_BASED
+from sb3_twinning.common.conversion import actor_to_policy, policy_to_actor
+from sb3_twinning.common.defaults import DEFAULT_NET_ARCH
+from sb3_twinning.common.policy_types import MODEL_BASED, MODEL_FREE, check_policy_type, counterpart
+from sb3_twinning.common.twin import LinearTanhPolicy
 
 
 class RTPolicy(TD3Policy):
@@ -94,21 +75,21 @@ class RTPolicy(TD3Policy):
     @property
     def idle(self) -> str:
         """The policy type that is not live."""
-        return other_type(self.live)
+        return counterpart(self.live)
 
     def set_live(self, which: str) -> None:
         """Make ``which`` the live policy.
 
         :param which: ``"model_free"`` or ``"model_based"``.
         """
-        self.live_model_based.fill_(_check_type(which) == MODEL_BASED)
+        self.live_model_based.fill_(check_policy_type(which) == MODEL_BASED)
 
     def actor_of(self, which: str) -> Actor:
         """The actor module of a policy type.
 
         :param which: ``"model_free"`` (``actor``) or ``"model_based"`` (``mb_actor``).
         """
-        return self.mb_actor if _check_type(which) == MODEL_BASED else self.actor
+        return self.mb_actor if check_policy_type(which) == MODEL_BASED else self.actor
 
     # -- weights ---------------------------------------------------------------------------------------
     def get_linear_policy(self, which: str) -> LinearTanhPolicy:
@@ -139,7 +120,7 @@ class RTPolicy(TD3Policy):
 
         :param source: the policy type whose weights are copied.
         """
-        target = other_type(source)
+        target = counterpart(source)
         self.actor_of(target).load_state_dict(self.actor_of(source).state_dict())
         if target == MODEL_FREE:
             self.actor_target.load_state_dict(self.actor.state_dict())
@@ -155,3 +136,7 @@ class RTPolicy(TD3Policy):
     # -- acting ---------------------------------------------------------------------------------------
     def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
         return self.actor_of(self.live)(observation)
+
+
+#: SB3's habitual policy name: ``RTDDPG("MlpPolicy", env)`` builds an :class:`RTPolicy`.
+MlpPolicy = RTPolicy

@@ -18,11 +18,8 @@ Steps 2 and 3–6 are independent (different weights), so running 3–6 before 2
 
 from __future__ import annotations
 
-import json
-import math
 import random
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
@@ -35,51 +32,25 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 
-from sb3_twinning.rtddpg import defaults
-from sb3_twinning.rtddpg.assimilation_buffer import AssimilationBuffer
-from sb3_twinning.rtddpg.defaults import BootstrapFn
-from sb3_twinning.rtddpg.episode import EpisodeRecord, EpisodeRecorder
-from sb3_twinning.rtddpg.policies import MODEL_BASED, MODEL_FREE, RTPolicy
-from sb3_twinning.rtddpg.referee import Referee, RefereeConfig
-from sb3_twinning.twin.base import DigitalTwin
+from sb3_twinning.callbacks import ModelBasedUpdateCallback, RefereeCallback, TwinAssimilationCallback
+from sb3_twinning.common import defaults
+from sb3_twinning.common.assimilation_buffer import AssimilationBuffer
+from sb3_twinning.common.critic_q import MeanQMonitor
+from sb3_twinning.common.defaults import BootstrapFn, rt_rngs
+from sb3_twinning.common.episode import EpisodeRecorder, PendingEpisode
+from sb3_twinning.common.policy_types import MODEL_BASED, POLICY_TYPES
+from sb3_twinning.common.referee import Referee, RefereeConfig
+from sb3_twinning.common.twin import DigitalTwin
+from sb3_twinning.common.twin_start import resolve_twin
+from sb3_twinning.rtddpg.policies import MlpPolicy, RTPolicy
 
 SelfRTDDPG = TypeVar("SelfRTDDPG", bound="RTDDPG")
 
 #: ``mode`` values: full reinforcement twinning, or the model-based branch alone (Alg. 1 steps 1, 3–6).
 MODES = ("rt", "model_based")
-#: Standard deviation of the "random" twin start w_p ~ N(0, σ²) (PolynomialTwin's own default).
-RANDOM_TWIN_STD = 1e-3
 #: Key of ``info`` holding the state the twin is fitted to (``FWMAV-v0``: the cycle-averaged state);
 #: environments without it contribute their observations.
 STATE_INFO_KEY = "state"
-
-
-@dataclass
-class PendingEpisode:
-    """A finished real episode whose RT steps 3–7 are not complete yet.
-
-    :param record: the episode (None if its data were not finite).
-    :param weights_before: w_a of both actors at the end of the episode, before any update.
-    :param twin_failed: the twin fit diverged (set by the assimilation step).
-    """
-
-    record: EpisodeRecord | None
-    weights_before: dict[str, np.ndarray]
-    twin_failed: bool = False
-
-
-def _rt_rngs(seed: int | None) -> tuple[np.random.Generator, np.random.Generator]:
-    """Independent generators for the random twin start and the bootstrap sequences, derived from ``seed``."""
-    twin_seq, bootstrap_seq = np.random.SeedSequence(seed).spawn(2)
-    return np.random.default_rng(twin_seq), np.random.default_rng(bootstrap_seq)
-
-
-def bootstrap_rng(seed: int | None) -> np.random.Generator:
-    """The generator RTDDPG(seed=seed) draws its GP bootstrap sequences from (shared with the baseline).
-
-    :param seed: the model's seed.
-    """
-    return _rt_rngs(seed)[1]
 
 
 def _capture_rng() -> dict[str, Any]:
@@ -106,28 +77,29 @@ class RTDDPG(DDPG):
     """Reinforcement twinning: DDPG (model-free) + adjoint optimisation in a digital twin (model-based).
 
     ``RTDDPG("FWMAV-v0")`` (env first) and ``RTDDPG("RTPolicy", env)`` (SB3 order) both work. The DDPG
-    arguments are SB3's, with the defaults of :mod:`sb3_twinning.rtddpg.defaults` (Table 1 + documented
+    arguments are SB3's, with the defaults of :mod:`sb3_twinning.common.defaults` (Table 1 + documented
     choices). RT arguments:
 
-    :param twin: the digital twin (a :class:`~sb3_twinning.twin.base.DigitalTwin`) or a zero-argument factory
-        returning one (a picklable factory lets ``save`` store only the twin's state). Default: for
-        ``FWMAV-v0`` an M3 ``PolynomialTwin`` built from the env's config; required for other envs.
+    :param twin: the digital twin (a :class:`~sb3_twinning.common.twin.DigitalTwin`) or a zero-argument factory
+        returning one (a picklable factory lets ``save`` store only the twin's state). Default: the env's own
+        (``env.unwrapped.default_twin``; for ``FWMAV-v0`` the M3 ``FWMAVTwin`` of its config); required
+        for envs without one.
     :param twin_start: ``"as_given"`` (keep the twin's weights: for the default FWMAV twin its seeded
         near-zero start, paper case 2), ``"random"`` (w_p ~ N(0, 1e-3²) from ``seed``), ``"offline"`` (default
         FWMAV twin only: calibrated on the GP trajectory database, paper case 1), or the path of a file:
-        a twin file from ``sb3_twinning.twin.io.save_twin`` (``.json``; for a user twin only its ``weights``
+        a twin file from ``sb3_twinning.envs.fwmav.twin_io.save_twin`` (``.json``; for a user twin only its ``weights``
         are read), a ``.npy`` weight array or a ``.npz`` with ``weights``.
     :param mode: ``"rt"`` (full Algorithm 1) or ``"model_based"`` (the model-based actor is always live and
         DDPG never updates; steps 1, 3–6). The model-free baseline is plain DDPG:
-        :func:`~sb3_twinning.rtddpg.baseline.make_ddpg_baseline`.
+        :func:`~sb3_twinning.common.baseline.make_ddpg_baseline`.
     :param n_bootstrap_episodes: N_e, first episodes that act with GP action sequences (fill D_R and D_A).
     :param bootstrap_actions: ``f(rng, n, n_steps, low, high) -> (n, n_steps, action_dim)`` physical actions;
-        default :func:`sb3_twinning.envs.gp_actions.gp_action_sequences`.
+        default :func:`sb3_twinning.common.gp_actions.gp_action_sequences`.
     :param assimilation_size: N_e, trajectories in the assimilation buffer.
     :param assimilation_strategy: ``"max_variance"`` (eq. 7) or ``"min_error"``.
     :param n_twin_iterations: n_G, ADAM iterations of the twin fit per episode.
     :param n_mb_iterations: n_mb, ADAM iterations of the model-based policy per episode.
-    :param referee: :class:`~sb3_twinning.rtddpg.referee.RefereeConfig` or a dict of its fields.
+    :param referee: :class:`~sb3_twinning.common.referee.RefereeConfig` or a dict of its fields.
     :param ddpg_kwargs: further ``DDPG`` arguments (``replay_buffer_class``, ``replay_buffer_kwargs``,
         ``optimize_memory_usage``, ``n_steps``).
     :param action_noise: SB3 action noise; ``"default"`` is N(0, 0.1²) per action on the scaled action,
@@ -140,7 +112,7 @@ class RTDDPG(DDPG):
     convention (``save_replay_buffer``/``load_replay_buffer``).
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"RTPolicy": RTPolicy, "MlpPolicy": RTPolicy}
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"RTPolicy": RTPolicy, "MlpPolicy": MlpPolicy}
     policy: RTPolicy
 
     def __init__(
@@ -254,16 +226,10 @@ class RTDDPG(DDPG):
         action_dim = int(self.action_space.shape[0])
         self.action_noise = defaults.resolve_action_noise(action_noise, action_dim)
 
-        self.twin, self.twin_factory = self._resolve_twin(twin, twin_start)
+        rng_twin, rng_bootstrap = rt_rngs(self.seed)
+        self.twin, self.twin_factory = resolve_twin(self.env, twin, twin_start, self.seed, rng_twin)
         if self.twin.action_dim != action_dim:
             raise ValueError(f"twin.action_dim = {self.twin.action_dim} but the env has {action_dim} actions")
-        rng_twin, rng_bootstrap = _rt_rngs(self.seed)
-        if twin is None and twin_start == "offline":
-            from sb3_twinning.rtddpg.fwmav_twin import offline_start_weights
-
-            self.twin.set_weights(offline_start_weights(self.env))
-        elif not (twin is None and Path(twin_start).suffix == ".json"):
-            self._start_twin(twin_start, rng_twin)
 
         if self.n_bootstrap_episodes > 0:
             self._bootstrap_sequences = defaults.bootstrap_sequences(
@@ -273,58 +239,6 @@ class RTDDPG(DDPG):
                 self.twin.n_steps,
                 self.action_space,
             )
-
-    def _resolve_twin(
-        self, twin: DigitalTwin | Callable[[], DigitalTwin] | None, twin_start: str | Path
-    ) -> tuple[DigitalTwin, Callable[[], DigitalTwin] | None]:
-        if twin is None:
-            from sb3_twinning.rtddpg.fwmav_twin import default_twin_factory
-
-            factory = default_twin_factory(self.env, twin_start, self.seed)
-            return factory(), factory
-        if isinstance(twin, DigitalTwin):
-            return twin, None
-        if callable(twin):
-            made = twin()
-            if not isinstance(made, DigitalTwin):
-                raise ValueError(f"the twin factory must return a DigitalTwin, got {type(made).__name__}")
-            return made, twin
-        raise ValueError(
-            f"twin must be a DigitalTwin, a factory returning one, or None; got {type(twin).__name__}"
-        )
-
-    def _start_twin(self, twin_start: str | Path, rng: np.random.Generator) -> None:
-        """Set the twin's initial w_p: as given, random, or from a weights file."""
-        assert self.twin is not None
-        if twin_start == "as_given":
-            return
-        if twin_start == "random":
-            size = self.twin.get_weights().size
-            self.twin.set_weights(rng.normal(0.0, RANDOM_TWIN_STD, size))
-            return
-        if twin_start == "offline":
-            raise ValueError(
-                "twin_start='offline' is built in only for the default FWMAV-v0 twin; calibrate your twin "
-                "first and pass it with twin_start='as_given' (or save its weights and pass the file)"
-            )
-        path = Path(twin_start)
-        if not path.is_file():
-            raise ValueError(
-                "twin_start must be 'as_given', 'random', 'offline' or an existing weights file, "
-                f"got {twin_start!r}"
-            )
-        if path.suffix == ".json":
-            weights = json.loads(path.read_text()).get("weights")
-            if weights is None:
-                raise ValueError(f"{path} has no 'weights' entry")
-        elif path.suffix == ".npz":
-            with np.load(path) as data:
-                if "weights" not in data:
-                    raise ValueError(f"{path} has no 'weights' array (found {list(data.keys())})")
-                weights = data["weights"]
-        else:
-            weights = np.load(path)
-        self.twin.set_weights(np.asarray(weights, dtype=np.float64).reshape(-1))
 
     # -- step 1: acting and recording ---------------------------------------------------------------
     @property
@@ -371,7 +285,7 @@ class RTDDPG(DDPG):
         """Close the real episode: snapshot both actors (weights before the updates) and queue steps 3–7."""
         record = self._recorder.finish(bootstrap=self.in_bootstrap, live=self.policy.live)
         self.n_real_episodes += 1
-        before = {which: self.policy.flat_weights(which) for which in (MODEL_FREE, MODEL_BASED)}
+        before = {which: self.policy.flat_weights(which) for which in POLICY_TYPES}
         self.pending_episode = PendingEpisode(record, before)
         self._episode_start_state = self._reset_state(reset_obs)
 
@@ -384,32 +298,23 @@ class RTDDPG(DDPG):
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         """Step 2: SB3's DDPG update, skipped in model-based mode and until the bootstrap is over.
 
-        Also logs ``rt/mean_q``, the mean of q(e, a) over the critic's mini-batches: a forward hook on the
-        critic counts the passes with gradients enabled, i.e. the critic-loss passes and not the no-grad
-        target computation (the definition of ``sb3_twinning.experiments.recorder.EpisodeRecorder``), so
-        the DDPG update itself is SB3's. Nothing is logged when there was no gradient step.
+        Also logs ``rt/mean_q``, the mean of q(e, a) over the critic's mini-batches
+        (:class:`~sb3_twinning.common.critic_q.MeanQMonitor`: the critic-loss passes only), so the DDPG
+        update itself is SB3's. Nothing is logged when there was no gradient step.
         """
         if self.mode == "model_based" or self.n_real_episodes <= self.n_bootstrap_episodes:
             return
-        q_means: list[float] = []
-
-        def record_q(_module: th.nn.Module, _inputs: Any, outputs: tuple[th.Tensor, ...]) -> None:
-            if th.is_grad_enabled():
-                q_means.append(float(th.cat(outputs, dim=1).detach().mean()))
-
-        handle = self.critic.register_forward_hook(record_q)
+        monitor = MeanQMonitor(self.critic)
         try:
             super().train(gradient_steps, batch_size)
         finally:
-            handle.remove()
-        if q_means:
-            self.logger.record("rt/mean_q", float(np.mean(q_means)))
+            monitor.remove()
+        if monitor.values:
+            self.logger.record("rt/mean_q", monitor.pop_mean())
 
     # -- learn ---------------------------------------------------------------------------------------
     def rt_callbacks(self) -> list[BaseCallback]:
         """The RT steps as callbacks, in running order (the referee first: it closes the previous episode)."""
-        from sb3_twinning.callbacks import ModelBasedUpdateCallback, RefereeCallback, TwinAssimilationCallback
-
         return [RefereeCallback(), TwinAssimilationCallback(), ModelBasedUpdateCallback()]
 
     def learn(
@@ -501,16 +406,3 @@ class RTDDPG(DDPG):
             self.twin = self.twin_factory()
         self.twin.set_state(saved["twin_state"])
         _restore_rng(saved["rng"])
-
-    @staticmethod
-    def twin_cost(twin: DigitalTwin, policy: Any) -> float:
-        """J_a of ``policy`` in ``twin`` (eq. 13); inf on any arithmetic failure (treated as model failure).
-
-        :param twin: the digital twin.
-        :param policy: a LinearTanhPolicy.
-        """
-        try:
-            cost = float(twin.policy_cost(policy))
-        except ArithmeticError:
-            return math.inf
-        return cost if math.isfinite(cost) else math.inf

@@ -1,13 +1,16 @@
-"""Turn the sympy Jacobians of one model set into numba kernels (compiled once, cached on disk).
+"""Turn the sympy Jacobians of one (system, model) into numba kernels (compiled once, cached on disk).
 
-:func:`compiled` prints the expressions of :func:`sb3_twinning.twin.symbolic.derive` (with common
-sub-expression elimination) as the five kernel functions of :mod:`sb3_twinning.twin.integrator`, appends
+:func:`compiled` prints the expressions of :func:`sb3_twinning.twins.symbolic.derive` (with common
+sub-expression elimination) as the five kernel functions of :mod:`sb3_twinning.twins.integrator`, appends
 that module's RK4/adjoint loops, writes the result to
 ``$SB3_TWINNING_CACHE_DIR`` (default ``~/.cache/sb3_twinning``) and imports it with every function
 decorated ``numba.njit(cache=True)``. The file name hashes the *inputs* of the generated code
-(:func:`source_key`: the model's monomials and the source text of the modules that determine the output),
-so a warm cache is found without running sympy: a new process neither re-derives (sympy is only imported
-to write a missing module) nor recompiles (numba's on-disk cache) an unchanged model.
+(:func:`source_key`: the system, the model's monomials and the source text of the modules that determine
+the output), so a warm cache is found without running sympy: a new process neither re-derives (sympy is
+only imported to write a missing module) nor recompiles (numba's on-disk cache) an unchanged model.
+
+The generated text contains only the printed expressions, fixed code and the hexadecimal key: no name or
+other string from the model (which may come from a file) reaches it.
 """
 
 from __future__ import annotations
@@ -24,21 +27,21 @@ from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING
 
-from sb3_twinning.twin import integrator
-from sb3_twinning.twin.closure import ClosureModel
+from sb3_twinning.twins import integrator
+from sb3_twinning.twins.library import ClosureModel
+from sb3_twinning.twins.system import PolynomialSystem
 
 if TYPE_CHECKING:  # sympy is imported only when a module has to be generated (see compiled)
     import sympy as sp
 
-    from sb3_twinning.twin.symbolic import SymbolicDynamics
+    from sb3_twinning.twins.symbolic import SymbolicDynamics
 
-#: Modules whose source text determines the generated code (together with the model's monomials).
+#: Modules whose source text determines the generated code of every system (with the model's monomials
+#: and the system's own ``source_modules``).
 SOURCE_MODULES = (
-    "sb3_twinning.twin.symbolic",
-    "sb3_twinning.twin.codegen",
-    "sb3_twinning.twin.integrator",
-    "sb3_twinning.twin.closure",
-    "sb3_twinning.envs.frames",
+    "sb3_twinning.twins.symbolic",
+    "sb3_twinning.twins.codegen",
+    "sb3_twinning.twins.integrator",
 )
 
 _DECORATOR = "@numba.njit(cache=True)\n"
@@ -67,21 +70,22 @@ def _transpose_product(jac: tuple[tuple[sp.Expr, ...], ...], lam: sp.IndexedBase
 
 
 def kernel_source(sym: SymbolicDynamics) -> str:
-    """Python source of ``rhs``, ``vjp_w``, ``vjp_a``, ``observe``, ``observe_vjp`` for one model set.
+    """Python source of ``rhs``, ``vjp_w``, ``vjp_a``, ``observe``, ``observe_vjp`` for one (system, model).
 
     :param sym: the derived expressions.
     """
     import sympy as sp
 
     lam, v = sp.IndexedBase("lam"), sp.IndexedBase("v")
-    s_bar = [(f"s_bar[{j}]", "=", _transpose_product(sym.jac_s, lam, j)) for j in range(6)]
+    n_s, n_a = len(sym.f), len(sym.jac_a[0])
+    s_bar = [(f"s_bar[{j}]", "=", _transpose_product(sym.jac_s, lam, j)) for j in range(n_s)]
     w_bar = [
         (f"w_bar[{k}]", "+=", _transpose_product(sym.jac_w, lam, k))
         for k in range(sym.n_weights)
-        if any(sym.jac_w[i][k] != 0 for i in range(6))
+        if any(sym.jac_w[i][k] != 0 for i in range(n_s))
     ]
-    a_bar = [(f"a_bar[{k}]", "+=", _transpose_product(sym.jac_a, lam, k)) for k in range(3)]
-    y_bar = [(f"s_bar[{j}]", "+=", _transpose_product(sym.jac_y, v, j)) for j in range(6)]
+    a_bar = [(f"a_bar[{k}]", "+=", _transpose_product(sym.jac_a, lam, k)) for k in range(n_a)]
+    y_bar = [(f"s_bar[{j}]", "+=", _transpose_product(sym.jac_y, v, j)) for j in range(n_s)]
     y_bar = [t for t in y_bar if t[2] != 0]
     return "\n\n".join(
         [
@@ -95,7 +99,7 @@ def kernel_source(sym: SymbolicDynamics) -> str:
 
 
 def loop_source() -> str:
-    """Source of the model-independent loops of :mod:`sb3_twinning.twin.integrator` (not its stubs)."""
+    """Source of the model-independent loops of :mod:`sb3_twinning.twins.integrator` (not its stubs)."""
     functions = [
         obj
         for name, obj in vars(integrator).items()
@@ -106,18 +110,17 @@ def loop_source() -> str:
     return "\n\n".join(_DECORATOR + inspect.getsource(fn) for fn in functions)
 
 
-def module_source(model: ClosureModel) -> str:
+def module_source(system: PolynomialSystem, model: ClosureModel) -> str:
     """Complete generated module for ``model`` (runs the sympy derivation of eqs. 23, 25 and CSE).
 
-    :param model: the model set.
+    :param system: the twin's structure.
+    :param model: the closure model.
     """
-    from sb3_twinning.twin.symbolic import derive
+    from sb3_twinning.twins.symbolic import derive
 
-    header = (
-        f'"""Generated by sb3_twinning.twin.codegen for closure {model.name}: {model.feature_names}."""\n'
-    )
+    header = f'"""Generated by sb3_twinning.twins.codegen, key {source_key(system, model)}."""\n'
     header += "import math\n\nimport numba\nimport numpy as np\n\n\n"
-    return header + kernel_source(derive(model)) + "\n\n" + loop_source()
+    return header + kernel_source(derive(system, model)) + "\n\n" + loop_source()
 
 
 def cache_dir() -> Path:
@@ -133,34 +136,39 @@ def cache_dir() -> Path:
     return path
 
 
-def source_key(model: ClosureModel) -> str:
-    """Hash of everything the generated module of ``model`` depends on, computed without sympy.
+@cache
+def source_key(system: PolynomialSystem, model: ClosureModel) -> str:
+    """Hash of everything the generated module depends on, computed without sympy.
 
-    Inputs: the model's name, feature names and monomials, the source text of :data:`SOURCE_MODULES`
-    (derivation, printing, loops, closure features, the shared g2) and the sympy version (CSE output).
+    Inputs: the system's name, dimensions and closure rows, the model's variables, outputs and monomials,
+    the source text of :data:`SOURCE_MODULES` and of the system's ``source_modules`` (derivation, printing,
+    loops, the system's known terms) and the sympy version (CSE output).
 
-    :param model: the model set.
+    :param system: the twin's structure.
+    :param model: the closure model.
     """
     digest = hashlib.sha256()
-    digest.update(repr((model.name, model.feature_names, model.monomials, version("sympy"))).encode())
-    for name in SOURCE_MODULES:
+    identity = (system.name, system.state_dim, system.action_dim, system.n_constants, system.closure_rows)
+    digest.update(repr((identity, model.variables, model.n_outputs, model.monomials, version("sympy"))).encode())
+    for name in SOURCE_MODULES + tuple(system.source_modules):
         digest.update(Path(importlib.util.find_spec(name).origin).read_bytes())
     return digest.hexdigest()[:16]
 
 
 @cache
-def compiled(model: ClosureModel) -> ModuleType:
-    """Import (writing it first if needed) the numba module of ``model``; functions compile lazily.
+def compiled(system: PolynomialSystem, model: ClosureModel) -> ModuleType:
+    """Import (writing it first if needed) the numba module of (system, model); functions compile lazily.
 
     The sympy derivation (:func:`module_source`) runs only if the cache has no module for
     :func:`source_key`, i.e. once per machine and change of the inputs.
 
-    :param model: the model set.
+    :param system: the twin's structure.
+    :param model: the closure model.
     """
-    name = f"sb3_twinning_kernels_{model.name}_{source_key(model)}"
+    name = f"sb3_twinning_kernels_{source_key(system, model)}"
     path = cache_dir() / f"{name}.py"
     if not path.exists():
-        source = module_source(model)
+        source = module_source(system, model)
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
         with os.fdopen(fd, "w") as fh:
             fh.write(source)

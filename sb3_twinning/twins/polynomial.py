@@ -1,16 +1,17 @@
-"""The flapping-wing drone's NLTI digital twin: polynomial closure M1–M5 with adjoint gradients.
+"""A polynomial digital twin with adjoint gradients (paper §3.3, eqs. 10–14, 23–25), for any system.
 
-State equation (paper eq. 23): ds̄^b/dt = ḡ1(s̄^b, a; w_p) + g2(s̄^b) on s^b = [u, w, q, x, z, θ], with the
-closure of eq. (25) (:mod:`~sb3_twinning.twin.closure`) and g2 shared with ``FWMAV-v0``. Actions are
-piecewise constant per cycle; each cycle is integrated with M RK4 sub-steps and the reported state of
-a cycle is the Simpson average of [ẋ, ż, θ̇, x, z, θ] over it, like the real environment's cycle average
-(see :mod:`~sb3_twinning.twin.integrator`). Costs (lower is better):
+State equation: ds/dt = f(s, a; w_p) of a :class:`~sb3_twinning.twins.system.PolynomialSystem` (known terms
+plus a polynomial closure, eqs. 23, 25). Actions are piecewise constant per step; each step is integrated
+with M RK4 sub-steps and the reported state of a step is the Simpson average of Y(s) over it (see
+:mod:`~sb3_twinning.twins.integrator`). Costs (lower is better):
 
-- J_p = (1/n) Σ_i Σ_{k=1..N} Δt ‖ȳ_ik − š_ik‖²_q + α_p T0 ‖w_p‖²  (eq. 10 on the cycle grid;
+- J_p = (1/n) Σ_i Σ_{k=1..N} Δt ‖ȳ_ik − š_ik‖²_q + α_p T0 ‖w_p‖²  (eq. 10 on the step grid;
   q = ``state_weights``, default all ones),
-- J_a = −Σ_{k=1..N} r(ȳ_k − s̃) for the policy of eq. (6) run closed-loop from s_0 (eq. 13).
+- J_a = −Σ_{k=1..N} r(ȳ_k − s̃) for the policy of eq. (6) run closed-loop from s_0 (eq. 13), with the
+  tracking reward r of eqs. (2)–(3).
 
-Gradients come from the adjoint of eqs. (11)–(12) and (14), exact for these discrete costs.
+Gradients come from the adjoint of eqs. (11)–(12) and (14), exact for these discrete costs. The drone's
+M1–M5 surrogate is one configuration (``sb3_twinning.envs.fwmav.twin.FWMAVTwin``).
 """
 
 from __future__ import annotations
@@ -19,13 +20,13 @@ import math
 
 import numpy as np
 
-from sb3_twinning.envs.config import FWMAVConfig
-from sb3_twinning.envs.frames import body_velocity
-from sb3_twinning.envs.reward import TrackingReward
-from sb3_twinning.twin.adam import Adam
-from sb3_twinning.twin.base import DigitalTwin, FitReport, LinearTanhPolicy, PolicyReport, Trajectories
-from sb3_twinning.twin.closure import ClosureModel, FeatureScaling, get_model
-from sb3_twinning.twin.codegen import compiled
+from sb3_twinning.common.adam import Adam, descend
+from sb3_twinning.common.reward import TrackingReward
+from sb3_twinning.common.trajectories import Trajectories
+from sb3_twinning.common.twin import DigitalTwin, LinearTanhPolicy, OptimizationReport
+from sb3_twinning.twins.codegen import compiled
+from sb3_twinning.twins.library import ClosureModel
+from sb3_twinning.twins.system import PolynomialSystem
 
 
 class TwinDivergenceError(RuntimeError):
@@ -46,32 +47,39 @@ def simpson_weights(substeps: int) -> np.ndarray:
 
 
 class PolynomialTwin(DigitalTwin):
-    """NLTI surrogate of the drone (paper §4.2) implementing :class:`~sb3_twinning.twin.base.DigitalTwin`.
+    """A polynomial twin implementing :class:`~sb3_twinning.common.twin.DigitalTwin`.
 
-    :param model: closure model set ``"M1"`` … ``"M5"`` (default M3, the paper's choice) or a ClosureModel.
-    :param config: the drone's constants (gravity, Δt, N_c, bounds, target, reward); default FWMAVConfig().
-    :param weights: initial w_p (length ``3 × n_features``); default N(0, init_scale²) entries.
+    :param system: the known structure (known terms, closure variables, observation map).
+    :param model: the closure model (its monomials, ``n_outputs == len(system.closure_rows)``).
+    :param constants: c, the constants vector of the kernels (length ``system.n_constants``).
+    :param dt: Δt, the duration of one env step.
+    :param n_steps: N, steps per episode.
+    :param target: s̃, the tracking target in the reported order (the policy sees e = ȳ − s̃).
+    :param reward: r of eqs. (2)–(3) on e = [velocity part, position part].
+    :param weights: initial w_p (length ``model.n_weights``); default N(0, init_scale²) entries.
     :param init_scale: standard deviation of the default "near-zero" initial weights.
     :param seed: seed of the default initial weights.
-    :param substeps: M, RK4 sub-steps per cycle (even; the cycle average is Simpson's rule).
+    :param substeps: M, RK4 sub-steps per step (even; the step average is Simpson's rule).
     :param alpha_p: α_p ≥ 0, the weight regularisation of eq. (10).
-    :param lr: ADAM learning rate of :meth:`fit` (on the scaled weights).
+    :param lr: ADAM learning rate of :meth:`fit` (on the weights).
     :param policy_lr: ADAM learning rate of :meth:`optimize_policy`.
-    :param scaling: feature scaling; default :meth:`FeatureScaling.from_config`.
-    :param initial_state: s_0 of policy episodes in the reported order (default: at rest at the origin).
+    :param initial_state: s_0 of policy episodes in the reported order (default all zeros).
     :param max_abs_state: a state entry beyond this magnitude marks a rollout as diverged.
     :param state_weights: q_j > 0 weighting each reported state component in J_p,
         ‖ȳ − š‖²_q = Σ_j q_j (ȳ_j − š_j)²; default all ones (the paper's plain 2-norm of eq. 10).
     """
 
-    state_dim = 6
-    action_dim = 3
-
     def __init__(
         self,
-        model: str | ClosureModel = "M3",
-        config: FWMAVConfig | None = None,
+        system: PolynomialSystem,
+        model: ClosureModel,
+        constants: np.ndarray,
         *,
+        dt: float,
+        n_steps: int,
+        target: np.ndarray,
+        reward: TrackingReward,
+        max_abs_state: float,
         weights: np.ndarray | None = None,
         init_scale: float = 1e-3,
         seed: int | None = None,
@@ -79,44 +87,44 @@ class PolynomialTwin(DigitalTwin):
         alpha_p: float = 1e-6,
         lr: float = 0.02,
         policy_lr: float = 0.02,
-        scaling: FeatureScaling | None = None,
         initial_state: np.ndarray | None = None,
-        max_abs_state: float | None = None,
         state_weights: np.ndarray | None = None,
     ) -> None:
-        self.model = get_model(model)
-        self.config = config if config is not None else FWMAVConfig()
-        self.scaling = scaling if scaling is not None else FeatureScaling.from_config(self.config)
+        self.system, self.model = system, model
+        d = system.state_dim
+        self.state_dim, self.action_dim = d, system.action_dim
         if not (math.isfinite(alpha_p) and alpha_p >= 0):
             raise ValueError(f"alpha_p must be finite and >= 0, got {alpha_p!r}")
         self.alpha_p = float(alpha_p)
         self.substeps = int(substeps)
-        self._quad = simpson_weights(substeps)
-        self.n_steps = self.config.n_cycles
-        self.dt = self.config.dt
-        self._h = self.dt / self.substeps
-        self._c = self.scaling.kernel_constants(self.config.gravity)
-        bound = self.config.max_abs_state if max_abs_state is None else max_abs_state
+        self._quadrature = simpson_weights(substeps)
+        if int(n_steps) != n_steps or n_steps < 1:
+            raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+        self.n_steps, self.dt = int(n_steps), float(dt)
+        self._substep = self.dt / self.substeps
+        self._constants = np.asarray(constants, dtype=np.float64)
+        if self._constants.shape != (system.n_constants,) or not np.all(np.isfinite(self._constants)):
+            raise ValueError(f"constants must be {system.n_constants} finite numbers, got {constants!r}")
+        bound = float(max_abs_state)
         if not (math.isfinite(bound) and bound > 0):
-            raise ValueError(f"max_abs_state must be finite and > 0, got {bound!r}")
-        self.max_abs_state = float(bound)
-        s0 = np.zeros(6) if initial_state is None else np.asarray(initial_state, dtype=np.float64)
-        if s0.shape != (6,) or not np.all(np.isfinite(s0)):
-            raise ValueError(
-                f"initial_state must be 6 finite numbers [xd, zd, thd, x, z, th], got {initial_state!r}"
-            )
+            raise ValueError(f"max_abs_state must be finite and > 0, got {max_abs_state!r}")
+        self.max_abs_state = bound
+        s0 = np.zeros(d) if initial_state is None else np.asarray(initial_state, dtype=np.float64)
+        if s0.shape != (d,) or not np.all(np.isfinite(s0)):
+            raise ValueError(f"initial_state must be {d} finite numbers (reported order), got {initial_state!r}")
         self.initial_state = s0
-        q = np.ones(6) if state_weights is None else np.asarray(state_weights, dtype=np.float64)
-        if q.shape != (6,) or not np.all(np.isfinite(q)) or np.any(q <= 0):
-            raise ValueError(f"state_weights must be 6 finite positive numbers, got {state_weights!r}")
+        q = np.ones(d) if state_weights is None else np.asarray(state_weights, dtype=np.float64)
+        if q.shape != (d,) or not np.all(np.isfinite(q)) or np.any(q <= 0):
+            raise ValueError(f"state_weights must be {d} finite positive numbers, got {state_weights!r}")
         self.state_weights = q
-        self._initial_body = s0.copy()
-        self._initial_body[0], self._initial_body[1] = body_velocity(
-            s0[0], s0[1], math.sin(s0[5]), math.cos(s0[5])
-        )
-        self._target = np.array(self.config.target, dtype=np.float64)
-        self._reward = TrackingReward(self.config.reward_eta, self.config.reward_sigma)
-        self._kernels = compiled(self.model)
+        self._initial_internal = np.ascontiguousarray(system.internal_state(s0[None].copy())[0])
+        self._target = np.asarray(target, dtype=np.float64)
+        if self._target.shape != (d,):
+            raise ValueError(f"target must have {d} entries, got {target!r}")
+        self._reward = reward
+        self._kernels = compiled(system, model)
         if weights is None:
             if not (math.isfinite(init_scale) and init_scale >= 0):
                 raise ValueError(f"init_scale must be finite and >= 0, got {init_scale!r}")
@@ -149,13 +157,13 @@ class PolynomialTwin(DigitalTwin):
         return w
 
     def get_weights(self) -> np.ndarray:
-        """w_p as a flat copy (row-major W, see :mod:`~sb3_twinning.twin.closure`)."""
+        """w_p as a flat copy (row-major W, see :mod:`~sb3_twinning.twins.library`)."""
         return self._weights.copy()
 
     def set_weights(self, weights: np.ndarray) -> None:
         """Replace w_p.
 
-        :param weights: flat vector of length ``3 × n_features``, finite.
+        :param weights: flat vector of length ``model.n_weights``, finite.
         """
         self._weights = self._check_weights(weights)
 
@@ -185,20 +193,19 @@ class PolynomialTwin(DigitalTwin):
 
     def _forward_open(self, data: Trajectories, weights: np.ndarray) -> tuple:
         self._check_data(data)
-        s0 = np.array(data.states[:, 0], dtype=np.float64, order="C")  # a copy: converted in place below
-        sin_th, cos_th = np.sin(s0[:, 5]), np.cos(s0[:, 5])
-        s0[:, 0], s0[:, 1] = body_velocity(s0[:, 0].copy(), s0[:, 1].copy(), sin_th, cos_th)
+        s0 = np.ascontiguousarray(self.system.internal_state(np.array(data.states[:, 0], dtype=np.float64)))
         actions = np.ascontiguousarray(data.actions)
         out = self._kernels.forward_open(
-            s0, actions, weights, self._c, self.substeps, self._h, self._quad, self.max_abs_state
-        )
+            s0, actions, weights, self._constants, self.substeps, self._substep, self._quadrature,
+            self.max_abs_state,
+        )  # fmt: skip
         return (*out, actions)
 
     def replay(self, data: Trajectories) -> tuple[np.ndarray, np.ndarray]:
         """Open-loop replay of the recorded actions from the recorded initial states, tolerating divergence.
 
         :param data: recorded trajectories.
-        :return: twin states (n, N+1, 6) in the reported order (rows of diverged replays are +inf) and
+        :return: twin states (n, N+1, d) in the reported order (rows of diverged replays are +inf) and
             a boolean mask of the replays that stayed finite.
         """
         _, _, ybar, status, _ = self._forward_open(data, self._weights)
@@ -216,7 +223,7 @@ class PolynomialTwin(DigitalTwin):
         mask instead.
 
         :param data: recorded trajectories.
-        :return: the twin's trajectories, states (n, N+1, 6) in the reported order, the recorded actions.
+        :return: the twin's trajectories, states (n, N+1, d) in the reported order, the recorded actions.
         :raises TwinDivergenceError: if any replay diverges; the message lists the diverged trajectories.
         """
         states, ok = self.replay(data)
@@ -243,7 +250,8 @@ class PolynomialTwin(DigitalTwin):
         ybar_bar = np.zeros_like(ybar)
         ybar_bar[:, 1:] = (2.0 * self.dt / n) * resid * self.state_weights
         grad = self._kernels.backward_open(
-            nodes, stages, actions, weights, self._c, self.substeps, self._h, self._quad, ybar_bar
+            nodes, stages, actions, weights, self._constants, self.substeps, self._substep, self._quadrature,
+            ybar_bar,
         )
         grad += (2.0 * self.alpha_p * n_cycles * self.dt) * weights
         if not np.all(np.isfinite(grad)):  # finite cost, but the backward pass overflowed
@@ -269,7 +277,7 @@ class PolynomialTwin(DigitalTwin):
         w = self._weights if weights is None else self._check_weights(weights)
         return self._assimilation(data, w, True)
 
-    def fit(self, data: Trajectories, n_iter: int) -> FitReport:
+    def fit(self, data: Trajectories, n_iter: int) -> OptimizationReport:
         """``n_iter`` ADAM iterations on w_p with adjoint gradients of J_p (eqs. 10–12).
 
         A step whose rollout diverges (or gives a non-finite gradient) is rejected: weights and moments
@@ -291,34 +299,24 @@ class PolynomialTwin(DigitalTwin):
             rejected += 1
             cost, grad = self._assimilation(data, w, True)
         if grad is None:
-            return FitReport(np.array([cost]), rejected, True)
-        costs, lr_scale = [cost], 1.0
-        for _ in range(int(n_iter)):
-            proposal, pending = self._adam.propose(w, grad, lr_scale)
-            new_cost, new_grad = self._assimilation(data, proposal, True)
-            if new_grad is None:
-                rejected += 1
-                lr_scale *= 0.5
-                continue
-            self._adam.commit(pending)
-            w, cost, grad = proposal, new_cost, new_grad
-            costs.append(cost)
+            return OptimizationReport(np.array([cost]), rejected, True)
+        w, costs, step_rejections = descend(
+            self._adam, w, cost, grad, lambda x: self._assimilation(data, x, True), n_iter
+        )
         self._weights = w
-        return FitReport(np.array(costs), rejected, False)
+        return OptimizationReport(np.array(costs), rejected + step_rejections, False)
 
     # closed loop: J_a -----------------------------------------------------------------------------
     def _check_policy(self, policy: LinearTanhPolicy) -> None:
-        if policy.weight.shape != (self.action_dim, self.state_dim):
-            raise ValueError(f"policy weight must be (3, 6), got {policy.weight.shape}")
-
-    def _s0_body(self) -> np.ndarray:
-        return self._initial_body
+        expected = (self.action_dim, self.state_dim)
+        if policy.weight.shape != expected:
+            raise ValueError(f"policy weight must be {expected}, got {policy.weight.shape}")
 
     def _forward_closed(self, policy: LinearTanhPolicy) -> tuple:
         self._check_policy(policy)
         return self._kernels.forward_closed(
-            self._s0_body(), policy.weight, policy.bias, policy.low, policy.high,
-            self._target, self.n_steps, self._weights, self._c, self.substeps, self._h, self._quad,
+            self._initial_internal, policy.weight, policy.bias, policy.low, policy.high, self._target,
+            self.n_steps, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
             self.max_abs_state, self._reward.eta, self._reward.inv_sigma2,
         )  # fmt: skip
 
@@ -336,7 +334,8 @@ class PolynomialTwin(DigitalTwin):
         ybar_bar[1:] = -self._reward.gradient(ybar[1:] - self._target)
         w_bar, b_bar = self._kernels.backward_closed(
             nodes, stages, actions, tanh, ybar, policy.weight, policy.low, policy.high,
-            self._target, self._weights, self._c, self.substeps, self._h, self._quad, ybar_bar,
+            self._target, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
+            ybar_bar,
         )  # fmt: skip
         grad = np.concatenate([w_bar.ravel(), b_bar])
         if not np.all(np.isfinite(grad)):  # finite cost, but the backward pass overflowed
@@ -353,13 +352,15 @@ class PolynomialTwin(DigitalTwin):
         """
         self._check_policy(policy)
         cost = self._kernels.closed_loop_cost(
-            self._s0_body(), policy.weight, policy.bias, policy.low, policy.high, self._target, self.n_steps,
-            self._weights, self._c, self.substeps, self._h, self._quad, self.max_abs_state, self._reward.eta,
-            self._reward.inv_sigma2,
+            self._initial_internal, policy.weight, policy.bias, policy.low, policy.high, self._target,
+            self.n_steps, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
+            self.max_abs_state, self._reward.eta, self._reward.inv_sigma2,
         )  # fmt: skip
         return cost if math.isfinite(cost) else math.inf
 
-    def optimize_policy(self, policy: LinearTanhPolicy, n_iter: int) -> tuple[LinearTanhPolicy, PolicyReport]:
+    def optimize_policy(
+        self, policy: LinearTanhPolicy, n_iter: int
+    ) -> tuple[LinearTanhPolicy, OptimizationReport]:
         """``n_iter`` ADAM iterations on w_a with adjoint gradients of J_a (eqs. 13–14), fresh moments.
 
         Diverging steps (or non-finite gradients) are rejected like in :meth:`fit`; if the starting
@@ -374,19 +375,12 @@ class PolynomialTwin(DigitalTwin):
         params = policy.params
         cost, grad = self.policy_gradient(policy)
         if grad is None:
-            return policy.with_params(params), PolicyReport(np.array([cost]), 0, True)
-        adam, costs, rejected, lr_scale = Adam(params.size, self.policy_lr), [cost], 0, 1.0
-        for _ in range(int(n_iter)):
-            proposal, pending = adam.propose(params, grad, lr_scale)
-            new_cost, new_grad = self.policy_gradient(policy.with_params(proposal))
-            if new_grad is None:
-                rejected += 1
-                lr_scale *= 0.5
-                continue
-            adam.commit(pending)
-            params, cost, grad = proposal, new_cost, new_grad
-            costs.append(cost)
-        return policy.with_params(params), PolicyReport(np.array(costs), rejected, False)
+            return policy.with_params(params), OptimizationReport(np.array([cost]), 0, True)
+        adam = Adam(params.size, self.policy_lr)
+        params, costs, rejected = descend(
+            adam, params, cost, grad, lambda x: self.policy_gradient(policy.with_params(x)), n_iter
+        )
+        return policy.with_params(params), OptimizationReport(np.array(costs), rejected, False)
 
     def rollout(self, policy: LinearTanhPolicy) -> Trajectories:
         """One closed-loop twin episode in the real environment's reporting convention.

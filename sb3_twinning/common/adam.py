@@ -1,14 +1,19 @@
 """A small ADAM optimiser (Kingma & Ba 2014) for the twin's two loops (paper §3.3, Algorithm 1 steps 4, 6).
 
 The proposal is separate from the commit so a step whose rollout diverges can be rejected without
-touching the moments (see :meth:`Adam.propose` / :meth:`Adam.commit`).
+touching the moments (see :meth:`Adam.propose` / :meth:`Adam.commit`); :func:`descend` is the one
+propose/reject/commit loop that both twin loops (closure fit, policy optimisation) run.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
+
+#: ``f(x) -> (cost, gradient)``; gradient None marks an unusable point (diverged or non-finite).
+CostAndGradient = Callable[[np.ndarray], tuple[float, np.ndarray | None]]
 
 
 class Adam:
@@ -73,3 +78,33 @@ class Adam:
             raise ValueError(f"ADAM state has {np.shape(state['m'])} moments, expected {self.m.shape}")
         self.lr, self.beta1, self.beta2, self.eps = state["lr"], state["beta1"], state["beta2"], state["eps"]
         self.m, self.v, self.t = np.array(state["m"]), np.array(state["v"]), int(state["t"])
+
+
+def descend(
+    adam: Adam, x: np.ndarray, cost: float, grad: np.ndarray, cost_and_gradient: CostAndGradient, n_iter: int
+) -> tuple[np.ndarray, list[float], int]:
+    """``n_iter`` ADAM iterations from ``x`` (with its finite ``cost`` and ``grad``), rejecting unusable steps.
+
+    A step whose point gives no gradient (diverged rollout, non-finite cost or gradient) is rejected: the
+    parameters and the moments stay, and the step size of the rest of the call is halved.
+
+    :param adam: the optimiser (its moments are updated by accepted steps only).
+    :param x: starting parameters.
+    :param cost: cost at ``x``.
+    :param grad: gradient at ``x``.
+    :param cost_and_gradient: the objective.
+    :param n_iter: iterations (accepted or rejected).
+    :return: the last accepted parameters, the costs at ``x`` and after each accepted step, the rejections.
+    """
+    costs, rejected, lr_scale = [cost], 0, 1.0
+    for _ in range(int(n_iter)):
+        proposal, pending = adam.propose(x, grad, lr_scale)
+        new_cost, new_grad = cost_and_gradient(proposal)
+        if new_grad is None:
+            rejected += 1
+            lr_scale *= 0.5
+            continue
+        adam.commit(pending)
+        x, grad = proposal, new_grad
+        costs.append(new_cost)
+    return x, costs, rejected

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sb3_twinning.twin.base import Trajectories
+from sb3_twinning.common.trajectories import Trajectories
 
 STRATEGIES = ("max_variance", "min_error")
 

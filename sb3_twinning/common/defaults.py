@@ -1,19 +1,19 @@
 """Default hyperparameters of RT (paper Table 1) and the choices for what Table 1 leaves open.
 
 Shared by :class:`~sb3_twinning.rtddpg.RTDDPG` and the model-free baseline
-(:func:`~sb3_twinning.rtddpg.baseline.make_ddpg_baseline`) so that the comparison uses the same DDPG, and
-mirrored in ``hyperparams/rtddpg.yml`` / ``hyperparams/ddpg.yml``. Both also resolve their exploration noise
+(:func:`~sb3_twinning.common.baseline.make_ddpg_baseline`) so that the comparison uses the same DDPG, and
+mirrored in ``sb3_twinning/hyperparams/rtddpg.yml`` / ``ddpg.yml``. Both also resolve their exploration noise
 (:func:`resolve_action_noise`) and their bootstrap sequences (:func:`bootstrap_sequences`) here.
 
 From Table 1: N_ep = 250 episodes of N_c = 30 cycles, replay buffer N_R = 2000 (FIFO), n_a = n_q = 30
 actor/critic updates per episode, N_e = 5 assimilation trajectories and bootstrap episodes, n_G = 50,
-n_mb = 30, the referee thresholds (:class:`~sb3_twinning.rtddpg.referee.RefereeConfig`).
+n_mb = 30, the referee thresholds (:class:`~sb3_twinning.common.referee.RefereeConfig`).
 
 Chosen (not in the paper): learning rate 1e-3 for actor and critic (SB3's DDPG default); mini-batch 128;
 γ = 0.99; τ = ζ = 0.01 (with only 30 updates per episode SB3's 0.005 would lag the critic by ~7 episodes);
 Gaussian exploration noise σ = 0.1 on the scaled action in [−1, 1]; the referee's moving-average window 5
 and RVET denominator guard 1e-2 (see ``RefereeConfig``). The twin's α_p and ADAM learning rates are the
-twin's own defaults (``PolynomialTwin``).
+twin's own defaults (``FWMAVTwin``).
 """
 
 from __future__ import annotations
@@ -25,7 +25,10 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
 
-from sb3_twinning.rtddpg.policies import DEFAULT_NET_ARCH
+from sb3_twinning.common.gp_actions import gp_action_sequences
+
+#: eq. (6) actor (no hidden layer) and the §3.2 critic (2 × 256 ReLU).
+DEFAULT_NET_ARCH: dict[str, list[int]] = {"pi": [], "qf": [256, 256]}
 
 #: ``f(rng, n, n_steps, low, high) -> (n, n_steps, action_dim)`` physical bootstrap actions.
 BootstrapFn = Callable[[np.random.Generator, int, int, np.ndarray, np.ndarray], np.ndarray]
@@ -55,6 +58,23 @@ def policy_kwargs() -> dict[str, Any]:
     return {"net_arch": {k: list(v) for k, v in DEFAULT_NET_ARCH.items()}, "n_critics": 1}
 
 
+def rt_rngs(seed: int | None) -> tuple[np.random.Generator, np.random.Generator]:
+    """Independent generators for the random twin start and the bootstrap sequences, derived from ``seed``.
+
+    :param seed: the model's seed.
+    """
+    twin_seq, bootstrap_seq = np.random.SeedSequence(seed).spawn(2)
+    return np.random.default_rng(twin_seq), np.random.default_rng(bootstrap_seq)
+
+
+def bootstrap_rng(seed: int | None) -> np.random.Generator:
+    """The generator an RT model with ``seed`` draws its bootstrap sequences from (shared with the baseline).
+
+    :param seed: the model's seed.
+    """
+    return rt_rngs(seed)[1]
+
+
 def resolve_action_noise(action_noise: ActionNoise | str | None, action_dim: int) -> ActionNoise | None:
     """The exploration noise of RT and the baseline: ``"default"`` is N(0, NOISE_STD²) per scaled action.
 
@@ -78,16 +98,14 @@ def bootstrap_sequences(
     """The open-loop actions of the N_e bootstrap episodes (Algorithm 1, before step 1), checked.
 
     :param bootstrap_actions: the sequence generator; None for the GP sequences
-        (:func:`sb3_twinning.envs.gp_actions.gp_action_sequences`).
-    :param rng: the generator to draw from (:func:`sb3_twinning.rtddpg.rtddpg.bootstrap_rng`).
+        (:func:`sb3_twinning.common.gp_actions.gp_action_sequences`).
+    :param rng: the generator to draw from (:func:`bootstrap_rng`).
     :param n_episodes: N_e.
     :param n_steps: N_c, actions per episode.
     :param action_space: the Box of physical actions [a_min, a_max].
     :return: finite physical actions of shape (n_episodes, n_steps, action_dim) within the bounds.
     """
     if bootstrap_actions is None:
-        from sb3_twinning.envs.gp_actions import gp_action_sequences
-
         bootstrap_actions = gp_action_sequences
     low, high = action_space.low.astype(np.float64), action_space.high.astype(np.float64)
     shape = (n_episodes, n_steps, int(action_space.shape[0]))

@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from sb3_twinning.envs.config import FWMAVConfig
-from sb3_twinning.envs.kinematics import wing_axes
+from sb3_twinning.envs.fwmav.config import FWMAVConfig
+from sb3_twinning.envs.fwmav.kinematics import wing_axes
 
 
 def _to_inertial(theta: float, bx: np.ndarray, bz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

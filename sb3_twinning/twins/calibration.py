@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from sb3_twinning.twin.base import FitReport, Trajectories
-from sb3_twinning.twin.surrogate import PolynomialTwin
+from sb3_twinning.common.trajectories import Trajectories
+from sb3_twinning.common.twin import OptimizationReport
+from sb3_twinning.twins.polynomial import PolynomialTwin
 
 
 def calibrate(
@@ -20,7 +21,7 @@ def calibrate(
     lr: float = 0.02,
     lr_final: float = 2e-3,
     blocks: int = 20,
-) -> FitReport:
+) -> OptimizationReport:
     """``n_iter`` ADAM iterations on w_p, the rate decaying from ``lr`` to ``lr_final`` over ``blocks``.
 
     The twin's own learning rate is restored afterwards; its ADAM moments carry the calibration.
@@ -49,4 +50,4 @@ def calibrate(
             rejected += report.n_rejected
     finally:
         twin.lr = base_lr
-    return FitReport(np.concatenate(costs), rejected, report.diverged)
+    return OptimizationReport(np.concatenate(costs), rejected, report.diverged)

@@ -16,9 +16,8 @@ from stable_baselines3 import DDPG
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.type_aliases import GymEnv
 
-from sb3_twinning.rtddpg import defaults
-from sb3_twinning.rtddpg.defaults import BootstrapFn
-from sb3_twinning.rtddpg.rtddpg import bootstrap_rng
+from sb3_twinning.common import defaults
+from sb3_twinning.common.defaults import BootstrapFn, bootstrap_rng
 
 
 def episode_length(model: DDPG) -> int:
@@ -35,6 +34,23 @@ def episode_length(model: DDPG) -> int:
     if config is not None and hasattr(config, "n_cycles"):
         return int(config.n_cycles)
     raise ValueError(f"cannot infer the episode length of {type(unwrapped).__name__}; pass episode_steps=")
+
+
+def baseline_timesteps(episodes: int, n_steps: int, n_bootstrap_episodes: int = defaults.N_BOOTSTRAP) -> int:
+    """Steps the baseline still learns for so that, with its pre-filled bootstrap, it flies ``episodes``.
+
+    ``make_ddpg_baseline`` already played the N_e bootstrap episodes, so the comparison with an RT run of
+    ``episodes · N_c`` steps is ``learn((episodes − N_e) · N_c)``.
+
+    :param episodes: total real episodes, bootstrap included (> N_e).
+    :param n_steps: N_c, steps per episode.
+    :param n_bootstrap_episodes: N_e.
+    """
+    if episodes <= n_bootstrap_episodes:
+        raise ValueError(
+            f"episodes must exceed the {n_bootstrap_episodes} bootstrap episodes, got {episodes!r}"
+        )
+    return (int(episodes) - int(n_bootstrap_episodes)) * int(n_steps)
 
 
 def make_ddpg_baseline(

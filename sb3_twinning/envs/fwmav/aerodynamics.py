@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba.extending import register_jitable
 
-from sb3_twinning.envs.kinematics import wing_axes
+from sb3_twinning.envs.fwmav.kinematics import wing_axes
 
 
 def blade_elements(

@@ -38,7 +38,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from sb3_twinning.rtddpg.policies import MODEL_BASED, MODEL_FREE, POLICY_TYPES, other_type
+from sb3_twinning.common.policy_types import MODEL_BASED, MODEL_FREE, POLICY_TYPES, counterpart
 
 
 @dataclass(frozen=True)
@@ -182,7 +182,7 @@ class Referee:
         if real_cost is not None and not math.isfinite(real_cost):
             raise ValueError(f"the real episode cost must be finite, got {real_cost!r}")
         cfg = self.config
-        costs = {live: j_live, other_type(live): j_idle}
+        costs = {live: j_live, counterpart(live): j_idle}
         model_failure = twin_failed or not (math.isfinite(j_live) and math.isfinite(j_idle))
         reset_mb = math.isfinite(costs[MODEL_FREE]) and not math.isfinite(costs[MODEL_BASED])
         rvet = None if model_failure else self._update_rvet(real_cost)
@@ -207,7 +207,7 @@ class Referee:
         if self.switch_count >= cfg.c_pi:
             self.switch_count = self.clone_count = 0
             self.predicted_cost = j_idle
-            return self._decision(other_type(live), True, None, rvet, False)
+            return self._decision(counterpart(live), True, None, rvet, False)
 
         if not math.isfinite(dw_idle):
             raise ValueError(f"dw_idle must be finite, got {dw_idle!r}")
@@ -215,7 +215,7 @@ class Referee:
         cloned_into = None
         if self.clone_count >= cfg.c_w:
             self.clone_count = 0
-            cloned_into = live if j_idle < j_live else other_type(live)  # from the lower twin cost
+            cloned_into = live if j_idle < j_live else counterpart(live)  # from the lower twin cost
         # the weights flying next are the live policy's, or the idle one's if they were cloned into it
         self.predicted_cost = min(j_live, j_idle) if cloned_into == live else j_live
         return self._decision(live, False, cloned_into, rvet, False)

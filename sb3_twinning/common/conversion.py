@@ -13,7 +13,7 @@ from gymnasium import spaces
 from stable_baselines3.td3.policies import Actor
 from torch import nn
 
-from sb3_twinning.twin.base import LinearTanhPolicy
+from sb3_twinning.common.twin import LinearTanhPolicy
 
 
 def linear_layer(actor: Actor) -> nn.Linear:

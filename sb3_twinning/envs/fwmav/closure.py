@@ -1,4 +1,4 @@
-"""The polynomial closure library of the NLTI twin and its model sets M1–M5 (paper eq. 25, DESIGN §3).
+"""The drone's closure library and its model sets M1–M5 (paper eq. 25, DESIGN §3), and its scaling.
 
 The closure ḡ1 (eq. 25) adds cycle-averaged aerodynamic accelerations to the first three rows
 (u̇, ẇ, q̇) of the body-frame state equation:
@@ -9,7 +9,7 @@ with monomial features φ_j of the **scaled** variables â = a / a_ref (actions)
 v̂ = [u/U, w/U, q/Q] (body velocities). The scaling is a pure multiplication (no shift), so every
 model set spans exactly the same functions as the authors' unscaled library; it only conditions the
 fit (all features are O(1) on the admissible action box). The weights are stored row-major:
-``w_p[i * n_features + j] = W_ij``.
+``w_p[i * n_features + j] = W_ij`` (:class:`~sb3_twinning.twins.library.ClosureModel`).
 """
 
 from __future__ import annotations
@@ -19,10 +19,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sb3_twinning.envs.config import FWMAVConfig
+from sb3_twinning.envs.fwmav.config import FWMAVConfig
+from sb3_twinning.twins.library import ClosureModel
 
 #: Names of the closure variables, in the order of a monomial's exponent tuple.
 VARIABLES = ("A_phi", "beta", "A_off", "u", "w", "q")
+#: Rows of the body-frame state equation the closure accelerates: u̇, ẇ, q̇.
+OUTPUTS = ("udot", "wdot", "qdot")
 
 
 def _mono(**powers: int) -> tuple[int, ...]:
@@ -59,64 +62,30 @@ MODEL_SETS: dict[str, tuple[tuple[int, ...], ...]] = {
 }
 
 
-def monomial_name(exponents: tuple[int, ...]) -> str:
-    """Readable name of a monomial, e.g. ``"A_phi^2"`` or ``"A_phi*u"``.
+def drone_model(name: str, monomials: tuple[tuple[int, ...], ...]) -> ClosureModel:
+    """A closure model over the drone's :data:`VARIABLES` with the three :data:`OUTPUTS`.
 
-    :param exponents: one non-negative power per entry of :data:`VARIABLES`.
-    """
-    parts = [name if p == 1 else f"{name}^{p}" for name, p in zip(VARIABLES, exponents, strict=True) if p > 0]
-    return "*".join(parts)
-
-
-@dataclass(frozen=True)
-class ClosureModel:
-    """One closure model set: a name and its monomial features (3 outputs × features weights).
-
-    :param name: e.g. ``"M3"``.
+    :param name: the model's name.
     :param monomials: exponent tuples over :data:`VARIABLES`.
     """
-
-    name: str
-    monomials: tuple[tuple[int, ...], ...]
-
-    def __post_init__(self) -> None:
-        if not self.monomials:
-            raise ValueError(f"closure model {self.name!r} needs at least one feature")
-        for mono in self.monomials:
-            if len(mono) != len(VARIABLES) or any(int(p) != p or p < 0 for p in mono) or sum(mono) == 0:
-                raise ValueError(
-                    f"monomial {mono!r} of model {self.name!r} must give a non-negative integer power "
-                    f"to each of {VARIABLES} and not be constant"
-                )
-        if len(set(self.monomials)) != len(self.monomials):
-            raise ValueError(f"closure model {self.name!r} has duplicate features")
-
-    @property
-    def feature_names(self) -> tuple[str, ...]:
-        """Monomial names in weight-column order."""
-        return tuple(monomial_name(m) for m in self.monomials)
-
-    @property
-    def n_features(self) -> int:
-        """Number of monomials."""
-        return len(self.monomials)
-
-    @property
-    def n_weights(self) -> int:
-        """3 × n_features (one row per accelerated velocity u̇, ẇ, q̇)."""
-        return 3 * len(self.monomials)
+    return ClosureModel(name, monomials, VARIABLES, len(OUTPUTS))
 
 
 def get_model(name: str | ClosureModel) -> ClosureModel:
-    """The closure model set called ``name`` (M1–M5), or ``name`` itself if it is already a model.
+    """The closure model set called ``name`` (M1–M5), or ``name`` itself if it is already a drone model.
 
-    :param name: ``"M1"`` … ``"M5"`` or a :class:`ClosureModel`.
+    :param name: ``"M1"`` … ``"M5"`` or a :class:`ClosureModel` over :data:`VARIABLES`.
     """
     if isinstance(name, ClosureModel):
+        if name.variables != VARIABLES or name.n_outputs != len(OUTPUTS):
+            raise ValueError(
+                f"a drone closure needs variables {VARIABLES} and {len(OUTPUTS)} outputs, "
+                f"got {name.variables} and {name.n_outputs}"
+            )
         return name
     if name not in MODEL_SETS:
         raise ValueError(f"unknown closure model {name!r}; allowed: {sorted(MODEL_SETS)}")
-    return ClosureModel(name, MODEL_SETS[name])
+    return drone_model(name, MODEL_SETS[name])
 
 
 @dataclass(frozen=True)

@@ -12,10 +12,10 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from sb3_twinning.envs.aerodynamics import blade_elements, wing_loads
-from sb3_twinning.envs.config import FWMAVConfig
-from sb3_twinning.envs.frames import g2, inertial_velocity
-from sb3_twinning.envs.kinematics import flapping_angles
+from sb3_twinning.envs.fwmav.aerodynamics import blade_elements, wing_loads
+from sb3_twinning.envs.fwmav.config import FWMAVConfig
+from sb3_twinning.envs.fwmav.frames import g2, inertial_velocity
+from sb3_twinning.envs.fwmav.kinematics import flapping_angles
 
 # Index of each entry of the packed parameter vector passed to the numba kernels.
 P_MASS, P_INERTIA, P_GRAVITY, P_HALF_RHO, P_A, P_B, P_C, P_R2, P_COP, P_OMEGA, P_AMP_ALPHA, P_DT = range(12)

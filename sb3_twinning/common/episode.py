@@ -1,4 +1,7 @@
-"""Recording of one real episode (Algorithm 1 step 1): state–action pairs for D_A and the real cost J̌_a."""
+"""Recording of one real episode (Algorithm 1 step 1): state–action pairs for D_A and the real cost J̌_a.
+
+:class:`PendingEpisode` carries a finished episode from the rollout to the RT steps 3–7 that close it.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sb3_twinning.twin.base import Trajectories
+from sb3_twinning.common.trajectories import Trajectories
 
 
 @dataclass
@@ -69,3 +72,17 @@ class EpisodeRecorder:
         return EpisodeRecord(
             Trajectories(states[None], actions[None]), float(-rewards.sum()), bootstrap, live
         )
+
+
+@dataclass
+class PendingEpisode:
+    """A finished real episode whose RT steps 3–7 are not complete yet.
+
+    :param record: the episode (None if its data were not finite).
+    :param weights_before: w_a of both actors at the end of the episode, before any update.
+    :param twin_failed: the twin fit diverged (set by the assimilation step).
+    """
+
+    record: EpisodeRecord | None
+    weights_before: dict[str, np.ndarray]
+    twin_failed: bool = False

@@ -8,21 +8,26 @@ constant; the observation is the cycle-averaged tracking error e_k = s_k − s̃
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sb3_twinning.envs.config import FWMAVConfig
-from sb3_twinning.envs.dynamics import PhysicsParams, integrate_cycle, reported_state
-from sb3_twinning.envs.reward import TrackingReward
+from sb3_twinning.common.reward import RewardParts, TrackingReward
+from sb3_twinning.envs.fwmav.config import FWMAVConfig
+from sb3_twinning.envs.fwmav.dynamics import PhysicsParams, integrate_cycle, reported_state
+
+if TYPE_CHECKING:
+    from sb3_twinning.common.twin import DigitalTwin
 
 
 class FWMAVEnv(gym.Env):
     """The paper's "real environment".
 
-    Any :class:`~sb3_twinning.envs.config.FWMAVConfig` field can be passed as a keyword, e.g.
+    Any :class:`~sb3_twinning.envs.fwmav.config.FWMAVConfig` field can be passed as a keyword, e.g.
     ``gym.make("FWMAV-v0", mass_scale=1.33)`` or ``gym.make("FWMAV-v0", cop_shift=0.003, lift_slope=2.4)``;
     or pass a whole ``config``.
 
@@ -115,15 +120,8 @@ class FWMAVEnv(gym.Env):
         if diverged:
             # The last finite state stands in for the lost one (observation, reward and info alike).
             parts = self._reward.parts(self._obs.astype(np.float64))
-            info = {
-                "state": self._obs.astype(np.float64) + self._target,
-                "end_state": reported_state(self._body),
-                "body_state": self._body.copy(),
-                "action": applied,
-                "reward_position": float(parts.position),
-                "reward_velocity": float(parts.velocity),
-                "diverged": True,
-            }
+            state = self._obs.astype(np.float64) + self._target
+            info = self._step_info(state, self._body, applied, parts, diverged=True)
             return self._obs.copy(), float(parts.reward), True, truncated, info
         self._body = body
         self._last_action = applied
@@ -131,15 +129,7 @@ class FWMAVEnv(gym.Env):
         self._obs = error.astype(np.float32)
         parts = self._reward.parts(error)
         self._path.append(mean_state[3:6].copy())
-        info: dict[str, Any] = {
-            "state": mean_state,
-            "end_state": reported_state(body),
-            "body_state": body.copy(),
-            "action": applied,
-            "reward_position": float(parts.position),
-            "reward_velocity": float(parts.velocity),
-            "diverged": False,
-        }
+        info = self._step_info(mean_state, body, applied, parts, diverged=False)
         if self.record_trajectory:
             info["trajectory"] = trace
             info["trajectory_time"] = (self._cycle - 1 + np.arange(n_sub + 1) / n_sub) * self.config.dt
@@ -149,11 +139,38 @@ class FWMAVEnv(gym.Env):
         """An RGB image of the drone (body, stroke plane, wings at the current phase) and its path so far."""
         if self.render_mode != "rgb_array":
             return None
-        from sb3_twinning.envs.rendering import render_drone
+        from sb3_twinning.envs.fwmav.rendering import render_drone
 
         return render_drone(self.config, self._body, self._last_action, np.asarray(self._path))
 
+    def default_twin(
+        self, start: str | Path, seed: int | None
+    ) -> tuple[DigitalTwin, Callable[[], DigitalTwin], bool]:
+        """The M3 twin RT uses for this drone (``sb3_twinning.common.twin_start.DefaultTwinProvider``).
+
+        :param start: ``twin_start`` (``"offline"`` and ``*.json`` files are applied here).
+        :param seed: the RT model's seed.
+        :return: the twin, a picklable factory of it, and whether ``start`` was applied.
+        """
+        from sb3_twinning.envs.fwmav.default_twin import default_twin
+
+        return default_twin(self.config, start, seed)
+
     # helpers -------------------------------------------------------------------------------------
+    @staticmethod
+    def _step_info(
+        state: np.ndarray, body: np.ndarray, action: np.ndarray, parts: RewardParts, diverged: bool
+    ) -> dict[str, Any]:
+        return {
+            "state": state,
+            "end_state": reported_state(body),
+            "body_state": body.copy(),
+            "action": action,
+            "reward_position": float(parts.position),
+            "reward_velocity": float(parts.velocity),
+            "diverged": diverged,
+        }
+
     def _check_action(self, action: np.ndarray) -> np.ndarray:
         try:
             arr = np.asarray(action, dtype=np.float64)

@@ -1,0 +1,170 @@
+"""A drone-free toy for the RT machinery: a linear gymnasium env and an exact linear DigitalTwin.
+
+Env: s_{k+1} = A s_k + B a_k (position/velocity, one force), target s̃ = [1, 0], observation e = s − s̃,
+reward r = −‖e‖², ``info["state"] = s``, episodes of ``N_STEPS`` steps ending by truncation.
+Twin: the same model class with weights w = [vec(A), vec(B)], J_p and J_a differentiated with torch.
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from gymnasium import spaces
+
+from sb3_twinning.common.trajectories import Trajectories
+from sb3_twinning.common.twin import DigitalTwin, LinearTanhPolicy, OptimizationReport
+
+N_STEPS = 10
+A_TRUE = np.array([[1.0, 0.1], [0.0, 0.9]])
+B_TRUE = np.array([[0.0], [0.1]])
+TARGET = np.array([1.0, 0.0])
+LOW, HIGH = np.array([-1.0]), np.array([2.0])
+
+
+class ToyLinearEnv(gym.Env):
+    """Linear point mass; the dynamics are deterministic."""
+
+    def __init__(self) -> None:
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float32)
+        self.action_space = spaces.Box(LOW.astype(np.float32), HIGH.astype(np.float32), dtype=np.float32)
+        self._s = np.zeros(2)
+        self._k = 0
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        self._s, self._k = np.zeros(2), 0
+        return (self._s - TARGET).astype(np.float32), {"state": self._s.copy()}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        a = np.clip(np.asarray(action, dtype=np.float64), LOW, HIGH)
+        self._s = A_TRUE @ self._s + B_TRUE @ a
+        self._k += 1
+        e = self._s - TARGET
+        return e.astype(np.float32), -float(e @ e), False, self._k >= N_STEPS, {"state": self._s.copy()}
+
+
+def _policy_torch(params: th.Tensor, e: th.Tensor, low: th.Tensor, high: th.Tensor) -> th.Tensor:
+    weight, bias = params[:2].reshape(1, 2), params[2:]
+    return low + 0.5 * (th.tanh(e @ weight.T + bias) + 1.0) * (high - low)
+
+
+class ToyTwin(DigitalTwin):
+    """Exact-class linear twin s_{k+1} = A_w s + B_w a with ADAM on w (persistent moments for the fit).
+
+    :param weights: initial w = [vec(A), vec(B)] (6 entries); default the true model.
+    :param lr: ADAM step of the fit.
+    :param policy_lr: ADAM step of the policy optimisation.
+    """
+
+    state_dim = 2
+    action_dim = 1
+    n_steps = N_STEPS
+
+    def __init__(self, weights: np.ndarray | None = None, lr: float = 0.01, policy_lr: float = 0.05) -> None:
+        true = np.concatenate([A_TRUE.ravel(), B_TRUE.ravel()])
+        self._w = th.tensor(true if weights is None else weights, dtype=th.float64)
+        self.lr, self.policy_lr = lr, policy_lr
+        self._m = th.zeros(6, dtype=th.float64)
+        self._v = th.zeros(6, dtype=th.float64)
+        self._t = 0
+        self.calls: list[str] = []
+
+    def _step(self, w: th.Tensor, s: th.Tensor, a: th.Tensor) -> th.Tensor:
+        return s @ w[:4].reshape(2, 2).T + a @ w[4:].reshape(2, 1).T
+
+    def _jp(self, data: Trajectories, w: th.Tensor) -> th.Tensor:
+        states, actions = th.as_tensor(data.states), th.as_tensor(data.actions)
+        s, loss = states[:, 0], th.zeros((), dtype=th.float64)
+        for k in range(actions.shape[1]):
+            s = self._step(w, s, actions[:, k])
+            loss = loss + ((s - states[:, k + 1]) ** 2).sum(dim=1).mean()
+        return loss
+
+    def _ja(self, params: th.Tensor, w: th.Tensor) -> th.Tensor:
+        target, low, high = th.as_tensor(TARGET), th.as_tensor(LOW), th.as_tensor(HIGH)
+        s, cost = th.zeros(2, dtype=th.float64), th.zeros((), dtype=th.float64)
+        for _ in range(N_STEPS):
+            s = self._step(w, s, _policy_torch(params, s - target, low, high))
+            cost = cost + ((s - target) ** 2).sum()
+        return cost
+
+    def assimilation_cost(self, data: Trajectories) -> float:
+        self.calls.append("assimilation_cost")
+        return float(self._jp(data, self._w))
+
+    def fit(self, data: Trajectories, n_iter: int) -> OptimizationReport:
+        self.calls.append("fit")
+        costs = []
+        for _ in range(n_iter):
+            w = self._w.clone().requires_grad_(True)
+            loss = self._jp(data, w)
+            (grad,) = th.autograd.grad(loss, w)
+            costs.append(float(loss.detach()))
+            self._t += 1
+            self._m = 0.9 * self._m + 0.1 * grad
+            self._v = 0.999 * self._v + 0.001 * grad**2
+            m_hat, v_hat = self._m / (1 - 0.9**self._t), self._v / (1 - 0.999**self._t)
+            self._w = self._w - self.lr * m_hat / (th.sqrt(v_hat) + 1e-8)
+        costs.append(float(self._jp(data, self._w)))
+        return OptimizationReport(np.array(costs))
+
+    def policy_cost(self, policy: LinearTanhPolicy) -> float:
+        self.calls.append("policy_cost")
+        cost = float(self._ja(th.as_tensor(policy.params), self._w))
+        return cost if math.isfinite(cost) else math.inf
+
+    def optimize_policy(self, policy: LinearTanhPolicy, n_iter: int) -> tuple[LinearTanhPolicy, OptimizationReport]:
+        self.calls.append("optimize_policy")
+        params = th.as_tensor(policy.params).clone()
+        m, v, costs = th.zeros_like(params), th.zeros_like(params), []
+        for t in range(1, n_iter + 1):
+            p = params.clone().requires_grad_(True)
+            cost = self._ja(p, self._w)
+            (grad,) = th.autograd.grad(cost, p)
+            costs.append(float(cost.detach()))
+            m, v = 0.9 * m + 0.1 * grad, 0.999 * v + 0.001 * grad**2
+            params = params - self.policy_lr * (m / (1 - 0.9**t)) / (th.sqrt(v / (1 - 0.999**t)) + 1e-8)
+        new = policy.with_params(params.numpy())
+        costs.append(float(self._ja(params, self._w)))
+        return new, OptimizationReport(np.array(costs))
+
+    def rollout(self, policy: LinearTanhPolicy) -> Trajectories:
+        w = self._w.numpy()
+        s, states, actions = np.zeros(2), [np.zeros(2)], []
+        for _ in range(N_STEPS):
+            a = policy(s - TARGET)
+            s = w[:4].reshape(2, 2) @ s + w[4:].reshape(2, 1) @ a
+            states.append(s)
+            actions.append(a)
+        return Trajectories(np.array(states), np.array(actions))
+
+    def get_weights(self) -> np.ndarray:
+        return self._w.numpy().copy()
+
+    def set_weights(self, weights: np.ndarray) -> None:
+        w = np.asarray(weights, dtype=np.float64).reshape(-1)
+        if w.shape != (6,):
+            raise ValueError(f"toy twin weights must have 6 entries, got {w.shape}")
+        self._w = th.tensor(w)
+
+    def get_state(self) -> dict:
+        return {
+            "w": self.get_weights(),
+            "m": self._m.numpy().copy(),
+            "v": self._v.numpy().copy(),
+            "t": self._t,
+        }
+
+    def set_state(self, state: dict) -> None:
+        self.set_weights(state["w"])
+        self._m, self._v, self._t = th.tensor(state["m"]), th.tensor(state["v"]), int(state["t"])
+
+
+def toy_bootstrap(
+    rng: np.random.Generator, n: int, n_steps: int, low: np.ndarray, high: np.ndarray
+) -> np.ndarray:
+    """Uniform random open-loop actions (stands in for the GP sequences)."""
+    return rng.uniform(low, high, size=(n, n_steps, low.shape[0]))

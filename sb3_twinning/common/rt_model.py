@@ -1,0 +1,90 @@
+"""The typed view of an RT algorithm that the RT callbacks read and write (drone- and algorithm-free).
+
+:class:`~sb3_twinning.rtddpg.RTDDPG` satisfies :class:`RTModel` (any future ``RT<algo>`` must too); the
+callbacks in :mod:`sb3_twinning.callbacks` see a model only through it, so they import nothing from an
+algorithm package. :func:`as_rt_model` checks the contract when a callback starts.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from sb3_twinning.common.assimilation_buffer import AssimilationBuffer
+from sb3_twinning.common.episode import PendingEpisode
+from sb3_twinning.common.referee import Referee
+from sb3_twinning.common.twin import DigitalTwin, LinearTanhPolicy
+
+
+@runtime_checkable
+class DualActorPolicy(Protocol):
+    """A policy holding a model-free and a model-based actor with a live selector (``RTPolicy``)."""
+
+    @property
+    def live(self) -> str:
+        """The policy type acting in the real environment."""
+
+    @property
+    def idle(self) -> str:
+        """The policy type that is not live."""
+
+    def set_live(self, which: str) -> None:
+        """Make ``which`` the live policy."""
+
+    def get_linear_policy(self, which: str) -> LinearTanhPolicy:
+        """Actor ``which`` as the policy the twin evaluates and optimises."""
+
+    def set_linear_policy(self, which: str, policy: LinearTanhPolicy) -> None:
+        """Overwrite the weights of actor ``which``."""
+
+    def clone(self, source: str) -> str:
+        """Copy ``source``'s weights into the other actor; returns the overwritten type."""
+
+    def flat_weights(self, which: str) -> np.ndarray:
+        """w_a of actor ``which`` as one flat vector."""
+
+
+class RTModel(Protocol):
+    """The RT state of an algorithm, as the callbacks use it.
+
+    :ivar policy: the dual-actor policy.
+    :ivar twin: the digital twin.
+    :ivar assimilation_buffer: D_A.
+    :ivar referee: the policy referee.
+    :ivar pending_episode: the finished real episode whose steps 3–7 are due, or None.
+    :ivar mode: ``"rt"`` or ``"model_based"``.
+    :ivar n_twin_iterations: n_G.
+    :ivar n_mb_iterations: n_mb.
+    :ivar n_real_episodes: real episodes finished so far.
+    :ivar num_timesteps: SB3's step counter (the TensorBoard step).
+    """
+
+    policy: DualActorPolicy
+    twin: DigitalTwin
+    assimilation_buffer: AssimilationBuffer
+    referee: Referee
+    pending_episode: PendingEpisode | None
+    mode: str
+    n_twin_iterations: int
+    n_mb_iterations: int
+    n_real_episodes: int
+    num_timesteps: int
+
+
+#: Attributes :func:`as_rt_model` checks.
+RT_ATTRIBUTES = tuple(RTModel.__annotations__)
+
+
+def as_rt_model(model: object) -> RTModel:
+    """``model`` as an :class:`RTModel`, or TypeError naming what it lacks.
+
+    :param model: the SB3 model a callback was given.
+    """
+    missing = [name for name in RT_ATTRIBUTES if not hasattr(model, name)]
+    if missing or not isinstance(getattr(model, "policy", None), DualActorPolicy):
+        what = f"attributes {missing}" if missing else "a dual-actor policy (RTPolicy)"
+        raise TypeError(
+            f"the RT callbacks need an RT algorithm (e.g. RTDDPG); {type(model).__name__} lacks {what}"
+        )
+    return model  # type: ignore[return-value]

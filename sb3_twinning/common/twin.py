@@ -1,0 +1,175 @@
+"""The contract between the reinforcement-twinning machinery and a digital twin (drone-independent).
+
+RT (``sb3_twinning.rtddpg`` and ``sb3_twinning.callbacks``) talks to a twin only through
+:class:`DigitalTwin`; the flapping-wing surrogate (``sb3_twinning.envs.fwmav``) and the toy twin
+(``sb3_twinning.common.envs.toy``) are implementations. Conventions:
+
+- Data are :class:`~sb3_twinning.common.trajectories.Trajectories` as the real environment reports them.
+- Costs are non-negative and lower is better: the control cost of a policy is
+  J_a = −Σ_k r(e_k) over the episode's steps (eq. 13 on the step grid, up to the constant Δt), the
+  same number the real environment's episode return gives with the sign flipped; that is what the
+  referee's RVET (eq. 15) compares.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sb3_twinning.common.trajectories import Trajectories
+
+
+@dataclass
+class LinearTanhPolicy:
+    """The policy of eq. (6): a = (tanh(W e + b) + 1) / 2 · (a_max − a_min) + a_min.
+
+    Identical to SB3's ``Actor`` with ``net_arch=[]`` followed by ``unscale_action``.
+
+    :param weight: W, shape (action_dim, obs_dim).
+    :param bias: b, shape (action_dim,).
+    :param low: a_min, shape (action_dim,).
+    :param high: a_max, shape (action_dim,).
+    """
+
+    weight: np.ndarray
+    bias: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.weight = np.array(self.weight, dtype=np.float64)
+        self.bias = np.array(self.bias, dtype=np.float64).reshape(-1)
+        self.low = np.array(self.low, dtype=np.float64).reshape(-1)
+        self.high = np.array(self.high, dtype=np.float64).reshape(-1)
+        da = self.bias.shape[0]
+        if (
+            self.weight.ndim != 2
+            or self.weight.shape[0] != da
+            or self.low.shape != (da,)
+            or self.high.shape != (da,)
+        ):
+            raise ValueError(
+                f"inconsistent policy shapes: W {self.weight.shape}, b {self.bias.shape}, "
+                f"low {self.low.shape}, high {self.high.shape}"
+            )
+
+    @property
+    def params(self) -> np.ndarray:
+        """w_a = [vec(W), b] as one flat vector."""
+        return np.concatenate([self.weight.ravel(), self.bias])
+
+    def with_params(self, params: np.ndarray) -> LinearTanhPolicy:
+        """A copy with w_a replaced.
+
+        :param params: flat vector as returned by :attr:`params`.
+        """
+        n_w = self.weight.size
+        return LinearTanhPolicy(params[:n_w].reshape(self.weight.shape), params[n_w:], self.low, self.high)
+
+    def __call__(self, e: np.ndarray) -> np.ndarray:
+        """π(e), vectorised over leading axes of ``e`` (shape (..., obs_dim)).
+
+        :param e: tracking error(s).
+        """
+        pre = np.asarray(e) @ self.weight.T + self.bias
+        return 0.5 * (np.tanh(pre) + 1.0) * (self.high - self.low) + self.low
+
+
+@dataclass
+class OptimizationReport:
+    """Outcome of :meth:`DigitalTwin.fit` (on w_p) or :meth:`DigitalTwin.optimize_policy` (on w_a).
+
+    :param costs: the cost before the first accepted ADAM iteration and after each accepted one.
+    :param n_rejected: iterations whose step was rejected because the rollout diverged.
+    :param diverged: True if no usable (finite) cost could be reached: the parameters are then left as
+        they were before the call.
+    """
+
+    costs: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    n_rejected: int = 0
+    diverged: bool = False
+
+
+#: Names of :class:`OptimizationReport` kept for twins written against sb3-twinning 0.1.
+FitReport = PolicyReport = OptimizationReport
+
+
+class DigitalTwin(ABC):
+    """A differentiable virtual environment that RT can assimilate and optimise a policy in."""
+
+    #: Dimension of the recorded state (6 for the drone).
+    state_dim: int
+    #: Dimension of the action (3 for the drone).
+    action_dim: int
+    #: Steps per episode N_c (flapping cycles for the drone).
+    n_steps: int
+
+    @abstractmethod
+    def assimilation_cost(self, data: Trajectories) -> float:
+        """J_p (eq. 10) of the current closure weights on recorded trajectories (inf if it diverges).
+
+        :param data: real trajectories replayed open-loop.
+        """
+
+    @abstractmethod
+    def fit(self, data: Trajectories, n_iter: int) -> OptimizationReport:
+        """Run ``n_iter`` ADAM iterations on w_p with adjoint gradients of J_p (eqs. 10–12).
+
+        :param data: real trajectories (the assimilation buffer).
+        :param n_iter: n_G.
+        """
+
+    @abstractmethod
+    def policy_cost(self, policy: LinearTanhPolicy) -> float:
+        """J_a of ``policy`` run closed-loop for one episode in the twin (inf if it diverges).
+
+        :param policy: the policy to evaluate.
+        """
+
+    @abstractmethod
+    def optimize_policy(self, policy: LinearTanhPolicy, n_iter: int) -> tuple[LinearTanhPolicy, OptimizationReport]:
+        """Run ``n_iter`` ADAM iterations on w_a with adjoint gradients of J_a (eqs. 13–14).
+
+        :param policy: the starting policy (not modified).
+        :param n_iter: n_mb.
+        :return: the improved policy and a report.
+        """
+
+    @abstractmethod
+    def get_weights(self) -> np.ndarray:
+        """w_p as a flat copy."""
+
+    @abstractmethod
+    def set_weights(self, weights: np.ndarray) -> None:
+        """Replace w_p.
+
+        :param weights: flat vector of the right length.
+        """
+
+    @abstractmethod
+    def get_state(self) -> dict:
+        """Everything needed to restore the twin exactly (weights, optimiser moments, ...), picklable."""
+
+    @abstractmethod
+    def set_state(self, state: dict) -> None:
+        """Restore what :meth:`get_state` returned.
+
+        :param state: a dict from :meth:`get_state`.
+        """
+
+
+def safe_policy_cost(twin: DigitalTwin, policy: Any) -> float:
+    """J_a of ``policy`` in ``twin`` (eq. 13); inf on any arithmetic failure (treated as model failure).
+
+    :param twin: the digital twin.
+    :param policy: a policy the twin accepts (a :class:`LinearTanhPolicy`).
+    """
+    try:
+        cost = float(twin.policy_cost(policy))
+    except ArithmeticError:
+        return math.inf
+    return cost if math.isfinite(cost) else math.inf

@@ -1,0 +1,121 @@
+"""Which twin an RT algorithm uses and what its closure weights start from: one decision, made here.
+
+:func:`resolve_twin` takes the algorithm's ``twin`` and ``twin_start`` arguments:
+
+- ``twin=None``: the environment provides its default twin (:class:`DefaultTwinProvider`, e.g.
+  ``FWMAVEnv.default_twin``), and may apply starts of its own (the drone: ``"offline"`` and twin files);
+- a :class:`~sb3_twinning.common.twin.DigitalTwin`, or a zero-argument factory returning one (a picklable
+  factory lets ``save`` store only the twin's state).
+
+Starts every twin supports (:func:`apply_start`): ``"as_given"`` (keep the weights), ``"random"``
+(w_p ~ N(0, RANDOM_TWIN_STD²) from the RT seed), or the path of a weights file (``.npy``; ``.npz`` with a
+``weights`` array; ``.json`` with a ``weights`` entry).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv
+
+from sb3_twinning.common.twin import DigitalTwin
+
+#: Standard deviation of the "random" twin start w_p ~ N(0, σ²).
+RANDOM_TWIN_STD = 1e-3
+#: Named starts (anything else must be a weights file).
+NAMED_STARTS = ("as_given", "random", "offline")
+
+TwinFactory = Callable[[], DigitalTwin]
+
+
+@runtime_checkable
+class DefaultTwinProvider(Protocol):
+    """An environment that knows its own twin (the drone does; the toy env does)."""
+
+    def default_twin(
+        self, start: str | Path, seed: int | None
+    ) -> tuple[DigitalTwin, TwinFactory, bool]:
+        """The default twin, a picklable factory of it, and whether ``start`` was already applied.
+
+        :param start: the requested ``twin_start``.
+        :param seed: the RT model's seed.
+        """
+
+
+def apply_start(twin: DigitalTwin, start: str | Path, rng: np.random.Generator) -> None:
+    """Set ``twin``'s initial w_p: as given, random, or from a weights file.
+
+    :param twin: the twin (weights replaced in place).
+    :param start: ``"as_given"``, ``"random"`` or a file path.
+    :param rng: the generator of the random start.
+    """
+    if start == "as_given":
+        return
+    if start == "random":
+        twin.set_weights(rng.normal(0.0, RANDOM_TWIN_STD, twin.get_weights().size))
+        return
+    if start == "offline":
+        raise ValueError(
+            "twin_start='offline' is built in only for an environment's default twin that supports it "
+            "(FWMAV-v0); calibrate your twin first and pass it with twin_start='as_given' (or save its "
+            "weights and pass the file)"
+        )
+    path = Path(start)
+    if not path.is_file():
+        raise ValueError(
+            f"twin_start must be one of {NAMED_STARTS} or an existing weights file, got {start!r}"
+        )
+    if path.suffix == ".json":
+        weights = json.loads(path.read_text()).get("weights")
+        if weights is None:
+            raise ValueError(f"{path} has no 'weights' entry")
+    elif path.suffix == ".npz":
+        with np.load(path) as data:
+            if "weights" not in data:
+                raise ValueError(f"{path} has no 'weights' array (found {list(data.keys())})")
+            weights = data["weights"]
+    else:
+        weights = np.load(path)
+    twin.set_weights(np.asarray(weights, dtype=np.float64).reshape(-1))
+
+
+def resolve_twin(
+    env: VecEnv,
+    twin: DigitalTwin | TwinFactory | None,
+    start: str | Path,
+    seed: int | None,
+    rng: np.random.Generator,
+) -> tuple[DigitalTwin, TwinFactory | None]:
+    """The twin RT uses, with its start applied, and its factory (None for a twin passed as an instance).
+
+    :param env: the training VecEnv (asked for its default twin when ``twin`` is None).
+    :param twin: a twin, a factory, or None for the environment's default.
+    :param start: ``twin_start``.
+    :param seed: the RT model's seed (the default twin's near-zero weights).
+    :param rng: the generator of the ``"random"`` start.
+    """
+    if twin is None:
+        unwrapped = env.get_attr("unwrapped")[0]
+        if not isinstance(unwrapped, DefaultTwinProvider):
+            raise ValueError(
+                f"{type(unwrapped).__name__} has no default twin: pass twin=<DigitalTwin or factory> "
+                "(docs/rtddpg.md, 'Your own twin'), or give the env a default_twin(start, seed) method"
+            )
+        made, factory, applied = unwrapped.default_twin(start, seed)
+        if not applied:
+            apply_start(made, start, rng)
+        return made, factory
+    if isinstance(twin, DigitalTwin):
+        apply_start(twin, start, rng)
+        return twin, None
+    if callable(twin):
+        made = twin()
+        if not isinstance(made, DigitalTwin):
+            raise ValueError(f"the twin factory must return a DigitalTwin, got {type(made).__name__}")
+        apply_start(made, start, rng)
+        return made, twin
+    raise ValueError(f"twin must be a DigitalTwin, a factory returning one, or None; got {type(twin).__name__}")
