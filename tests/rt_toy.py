@@ -26,7 +26,9 @@ class DivergentTwin(ToyTwin):
         self.calls.append("policy_cost")
         return math.inf
 
-    def optimize_policy(self, policy: LinearTanhPolicy, n_iter: int) -> tuple[LinearTanhPolicy, OptimizationReport]:
+    def optimize_policy(
+        self, policy: LinearTanhPolicy, n_iter: int
+    ) -> tuple[LinearTanhPolicy, OptimizationReport]:
         self.calls.append("optimize_policy")
         return policy.with_params(np.full(policy.params.shape, math.nan)), OptimizationReport(
             np.array([math.inf]), 0, True
@@ -44,4 +46,5 @@ def make_toy_rt(seed: int = 0, **kwargs):
     )  # fmt: skip
     settings.update(kwargs)
     policy = settings.pop("policy", "RTPolicy")
-    return RTDDPG(policy, ToyLinearEnv(), **settings)
+    env = settings.pop("env", None)
+    return RTDDPG(policy, ToyLinearEnv() if env is None else env, **settings)

@@ -124,6 +124,24 @@ def test_divergence_ends_episode_with_flag(overrides):
         assert np.all(np.isfinite(info[key])), key
 
 
+def test_info_has_the_same_keys_on_normal_and_diverged_steps():
+    # Both are built by FWMAVEnv._step_info: a diverged step reports the same fields, not a reduced set.
+    env = FWMAVEnv(max_abs_state=0.5)
+    env.reset()
+    normal = diverged = None
+    for _ in range(30):
+        _, _, terminated, _, info = env.step(np.array([88 * DEG, 0.0, 0.0]))
+        if terminated:
+            diverged = info
+            break
+        normal = info
+    assert normal is not None and not normal["diverged"]
+    assert diverged is not None and diverged["diverged"]
+    assert set(diverged) == set(normal)
+    for key, value in normal.items():
+        assert np.shape(diverged[key]) == np.shape(value), key
+
+
 def test_config_overrides_and_validation():
     env = gym.make(
         "FWMAV-v0", mass_scale=1.33, cop_shift=0.003, lift_slope=2.4, drag_base=0.1, drag_slope=2.0

@@ -1,4 +1,4 @@
-"""Physics invariants of FWMAV-v0 (paper eqs. 16–22, DESIGN §2)."""
+"""Physics invariants of FWMAV-v0 (paper eqs. 16–22; conventions and measured values in docs/env.md)."""
 
 from __future__ import annotations
 
@@ -65,9 +65,9 @@ def test_hover_amplitude_is_63_degrees():
 
 def test_climb_at_full_amplitude():
     averages, ends = open_loop(CFG, [88 * DEG, 0.0, 0.0])
-    # Mean vertical acceleration over the first cycle from rest: ≈ 0.87 g (DESIGN §2).
+    # Mean vertical acceleration over the first cycle from rest ≈ 0.91 g (docs/env.md, Measured consequences).
     zdot_end = ends[1, 0] * math.sin(ends[1, 5]) - ends[1, 1] * math.cos(ends[1, 5])
-    assert zdot_end / CFG.dt / CFG.gravity == pytest.approx(0.87, abs=0.05)
+    assert zdot_end / CFG.dt / CFG.gravity == pytest.approx(0.91, abs=0.05)
     first_above = int(np.argmax(averages[:, 4] > 1.0))
     assert 0 < first_above <= CFG.n_cycles // 2  # passes 1 m well inside the episode
     assert ends[-1, 4] == pytest.approx(5.0, abs=0.5)  # ≈ 5 m after 1.5 s

@@ -214,9 +214,14 @@ def test_policy_must_be_an_rt_policy():
         make_toy_rt(policy=TD3Policy)
 
 
-def test_default_twin_needs_a_known_env():
-    with pytest.raises(ValueError, match="twin="):
-        RTDDPG("RTPolicy", ToyLinearEnv(), bootstrap_actions=toy_bootstrap)
+def test_default_twin_needs_an_env_that_provides_one():
+    import gymnasium as gym
+
+    with pytest.raises(ValueError, match="PendulumEnv has no default twin: pass twin="):
+        RTDDPG("RTPolicy", gym.make("Pendulum-v1"), bootstrap_actions=toy_bootstrap)
+    model = RTDDPG("RTPolicy", ToyLinearEnv(), bootstrap_actions=toy_bootstrap, twin_start="random", seed=1)
+    assert isinstance(model.twin, ToyTwin) and model.twin_factory is ToyTwin  # the env's own, started randomly
+    assert not np.allclose(model.twin.get_weights(), ToyTwin().get_weights())
 
 
 def test_baseline_is_plain_ddpg_with_the_same_bootstrap():

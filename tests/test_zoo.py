@@ -8,9 +8,10 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("rl_zoo3")
-
-HYPERPARAMS = Path(__file__).resolve().parents[1] / "hyperparams"
+HYPERPARAMS = Path(__file__).resolve().parents[1] / "sb3_twinning" / "hyperparams"
+needs_zoo = pytest.mark.skipif(
+    __import__("importlib").util.find_spec("rl_zoo3") is None, reason="the [zoo] extra is not installed"
+)
 
 
 def zoo(*args: str, cwd: Path) -> subprocess.CompletedProcess:
@@ -18,6 +19,7 @@ def zoo(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=600)
 
 
+@needs_zoo
 @pytest.mark.parametrize("algo", ["rtddpg", "ddpg"])
 def test_zoo_train_and_enjoy(algo, tmp_path):
     conf = str(HYPERPARAMS / f"{algo}.yml")
@@ -32,8 +34,24 @@ def test_zoo_train_and_enjoy(algo, tmp_path):
         assert "Mean reward" in enjoy.stdout
 
 
-def test_unknown_command():
+def test_unknown_command_is_a_usage_error(capsys):
     from sb3_twinning.zoo import main
 
-    with pytest.raises(SystemExit, match="usage"):
+    with pytest.raises(SystemExit) as exit_info:
         main(["fly"])
+    assert exit_info.value.code == 2 and "usage" in capsys.readouterr().err
+
+
+def test_help_prints_and_exits_zero():
+    out = zoo("--help", cwd=Path.cwd())
+    assert out.returncode == 0, out.stderr
+    assert "usage: python -m sb3_twinning.zoo" in out.stdout and "rl-zoo3" in out.stdout
+
+
+def test_missing_zoo_is_named(monkeypatch, capsys):
+    import sb3_twinning.zoo as zoo_module
+
+    monkeypatch.setattr(zoo_module, "_zoo_available", lambda: False)
+    with pytest.raises(SystemExit) as exit_info:
+        zoo_module.main(["train", "--algo", "rtddpg"])
+    assert exit_info.value.code == 2 and "pip install 'sb3-twinning[zoo]'" in capsys.readouterr().err

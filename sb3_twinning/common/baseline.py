@@ -73,6 +73,8 @@ def make_ddpg_baseline(
     :param kwargs: overrides of the shared DDPG settings or further ``DDPG`` arguments.
     """
     settings = {**defaults.DDPG_KWARGS, "policy_kwargs": defaults.policy_kwargs(), **kwargs}
+    defaults.check_ddpg_settings(*(settings[k] for k in ("learning_rate", "buffer_size", "batch_size", "tau",
+                                                         "gamma", "gradient_steps")))  # fmt: skip
     model = DDPG("MlpPolicy", env, seed=seed, **settings)
     model.action_noise = defaults.resolve_action_noise(action_noise, int(model.action_space.shape[0]))
     if n_bootstrap_episodes > 0:

@@ -18,6 +18,7 @@ twin's own defaults (``FWMAVTwin``).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -51,6 +52,34 @@ DDPG_KWARGS: dict[str, Any] = {
     "train_freq": (1, "episode"),
     "gradient_steps": 30,
 }
+
+
+def check_ddpg_settings(
+    learning_rate: Any, buffer_size: Any, batch_size: Any, tau: Any, gamma: Any, gradient_steps: Any
+) -> None:
+    """ValueError naming the setting, its value and the allowed range, for DDPG settings SB3 accepts silently.
+
+    :param learning_rate: > 0 (or a schedule: a callable).
+    :param buffer_size: integer >= 1.
+    :param batch_size: integer >= 1.
+    :param tau: ζ in (0, 1].
+    :param gamma: γ in (0, 1].
+    :param gradient_steps: integer >= 1, or -1 (as many as environment steps).
+    """
+    if not callable(learning_rate) and not (math.isfinite(float(learning_rate)) and float(learning_rate) > 0):
+        raise ValueError(f"learning_rate must be a finite number > 0 or a schedule, got {learning_rate!r}")
+    for name, value in (("buffer_size", buffer_size), ("batch_size", batch_size)):
+        if isinstance(value, bool) or int(value) != value or value < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    for name, value in (("tau", tau), ("gamma", gamma)):
+        if not (math.isfinite(float(value)) and 0 < float(value) <= 1):
+            raise ValueError(f"{name} must be in (0, 1], got {value!r}")
+    if (
+        isinstance(gradient_steps, bool)
+        or int(gradient_steps) != gradient_steps
+        or not (gradient_steps >= 1 or gradient_steps == -1)
+    ):
+        raise ValueError(f"gradient_steps must be an integer >= 1 or -1, got {gradient_steps!r}")
 
 
 def policy_kwargs() -> dict[str, Any]:

@@ -131,7 +131,9 @@ class DigitalTwin(ABC):
         """
 
     @abstractmethod
-    def optimize_policy(self, policy: LinearTanhPolicy, n_iter: int) -> tuple[LinearTanhPolicy, OptimizationReport]:
+    def optimize_policy(
+        self, policy: LinearTanhPolicy, n_iter: int
+    ) -> tuple[LinearTanhPolicy, OptimizationReport]:
         """Run ``n_iter`` ADAM iterations on w_a with adjoint gradients of J_a (eqs. 13–14).
 
         :param policy: the starting policy (not modified).

@@ -36,9 +36,7 @@ TwinFactory = Callable[[], DigitalTwin]
 class DefaultTwinProvider(Protocol):
     """An environment that knows its own twin (the drone does; the toy env does)."""
 
-    def default_twin(
-        self, start: str | Path, seed: int | None
-    ) -> tuple[DigitalTwin, TwinFactory, bool]:
+    def default_twin(self, start: str | Path, seed: int | None) -> tuple[DigitalTwin, TwinFactory, bool]:
         """The default twin, a picklable factory of it, and whether ``start`` was already applied.
 
         :param start: the requested ``twin_start``.
@@ -118,4 +116,6 @@ def resolve_twin(
             raise ValueError(f"the twin factory must return a DigitalTwin, got {type(made).__name__}")
         apply_start(made, start, rng)
         return made, twin
-    raise ValueError(f"twin must be a DigitalTwin, a factory returning one, or None; got {type(twin).__name__}")
+    raise ValueError(
+        f"twin must be a DigitalTwin, a factory returning one, or None; got {type(twin).__name__}"
+    )

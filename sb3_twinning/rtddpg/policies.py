@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import torch as th
 from gymnasium import spaces
+from stable_baselines3.common.torch_layers import FlattenExtractor
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from stable_baselines3.td3.policies import Actor, TD3Policy
 
@@ -58,6 +59,15 @@ class RTPolicy(TD3Policy):
             raise ValueError(
                 f"RTPolicy's actors implement eq. (6) and need net_arch pi=[], got pi={actor_arch!r}"
             )
+        extractor = kwargs.get("features_extractor_class", FlattenExtractor)
+        if extractor is not FlattenExtractor:
+            raise ValueError(
+                f"RTPolicy's actors are eq. (6) on the raw observation e, which the twin evaluates too; a "
+                f"features extractor ({getattr(extractor, '__name__', extractor)}) would make the twin judge a "
+                "different function from the one that flies. Leave features_extractor_class at its default."
+            )
+        if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
+            raise ValueError(f"RTPolicy needs a 1-D Box observation space, got {observation_space}")
         super().__init__(observation_space, action_space, lr_schedule, net_arch=net_arch, **kwargs)
 
     def _build(self, lr_schedule: Schedule) -> None:

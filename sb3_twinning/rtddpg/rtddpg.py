@@ -18,14 +18,16 @@ Steps 2 and 3–6 are independent (different weights), so running 3–6 before 2
 
 from __future__ import annotations
 
+import io
+import pickle
 import random
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 import torch as th
-from gymnasium import spaces
 from stable_baselines3 import DDPG
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
 from stable_baselines3.common.noise import ActionNoise
@@ -40,6 +42,7 @@ from sb3_twinning.common.defaults import BootstrapFn, rt_rngs
 from sb3_twinning.common.episode import EpisodeRecorder, PendingEpisode
 from sb3_twinning.common.policy_types import MODEL_BASED, POLICY_TYPES
 from sb3_twinning.common.referee import Referee, RefereeConfig
+from sb3_twinning.common.rt_env import check_rt_env
 from sb3_twinning.common.twin import DigitalTwin
 from sb3_twinning.common.twin_start import resolve_twin
 from sb3_twinning.rtddpg.policies import MlpPolicy, RTPolicy
@@ -65,6 +68,29 @@ def _restore_rng(state: dict[str, Any]) -> None:
     np.random.set_state(state["numpy"])  # noqa: NPY002
     th.set_rng_state(state["torch"])
     random.setstate(state["python"])
+
+
+def check_save_file(path: str | Path) -> None:
+    """ValueError naming ``path`` unless it is a readable zip holding SB3's ``data`` and ``policy.pth``.
+
+    :param path: a save file (``.zip`` added if missing, like SB3).
+    """
+    file = Path(path)
+    if not file.exists() and file.suffix != ".zip":
+        file = file.with_suffix(file.suffix + ".zip") if file.suffix else file.with_suffix(".zip")
+    if not file.is_file():
+        raise ValueError(f"no RTDDPG save file at {path!s} (nor {file})")
+    if not zipfile.is_zipfile(file):
+        raise ValueError(f"{file} is not a zip file: not an RTDDPG save (truncated or another format)")
+    try:
+        with zipfile.ZipFile(file) as archive:
+            names, broken = set(archive.namelist()), archive.testzip()
+    except (zipfile.BadZipFile, OSError, EOFError) as exc:
+        raise ValueError(f"{file} is a damaged zip file: {exc}") from exc
+    missing = sorted({"data", "policy.pth"} - names)
+    if broken is not None or missing:
+        what = f"a corrupt member {broken!r}" if broken is not None else f"no {missing}"
+        raise ValueError(f"{file} is not a complete RTDDPG save: it has {what}")
 
 
 def _is_policy_spec(policy: Any, aliases: dict[str, type[BasePolicy]]) -> bool:
@@ -150,6 +176,7 @@ class RTDDPG(DDPG):
             policy, env = "RTPolicy", policy
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        defaults.check_ddpg_settings(learning_rate, buffer_size, batch_size, tau, gamma, gradient_steps)
         for name, value in (
             ("n_bootstrap_episodes", n_bootstrap_episodes),
             ("n_twin_iterations", n_twin_iterations),
@@ -220,9 +247,7 @@ class RTDDPG(DDPG):
         """Resolve the twin, its start, the exploration noise and the bootstrap sequences."""
         if self.env is None:
             raise ValueError("RTDDPG needs an environment (an env id or a gymnasium/VecEnv instance)")
-        if self.env.num_envs != 1:
-            raise ValueError(f"RT needs a single environment (episodic training), got {self.env.num_envs}")
-        assert isinstance(self.action_space, spaces.Box)
+        check_rt_env(self.env)
         action_dim = int(self.action_space.shape[0])
         self.action_noise = defaults.resolve_action_noise(action_noise, action_dim)
 
@@ -393,8 +418,38 @@ class RTDDPG(DDPG):
         finally:
             del self._rt_saved
 
+    def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
+        """SB3's ``set_env``, refusing environments RT cannot train on (:func:`~sb3_twinning.common.rt_env.check_rt_env`).
+
+        :param env: the new environment.
+        :param force_reset: as in SB3.
+        """
+        check_rt_env(self._wrap_env(env, self.verbose))
+        super().set_env(env, force_reset)
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls: type[SelfRTDDPG], path: str | Path | io.BufferedIOBase, env: GymEnv | None = None, **kwargs: Any
+    ) -> SelfRTDDPG:
+        """SB3's ``load``; a file that is not a whole RTDDPG save raises one ValueError naming it.
+
+        :param path: the ``.zip`` written by :meth:`save` (the suffix may be omitted, as in SB3).
+        :param env: the environment to continue on (checked like the constructor's).
+        :param kwargs: SB3's ``load`` arguments (``device``, ``custom_objects``, ...).
+        """
+        if isinstance(path, (str, Path)):
+            check_save_file(path)
+        try:
+            return super().load(path, env=env, **kwargs)
+        except (zipfile.BadZipFile, EOFError, pickle.UnpicklingError, AssertionError, KeyError) as exc:
+            raise ValueError(
+                f"{path!s} is not a complete RTDDPG save file ({type(exc).__name__}: {exc})"
+            ) from exc
+
     def _setup_model(self) -> None:
         super()._setup_model()
+        if self.env is not None:
+            check_rt_env(self.env)
         saved = self.__dict__.pop("_rt_saved", None)
         if saved is None:
             return

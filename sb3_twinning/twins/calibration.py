@@ -8,6 +8,7 @@ much further when the rate decays, so :func:`calibrate` runs ``fit`` in blocks o
 from __future__ import annotations
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from sb3_twinning.common.trajectories import Trajectories
 from sb3_twinning.common.twin import OptimizationReport
@@ -21,6 +22,7 @@ def calibrate(
     lr: float = 0.02,
     lr_final: float = 2e-3,
     blocks: int = 20,
+    progress: bool = False,
 ) -> OptimizationReport:
     """``n_iter`` ADAM iterations on w_p, the rate decaying from ``lr`` to ``lr_final`` over ``blocks``.
 
@@ -32,6 +34,7 @@ def calibrate(
     :param lr: first block's learning rate.
     :param lr_final: last block's learning rate (0 < lr_final ≤ lr).
     :param blocks: number of constant-rate blocks (≥ 2).
+    :param progress: show a progress bar over the iterations.
     :return: the costs of all blocks concatenated, the total rejections, and whether the last block diverged.
     """
     if int(blocks) != blocks or blocks < 2:
@@ -42,12 +45,16 @@ def calibrate(
         raise ValueError(f"need 0 < lr_final <= lr, got lr={lr!r}, lr_final={lr_final!r}")
     base_lr, costs, rejected = twin.lr, [], 0
     sizes = np.diff(np.linspace(0, n_iter, blocks + 1).round().astype(int))
+    bar = tqdm(total=int(n_iter), desc="offline twin calibration", unit="it", disable=not progress)
     try:
         for block, size in enumerate(sizes):
             twin.lr = lr * (lr_final / lr) ** (block / (blocks - 1))
             report = twin.fit(data, int(size))
             costs.append(report.costs if block == 0 else report.costs[1:])
             rejected += report.n_rejected
+            bar.update(int(size))
+            bar.set_postfix(J_p=f"{report.costs[-1]:.3g}")
     finally:
         twin.lr = base_lr
+        bar.close()
     return OptimizationReport(np.concatenate(costs), rejected, report.diverged)

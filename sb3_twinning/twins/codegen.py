@@ -27,7 +27,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING
 
-from sb3_twinning.twins import integrator
+import sb3_twinning.twins.integrator as integrator
+from sb3_twinning.common.atomic import atomic_write_text
 from sb3_twinning.twins.library import ClosureModel
 from sb3_twinning.twins.system import PolynomialSystem
 
@@ -123,15 +124,18 @@ def module_source(system: PolynomialSystem, model: ClosureModel) -> str:
     return header + kernel_source(derive(system, model)) + "\n\n" + loop_source()
 
 
-def cache_dir() -> Path:
-    """Directory of generated kernel modules: ``$SB3_TWINNING_CACHE_DIR``, else ``~/.cache/sb3_twinning``,
-    else (home not writable) the system temporary directory."""
+def cache_dir(kind: str = "kernels") -> Path:
+    """Folder ``kind`` of the package's disk cache: under ``$SB3_TWINNING_CACHE_DIR``, else
+    ``~/.cache/sb3_twinning``, else (home not writable) the system temporary directory.
+
+    :param kind: sub-folder (``"kernels"``: generated modules; ``"offline"``: calibrated weights).
+    """
     root = os.environ.get("SB3_TWINNING_CACHE_DIR") or os.path.join(Path.home(), ".cache", "sb3_twinning")
     try:
-        path = Path(root) / "kernels"
+        path = Path(root) / kind
         path.mkdir(parents=True, exist_ok=True)
     except OSError:
-        path = Path(tempfile.gettempdir()) / "sb3_twinning" / "kernels"
+        path = Path(tempfile.gettempdir()) / "sb3_twinning" / kind
         path.mkdir(parents=True, exist_ok=True)
     return path
 
@@ -149,7 +153,9 @@ def source_key(system: PolynomialSystem, model: ClosureModel) -> str:
     """
     digest = hashlib.sha256()
     identity = (system.name, system.state_dim, system.action_dim, system.n_constants, system.closure_rows)
-    digest.update(repr((identity, model.variables, model.n_outputs, model.monomials, version("sympy"))).encode())
+    digest.update(
+        repr((identity, model.variables, model.n_outputs, model.monomials, version("sympy"))).encode()
+    )
     for name in SOURCE_MODULES + tuple(system.source_modules):
         digest.update(Path(importlib.util.find_spec(name).origin).read_bytes())
     return digest.hexdigest()[:16]
@@ -168,11 +174,7 @@ def compiled(system: PolynomialSystem, model: ClosureModel) -> ModuleType:
     name = f"sb3_twinning_kernels_{source_key(system, model)}"
     path = cache_dir() / f"{name}.py"
     if not path.exists():
-        source = module_source(system, model)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(source)
-        os.replace(tmp, path)
+        atomic_write_text(path, module_source(system, model))
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module

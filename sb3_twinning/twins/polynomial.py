@@ -113,7 +113,9 @@ class PolynomialTwin(DigitalTwin):
         self.max_abs_state = bound
         s0 = np.zeros(d) if initial_state is None else np.asarray(initial_state, dtype=np.float64)
         if s0.shape != (d,) or not np.all(np.isfinite(s0)):
-            raise ValueError(f"initial_state must be {d} finite numbers (reported order), got {initial_state!r}")
+            raise ValueError(
+                f"initial_state must be {d} finite numbers (reported order), got {initial_state!r}"
+            )
         self.initial_state = s0
         q = np.ones(d) if state_weights is None else np.asarray(state_weights, dtype=np.float64)
         if q.shape != (d,) or not np.all(np.isfinite(q)) or np.any(q <= 0):
@@ -250,7 +252,14 @@ class PolynomialTwin(DigitalTwin):
         ybar_bar = np.zeros_like(ybar)
         ybar_bar[:, 1:] = (2.0 * self.dt / n) * resid * self.state_weights
         grad = self._kernels.backward_open(
-            nodes, stages, actions, weights, self._constants, self.substeps, self._substep, self._quadrature,
+            nodes,
+            stages,
+            actions,
+            weights,
+            self._constants,
+            self.substeps,
+            self._substep,
+            self._quadrature,
             ybar_bar,
         )
         grad += (2.0 * self.alpha_p * n_cycles * self.dt) * weights

@@ -1,13 +1,20 @@
 """A drone-free toy for the RT machinery: a linear gymnasium env and an exact linear DigitalTwin.
 
+The template for a new environment (``docs/architecture.md``) and the proof that the core runs without
+the drone: ``RTDDPG(ToyLinearEnv(), bootstrap_actions=toy_bootstrap)`` trains with the env's own twin.
+
 Env: s_{k+1} = A s_k + B a_k (position/velocity, one force), target s̃ = [1, 0], observation e = s − s̃,
 reward r = −‖e‖², ``info["state"] = s``, episodes of ``N_STEPS`` steps ending by truncation.
-Twin: the same model class with weights w = [vec(A), vec(B)], J_p and J_a differentiated with torch.
+Twin: the same model class with weights w = [vec(A), vec(B)]; J_p (eq. 10 without Δt and α_p) and J_a
+(eq. 13) are differentiated with torch autograd, and both loops run ADAM (eqs. 11–14 by autograd instead of
+an adjoint: fine for 6 weights and 10 steps).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -25,7 +32,7 @@ LOW, HIGH = np.array([-1.0]), np.array([2.0])
 
 
 class ToyLinearEnv(gym.Env):
-    """Linear point mass; the dynamics are deterministic."""
+    """Linear point mass driven to s̃ = [1, 0]; the dynamics are deterministic."""
 
     def __init__(self) -> None:
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float32)
@@ -34,16 +41,35 @@ class ToyLinearEnv(gym.Env):
         self._k = 0
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        """Start at rest at the origin.
+
+        :param seed: seed for ``self.np_random``.
+        :param options: unused.
+        """
         super().reset(seed=seed)
         self._s, self._k = np.zeros(2), 0
         return (self._s - TARGET).astype(np.float32), {"state": self._s.copy()}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """One step of s ← A s + B a (action clipped to the bounds).
+
+        :param action: the force, shape (1,).
+        """
         a = np.clip(np.asarray(action, dtype=np.float64), LOW, HIGH)
         self._s = A_TRUE @ self._s + B_TRUE @ a
         self._k += 1
         e = self._s - TARGET
         return e.astype(np.float32), -float(e @ e), False, self._k >= N_STEPS, {"state": self._s.copy()}
+
+    def default_twin(
+        self, start: str | Path, seed: int | None
+    ) -> tuple[DigitalTwin, Callable[[], DigitalTwin], bool]:
+        """The exact twin (``sb3_twinning.common.twin_start.DefaultTwinProvider``); RT applies ``start``.
+
+        :param start: ``twin_start`` (none is handled here).
+        :param seed: unused (the default twin is the true model).
+        """
+        return ToyTwin(), ToyTwin, False
 
 
 def _policy_torch(params: th.Tensor, e: th.Tensor, low: th.Tensor, high: th.Tensor) -> th.Tensor:
@@ -53,6 +79,8 @@ def _policy_torch(params: th.Tensor, e: th.Tensor, low: th.Tensor, high: th.Tens
 
 class ToyTwin(DigitalTwin):
     """Exact-class linear twin s_{k+1} = A_w s + B_w a with ADAM on w (persistent moments for the fit).
+
+    ``calls`` logs the interface methods RT called, in order (the event order of ``docs/rtddpg.md``).
 
     :param weights: initial w = [vec(A), vec(B)] (6 entries); default the true model.
     :param lr: ADAM step of the fit.
@@ -73,9 +101,11 @@ class ToyTwin(DigitalTwin):
         self.calls: list[str] = []
 
     def _step(self, w: th.Tensor, s: th.Tensor, a: th.Tensor) -> th.Tensor:
+        """s_{k+1} = A_w s_k + B_w a_k, batched over leading axes."""
         return s @ w[:4].reshape(2, 2).T + a @ w[4:].reshape(2, 1).T
 
     def _jp(self, data: Trajectories, w: th.Tensor) -> th.Tensor:
+        """J_p: open-loop replay mismatch summed over steps, mean over trajectories."""
         states, actions = th.as_tensor(data.states), th.as_tensor(data.actions)
         s, loss = states[:, 0], th.zeros((), dtype=th.float64)
         for k in range(actions.shape[1]):
@@ -84,6 +114,7 @@ class ToyTwin(DigitalTwin):
         return loss
 
     def _ja(self, params: th.Tensor, w: th.Tensor) -> th.Tensor:
+        """J_a = Σ_k ‖s_k − s̃‖² of the closed-loop episode of the eq.-(6) policy ``params``."""
         target, low, high = th.as_tensor(TARGET), th.as_tensor(LOW), th.as_tensor(HIGH)
         s, cost = th.zeros(2, dtype=th.float64), th.zeros((), dtype=th.float64)
         for _ in range(N_STEPS):
@@ -92,10 +123,19 @@ class ToyTwin(DigitalTwin):
         return cost
 
     def assimilation_cost(self, data: Trajectories) -> float:
+        """J_p of the current weights.
+
+        :param data: recorded trajectories.
+        """
         self.calls.append("assimilation_cost")
         return float(self._jp(data, self._w))
 
     def fit(self, data: Trajectories, n_iter: int) -> OptimizationReport:
+        """``n_iter`` ADAM steps on w (persistent moments).
+
+        :param data: the assimilation buffer.
+        :param n_iter: n_G.
+        """
         self.calls.append("fit")
         costs = []
         for _ in range(n_iter):
@@ -112,11 +152,22 @@ class ToyTwin(DigitalTwin):
         return OptimizationReport(np.array(costs))
 
     def policy_cost(self, policy: LinearTanhPolicy) -> float:
+        """J_a of ``policy`` (inf if not finite).
+
+        :param policy: the eq.-(6) policy.
+        """
         self.calls.append("policy_cost")
         cost = float(self._ja(th.as_tensor(policy.params), self._w))
         return cost if math.isfinite(cost) else math.inf
 
-    def optimize_policy(self, policy: LinearTanhPolicy, n_iter: int) -> tuple[LinearTanhPolicy, OptimizationReport]:
+    def optimize_policy(
+        self, policy: LinearTanhPolicy, n_iter: int
+    ) -> tuple[LinearTanhPolicy, OptimizationReport]:
+        """``n_iter`` ADAM steps on w_a (fresh moments).
+
+        :param policy: the starting policy (not modified).
+        :param n_iter: n_mb.
+        """
         self.calls.append("optimize_policy")
         params = th.as_tensor(policy.params).clone()
         m, v, costs = th.zeros_like(params), th.zeros_like(params), []
@@ -131,26 +182,22 @@ class ToyTwin(DigitalTwin):
         costs.append(float(self._ja(params, self._w)))
         return new, OptimizationReport(np.array(costs))
 
-    def rollout(self, policy: LinearTanhPolicy) -> Trajectories:
-        w = self._w.numpy()
-        s, states, actions = np.zeros(2), [np.zeros(2)], []
-        for _ in range(N_STEPS):
-            a = policy(s - TARGET)
-            s = w[:4].reshape(2, 2) @ s + w[4:].reshape(2, 1) @ a
-            states.append(s)
-            actions.append(a)
-        return Trajectories(np.array(states), np.array(actions))
-
     def get_weights(self) -> np.ndarray:
+        """w = [vec(A), vec(B)] as a copy."""
         return self._w.numpy().copy()
 
     def set_weights(self, weights: np.ndarray) -> None:
+        """Replace w.
+
+        :param weights: 6 numbers.
+        """
         w = np.asarray(weights, dtype=np.float64).reshape(-1)
         if w.shape != (6,):
             raise ValueError(f"toy twin weights must have 6 entries, got {w.shape}")
         self._w = th.tensor(w)
 
     def get_state(self) -> dict:
+        """Weights and the fit's ADAM moments."""
         return {
             "w": self.get_weights(),
             "m": self._m.numpy().copy(),
@@ -159,6 +206,10 @@ class ToyTwin(DigitalTwin):
         }
 
     def set_state(self, state: dict) -> None:
+        """Restore :meth:`get_state`.
+
+        :param state: a dict from :meth:`get_state`.
+        """
         self.set_weights(state["w"])
         self._m, self._v, self._t = th.tensor(state["m"]), th.tensor(state["v"]), int(state["t"])
 
@@ -166,5 +217,12 @@ class ToyTwin(DigitalTwin):
 def toy_bootstrap(
     rng: np.random.Generator, n: int, n_steps: int, low: np.ndarray, high: np.ndarray
 ) -> np.ndarray:
-    """Uniform random open-loop actions (stands in for the GP sequences)."""
+    """Uniform random open-loop actions (stands in for the GP sequences of the drone).
+
+    :param rng: the generator.
+    :param n: number of sequences.
+    :param n_steps: actions per sequence.
+    :param low: lower bounds.
+    :param high: upper bounds.
+    """
     return rng.uniform(low, high, size=(n, n_steps, low.shape[0]))

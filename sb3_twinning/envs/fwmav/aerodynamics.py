@@ -1,6 +1,6 @@
-"""Quasi-steady blade-element aerodynamics of the two wings (paper eqs. 18–22, DESIGN §2).
+"""Quasi-steady blade-element aerodynamics of the two wings (paper eqs. 18–22; choices in ``docs/env.md``).
 
-Only the translational (leading-edge-vortex) term of Lee et al. (2016) is kept. For every blade
+Only the translational (leading-edge-vortex) quasi-steady term is kept. For every blade
 element at distance r from the body centre, the velocity relative to (still) air is
 
     v = v_b + ω_b × (r e_r) + r φ̇ e_φ,      v_b = (u, 0, w), ω_b = (0, q, 0)    (eq. 19)
@@ -52,7 +52,9 @@ def blade_elements(
 def element_force(
     vn: float, vc: float, lift_slope: float, drag_base: float, drag_slope: float
 ) -> tuple[float, float]:
-    """Chord-plane force of one blade element divided by ½ ρ c dr, eqs. (18), (21), (22).
+    """Chord-plane force of one blade element divided by ½ ρ c dr, eqs. (18), (20), (21).
+
+    :func:`wing_loads` projects it onto the body frame (eq. 22).
 
     :param vn: velocity component along the chord normal n [m/s].
     :param vc: velocity component along the chord ĉ [m/s].
@@ -106,14 +108,14 @@ def wing_loads(
     :param cop_shift: centre-of-pressure shift along x_b [m].
     :return: forces [N] and pitch moment [N m] on the body, both wings together.
     """
-    rx, ry, rz, fx, fy, fz, nx, ny, nz, cx, cy, cz = wing_axes(phi, alpha, beta)
+    rx, ry, rz, sweep_x, sweep_y, sweep_z, nx, ny, nz, cx, cy, cz = wing_axes(phi, alpha, beta)
     force_x = 0.0
     force_z = 0.0
     for i in range(radii.shape[0]):
         r = radii[i]
-        vx = u + q * r * rz + r * phi_dot * fx
-        vy = r * phi_dot * fy
-        vz = w - q * r * rx + r * phi_dot * fz
+        vx = u + q * r * rz + r * phi_dot * sweep_x  # eq. (19)
+        vy = r * phi_dot * sweep_y
+        vz = w - q * r * rx + r * phi_dot * sweep_z
         vn = vx * nx + vy * ny + vz * nz
         vc = vx * cx + vy * cy + vz * cz
         f_n, f_c = element_force(vn, vc, lift_slope, drag_base, drag_slope)

@@ -1,4 +1,4 @@
-"""Trim and authority analysis of the drone from its cycle-averaged loads with the body held at rest."""
+"""Trim and authority analysis of the drone: cycle-averaged loads (eqs. 18–22) with the body at rest."""
 
 from __future__ import annotations
 
@@ -36,6 +36,8 @@ def mean_loads_at_rest(config: FWMAVConfig, action: np.ndarray, n: int = 400) ->
 def hover_amplitude(config: FWMAVConfig, tol: float = 1e-6) -> float:
     """A_φ at which the at-rest mean lift equals the weight with β = A_off = 0 (bisection in the bounds).
 
+    This is the trim of the ẇ row of eq. (16) at θ = 0 with the cycle-mean F_z^b of eqs. (18)–(22).
+
     :param config: drone constants.
     :param tol: bracket width [rad].
     :raises ValueError: if the weight cannot be balanced within the A_φ bounds.
@@ -57,8 +59,8 @@ def hover_amplitude(config: FWMAVConfig, tol: float = 1e-6) -> float:
 
 
 def pitch_authority(config: FWMAVConfig, n: int = 200) -> float:
-    """Largest |cycle-mean pitch moment| the actions produce at rest (over the corners of the action box,
-    and β = A_off = 0), for a drone without centre-of-pressure shift [N m].
+    """Largest |cycle-mean pitch moment T_y^b| (eqs. 18–22) the actions produce at rest (over the corners
+    of the action box, and β = A_off = 0), for a drone without centre-of-pressure shift [N m].
 
     :param config: drone constants (``cop_shift`` is ignored).
     :param n: time samples per cycle.
@@ -69,7 +71,8 @@ def pitch_authority(config: FWMAVConfig, n: int = 200) -> float:
 
 
 def cop_moment_at_hover(config: FWMAVConfig) -> float:
-    """Cycle-mean pitch moment of the ``cop_shift`` at the hover amplitude (≈ cop_shift × weight) [N m].
+    """Cycle-mean pitch moment T_y^b (eqs. 18–22) of the ``cop_shift`` at the hover amplitude
+    (≈ cop_shift × weight) [N m].
 
     :param config: drone constants.
     """

@@ -1,4 +1,4 @@
-"""The drone's closure library and its model sets M1–M5 (paper eq. 25, DESIGN §3), and its scaling.
+"""The drone's closure library, its model sets M1–M5 (paper eq. 25, §4.2; ``docs/twin.md``) and scaling.
 
 The closure ḡ1 (eq. 25) adds cycle-averaged aerodynamic accelerations to the first three rows
 (u̇, ẇ, q̇) of the body-frame state equation:
@@ -28,31 +28,39 @@ VARIABLES = ("A_phi", "beta", "A_off", "u", "w", "q")
 OUTPUTS = ("udot", "wdot", "qdot")
 
 
-def _mono(**powers: int) -> tuple[int, ...]:
+def _monomial(**powers: int) -> tuple[int, ...]:
+    """Exponent tuple over :data:`VARIABLES` of the monomial with these powers (the others 0)."""
     return tuple(powers.get(name, 0) for name in VARIABLES)
 
 
-#: DESIGN §3 control monomials (10).
+#: Control monomials of the closure (eq. 25), 10 of them: M1 is these alone (30 weights, ``docs/twin.md``).
 CONTROL = (
-    _mono(A_phi=1),
-    _mono(beta=1),
-    _mono(A_off=1),
-    _mono(A_phi=2),
-    _mono(beta=2),
-    _mono(A_off=2),
-    _mono(A_phi=1, A_off=1),
-    _mono(A_phi=1, beta=1),
-    _mono(A_off=1, beta=1),
-    _mono(A_phi=1, beta=1, A_off=1),
+    _monomial(A_phi=1),
+    _monomial(beta=1),
+    _monomial(A_off=1),
+    _monomial(A_phi=2),
+    _monomial(beta=2),
+    _monomial(A_off=2),
+    _monomial(A_phi=1, A_off=1),
+    _monomial(A_phi=1, beta=1),
+    _monomial(A_off=1, beta=1),
+    _monomial(A_phi=1, beta=1, A_off=1),
 )
 #: Linear state monomials u, w, q.
-STATE_LINEAR = (_mono(u=1), _mono(w=1), _mono(q=1))
+STATE_LINEAR = (_monomial(u=1), _monomial(w=1), _monomial(q=1))
 #: Quadratic state monomials u², w², q², uw, uq, qw.
-STATE_QUADRATIC = (_mono(u=2), _mono(w=2), _mono(q=2), _mono(u=1, w=1), _mono(u=1, q=1), _mono(q=1, w=1))
+STATE_QUADRATIC = (
+    _monomial(u=2),
+    _monomial(w=2),
+    _monomial(q=2),
+    _monomial(u=1, w=1),
+    _monomial(u=1, q=1),
+    _monomial(q=1, w=1),
+)
 #: State–control cross monomials A_φ·(u, w, q), β·(u, w, q), A_off·(u, w, q).
-CROSS = tuple(_mono(**{act: 1, vel: 1}) for act in ("A_phi", "beta", "A_off") for vel in ("u", "w", "q"))
+CROSS = tuple(_monomial(**{act: 1, vel: 1}) for act in ("A_phi", "beta", "A_off") for vel in ("u", "w", "q"))
 
-#: The five model sets of paper §4.2/§5.1 as tuples of monomials (DESIGN §3).
+#: The five model sets of paper §4.2/§5.1 as tuples of monomials (parameter counts in ``docs/twin.md``).
 MODEL_SETS: dict[str, tuple[tuple[int, ...], ...]] = {
     "M1": CONTROL,
     "M2": CONTROL[:3] + STATE_LINEAR,

@@ -15,7 +15,8 @@ import numpy as np
 DEG = math.pi / 180.0
 
 
-def _arr(*values: float) -> tuple[float, ...]:
+def _floats(*values: float) -> tuple[float, ...]:
+    """The values as a tuple of Python floats (hashable, so the frozen config can key a cache)."""
     return tuple(float(v) for v in values)
 
 
@@ -23,7 +24,8 @@ def _arr(*values: float) -> tuple[float, ...]:
 class FWMAVConfig:
     """Constants of ``FWMAV-v0``.
 
-    Units are SI (m, kg, s, rad). Defaults are the paper's (§2, §4.1) and DESIGN §2.
+    Units are SI (m, kg, s, rad). Defaults are the paper's (§2, §4.1, Table 1); ``docs/env.md`` gives the
+    conventions and what the defaults imply.
 
     :param body_mass: m_b, body mass [kg] (3 g).
     :param body_radius: R_b, body sphere radius [m] (1 cm, drawing only).
@@ -67,19 +69,19 @@ class FWMAVConfig:
     drag_slope: float = 2.425
     flap_frequency: float = 20.0
     pitch_amplitude: float = 45.0 * DEG
-    action_low: tuple[float, ...] = field(default_factory=lambda: _arr(50 * DEG, -30 * DEG, -0.5 * DEG))
-    action_high: tuple[float, ...] = field(default_factory=lambda: _arr(88 * DEG, 30 * DEG, 0.5 * DEG))
+    action_low: tuple[float, ...] = field(default_factory=lambda: _floats(50 * DEG, -30 * DEG, -0.5 * DEG))
+    action_high: tuple[float, ...] = field(default_factory=lambda: _floats(88 * DEG, 30 * DEG, 0.5 * DEG))
     n_cycles: int = 30
     substeps: int = 24
     n_blade: int = 8
-    target: tuple[float, ...] = field(default_factory=lambda: _arr(0, 0, 0, 0, 1.0, 0))
+    target: tuple[float, ...] = field(default_factory=lambda: _floats(0, 0, 0, 0, 1.0, 0))
     reward_eta: float = 0.1
-    reward_sigma: tuple[float, ...] = field(default_factory=lambda: _arr(0.2, 0.2, 0.2))
+    reward_sigma: tuple[float, ...] = field(default_factory=lambda: _floats(0.2, 0.2, 0.2))
     max_abs_state: float = 1.0e3
 
     def __post_init__(self) -> None:
         for name in ("action_low", "action_high", "target", "reward_sigma"):
-            object.__setattr__(self, name, _arr(*np.ravel(getattr(self, name))))
+            object.__setattr__(self, name, _floats(*np.ravel(getattr(self, name))))
         positive = ("body_mass", "pitch_inertia", "mass_scale", "mean_chord", "wing_span", "flap_frequency")
         for name in positive:
             value = getattr(self, name)
@@ -122,11 +124,6 @@ class FWMAVConfig:
     def episode_duration(self) -> float:
         """T0 = N_c Δt [s]."""
         return self.n_cycles * self.dt
-
-    @property
-    def wing_area(self) -> float:
-        """Planform area of one semi-elliptical wing, S = c̄ R [m^2]."""
-        return self.mean_chord * self.wing_span
 
     @property
     def r2(self) -> float:

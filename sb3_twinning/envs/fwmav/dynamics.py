@@ -17,8 +17,21 @@ from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.frames import g2, inertial_velocity
 from sb3_twinning.envs.fwmav.kinematics import flapping_angles
 
-# Index of each entry of the packed parameter vector passed to the numba kernels.
-P_MASS, P_INERTIA, P_GRAVITY, P_HALF_RHO, P_A, P_B, P_C, P_R2, P_COP, P_OMEGA, P_AMP_ALPHA, P_DT = range(12)
+# Index of each entry of the packed parameter vector passed to the numba kernels (see PhysicsParams).
+(
+    P_MASS,  # m_b · mass_scale [kg]
+    P_PITCH_INERTIA,  # I_b [kg m²]
+    P_GRAVITY,  # g [m/s²]
+    P_HALF_AIR_DENSITY,  # ρ / 2 [kg/m³]
+    P_LIFT_SLOPE,  # a of C_L (eq. 20)
+    P_DRAG_BASE,  # b of C_D (eq. 21)
+    P_DRAG_SLOPE,  # c of C_D (eq. 21)
+    P_R2,  # R₂, spanwise centre of pressure [m]
+    P_COP_SHIFT,  # centre-of-pressure shift along x_b [m]
+    P_OMEGA,  # ω = 2π f_c [rad/s] (eqs. 4–5)
+    P_PITCH_AMPLITUDE,  # A_α [rad] (eq. 5)
+    P_DT,  # Δt = 1 / f_c [s]
+) = range(12)
 
 
 class PhysicsParams:
@@ -54,7 +67,9 @@ class PhysicsParams:
 def body_rhs(
     y: np.ndarray, t: float, action: np.ndarray, p: np.ndarray, radii: np.ndarray, weights: np.ndarray
 ) -> np.ndarray:
-    """ds/dt = g1(s^b, a, t) + g2(s^b) (eq. 17) with the augmented cycle integrals.
+    """ds/dt = g1(s^b, a, t) + g2(s^b) (eqs. 16–17) with the augmented cycle integrals of eq. (1).
+
+    g1 is F_x^b/m, F_z^b/m, T_y^b/I_b of the wing loads (eqs. 18–22) at the flapping angles of eqs. (4)–(5).
 
     :param y: [u, w, q, x, z, θ, ∫ẋ, ∫ż, ∫θ̇, ∫x, ∫z, ∫θ] (12 entries).
     :param t: time since the start of the cycle [s].
@@ -64,17 +79,17 @@ def body_rhs(
     :param weights: blade-element c dr [m²].
     """
     u, w, q, x, z, th = y[0], y[1], y[2], y[3], y[4], y[5]
-    phi, phi_dot, alpha = flapping_angles(t, p[P_OMEGA], action[0], action[2], p[P_AMP_ALPHA])
+    phi, phi_dot, alpha = flapping_angles(t, p[P_OMEGA], action[0], action[2], p[P_PITCH_AMPLITUDE])
     fx, fz, ty = wing_loads(
-        u, w, q, phi, phi_dot, alpha, action[1], radii, weights,
-        p[P_HALF_RHO], p[P_A], p[P_B], p[P_C], p[P_R2], p[P_COP],
+        u, w, q, phi, phi_dot, alpha, action[1], radii, weights, p[P_HALF_AIR_DENSITY],
+        p[P_LIFT_SLOPE], p[P_DRAG_BASE], p[P_DRAG_SLOPE], p[P_R2], p[P_COP_SHIFT],
     )  # fmt: skip
-    s, c = math.sin(th), math.cos(th)
-    du, dw, dq, dx, dz, dth = g2(u, w, q, s, c, p[P_GRAVITY])
+    sin_th, cos_th = math.sin(th), math.cos(th)
+    du, dw, dq, dx, dz, dth = g2(u, w, q, sin_th, cos_th, p[P_GRAVITY])
     out = np.empty(12)
     out[0] = fx / p[P_MASS] + du
     out[1] = fz / p[P_MASS] + dw
-    out[2] = ty / p[P_INERTIA] + dq
+    out[2] = ty / p[P_PITCH_INERTIA] + dq
     out[3] = dx
     out[4] = dz
     out[5] = dth
@@ -89,7 +104,7 @@ def body_rhs(
 
 @njit(cache=True)
 def reported_state(y: np.ndarray) -> np.ndarray:
-    """[ẋ, ż, θ̇, x, z, θ] (z up) from s^b.
+    """The reported state s = [ẋ, ż, θ̇, x, z, θ] (z up) that eq. (1) averages, from s^b (eq. 16 kinematics).
 
     :param y: at least [u, w, q, x, z, θ].
     """
@@ -144,7 +159,7 @@ def integrate_cycle(
 def integrate_open_loop(
     actions: np.ndarray, p: np.ndarray, radii: np.ndarray, weights: np.ndarray, n_sub: int
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Batched open-loop episodes from rest at the origin, parallel over trajectories.
+    """Batched open-loop episodes from rest at the origin (eqs. 17 and 1), parallel over trajectories.
 
     :param actions: (n, N_c, 3) physical actions.
     :param p: packed parameters.

@@ -86,7 +86,7 @@ class FWMAVEnv(gym.Env):
 
     # gymnasium API ------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
-        """Start at rest at the origin (s_0 = 0); the dynamics are deterministic.
+        """Start at rest at the origin (s_0 = 0, so e_0 = −s̃ by eq. 1); the dynamics are deterministic.
 
         :param seed: seed for ``self.np_random``.
         :param options: unused.
@@ -101,7 +101,7 @@ class FWMAVEnv(gym.Env):
         return self._obs.copy(), {"state": state, "end_state": state.copy(), "body_state": self._body.copy()}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
-        """Advance one flapping cycle.
+        """Advance one flapping cycle: eqs. (16)–(22) over Δt, observation eq. (1), reward eqs. (2)–(3).
 
         :param action: [A_φ, β, A_off] in radians, shape (3,); clipped to the bounds.
         :raises ValueError: if the action is not finite or not of shape (3,).

@@ -23,9 +23,10 @@ BODY_STATE_NAMES = ("u", "w", "q", "x", "z", "theta")
 
 @register_jitable
 def inertial_velocity(u: Any, w: Any, sin_th: Any, cos_th: Any) -> tuple[Any, Any]:
-    """Body velocities (u, w) to inertial velocities (ẋ, ż) with z up (DESIGN §2).
+    """Body velocities (u, w) to inertial velocities (ẋ, ż) with z up, the kinematic rows of g2 (eqs. 16–17).
 
-    ẋ = u cos θ + w sin θ,  ż = u sin θ − w cos θ.
+    ẋ = u cos θ + w sin θ,  ż = u sin θ − w cos θ (frames as in ``docs/env.md``, Conventions). The same
+    rotation maps any body-frame vector (x_b forward, z_b down) to the inertial side view.
 
     :param u: velocity along x_b.
     :param w: velocity along z_b (down).
@@ -37,7 +38,7 @@ def inertial_velocity(u: Any, w: Any, sin_th: Any, cos_th: Any) -> tuple[Any, An
 
 @register_jitable
 def body_velocity(xdot: Any, zdot: Any, sin_th: Any, cos_th: Any) -> tuple[Any, Any]:
-    """Inverse of :func:`inertial_velocity`: (ẋ, ż) with z up to body velocities (u, w).
+    """Inverse of :func:`inertial_velocity` (eqs. 16–17): (ẋ, ż) with z up to body velocities (u, w).
 
     :param xdot: inertial horizontal velocity.
     :param zdot: inertial vertical velocity (up).

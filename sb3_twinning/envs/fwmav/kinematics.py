@@ -42,7 +42,9 @@ def flapping_angles(
 def wing_axes(phi: float, alpha: float, beta: float) -> tuple[float, ...]:
     """Body-frame unit vectors of the right wing: span e_r, chord normal n and chord ĉ = e_r × n.
 
-    The sweep direction e_φ = −sin φ y_s + cos φ x_s is only an intermediate (n is built from it).
+    They carry the blade-element velocity (eq. 19) and project the element loads onto the body frame
+    (eq. 22); φ, α are those of eqs. (4)–(5). The sweep direction e_φ = −sin φ y_s + cos φ x_s is only
+    an intermediate (n is built from it).
 
     :param phi: flapping angle φ [rad].
     :param alpha: pitching angle α [rad].
@@ -54,7 +56,7 @@ def wing_axes(phi: float, alpha: float, beta: float) -> tuple[float, ...]:
     sa, ca = math.sin(alpha), math.cos(alpha)
     # x_s = (cos β, 0, sin β), y_s = (0, 1, 0), z_s = (−sin β, 0, cos β)
     rx, ry, rz = sp * cb, cp, sp * sb
-    fx, fy, fz = cp * cb, -sp, cp * sb
-    nx, ny, nz = ca * fx + sa * sb, ca * fy, ca * fz - sa * cb
+    sweep_x, sweep_y, sweep_z = cp * cb, -sp, cp * sb
+    nx, ny, nz = ca * sweep_x + sa * sb, ca * sweep_y, ca * sweep_z - sa * cb
     chx, chy, chz = ry * nz - rz * ny, rz * nx - rx * nz, rx * ny - ry * nx
-    return rx, ry, rz, fx, fy, fz, nx, ny, nz, chx, chy, chz
+    return rx, ry, rz, sweep_x, sweep_y, sweep_z, nx, ny, nz, chx, chy, chz

@@ -7,13 +7,8 @@ import math
 import numpy as np
 
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
+from sb3_twinning.envs.fwmav.frames import inertial_velocity
 from sb3_twinning.envs.fwmav.kinematics import wing_axes
-
-
-def _to_inertial(theta: float, bx: np.ndarray, bz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Body-frame (x forward, z down) coordinates to the inertial side view (x forward, z up)."""
-    c, s = math.cos(theta), math.sin(theta)
-    return bx * c + bz * s, bx * s - bz * c
 
 
 def render_drone(
@@ -37,10 +32,12 @@ def render_drone(
     canvas = FigureCanvasAgg(fig)
     ax_path, ax_drone = fig.subplots(1, 2)
     x, z, theta = float(body_state[3]), float(body_state[4]), float(body_state[5])
+    # inertial_velocity rotates body-frame points (x_b forward, z_b down) into the side view (z up).
+    sin_th, cos_th = math.sin(theta), math.cos(theta)
     target = config.target
     ax_path.plot(path[:, 0], path[:, 1], "-o", ms=2, color="tab:blue", label="path (cycle-averaged)")
     ax_path.plot([target[3]], [target[4]], "r*", ms=12, label="target")
-    hx, hz = _to_inertial(theta, np.array([0.1]), np.array([0.0]))
+    hx, hz = inertial_velocity(np.array([0.1]), np.array([0.0]), sin_th, cos_th)
     ax_path.annotate("", xy=(x + hx[0], z + hz[0]), xytext=(x, z), arrowprops={"arrowstyle": "->"})
     ax_path.set(xlabel="x [m]", ylabel="z [m]", title="FWMAV-v0", aspect="equal")
     ax_path.set_xlim(min(-0.6, path[:, 0].min() - 0.1), max(0.6, path[:, 0].max() + 0.1))
@@ -54,14 +51,14 @@ def render_drone(
     ang = np.linspace(0, 2 * np.pi, 60)
     ax_drone.fill(100 * config.body_radius * np.cos(ang), 100 * config.body_radius * np.sin(ang), color="0.6")
     span = config.root_offset + config.wing_span
-    plane_x, plane_z = _to_inertial(
-        theta, np.array([-span, span]) * math.cos(beta), np.array([-span, span]) * math.sin(beta)
+    plane_x, plane_z = inertial_velocity(
+        np.array([-span, span]) * math.cos(beta), np.array([-span, span]) * math.sin(beta), sin_th, cos_th
     )
     ax_drone.plot(100 * plane_x, 100 * plane_z, "--", color="0.4", label="stroke plane")
     radii = np.array([config.root_offset, span])
-    wx, wz = _to_inertial(theta, radii * rx, radii * rz)
+    wx, wz = inertial_velocity(radii * rx, radii * rz, sin_th, cos_th)
     ax_drone.plot(100 * wx, 100 * wz, "-", lw=4, color="tab:orange", label="wing (projected)")
-    nose_x, nose_z = _to_inertial(theta, np.array([0.0, 1.5 * config.body_radius]), np.zeros(2))
+    nose_x, nose_z = inertial_velocity(np.array([0.0, 1.5 * config.body_radius]), np.zeros(2), sin_th, cos_th)
     ax_drone.plot(100 * nose_x, 100 * nose_z, "k-", lw=2, label="x_b (nose)")
     lim = 100 * span * 1.1
     ax_drone.set(

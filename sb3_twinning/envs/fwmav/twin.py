@@ -25,24 +25,24 @@ from sb3_twinning.twins.system import PolynomialSystem
 
 
 def _closure_variables(s: Any, a: Any, c: Any) -> list[Any]:
-    """â = a ∘ (1/a_ref), v̂ = [u/U, w/U, q/Q] (the order of ``closure.VARIABLES``)."""
+    """The scaled variables of eq. (25), â = a ∘ (1/a_ref), v̂ = [u/U, w/U, q/Q] (``closure.VARIABLES``)."""
     return [a[k] * c[1 + k] for k in range(3)] + [s[k] * c[4 + k] for k in range(3)]
 
 
 def _output_scale(c: Any, i: int) -> Any:
-    """o_i, the acceleration of one unit of Σ_j W_ij φ_j (u̇, ẇ: g; q̇: m g R₂ / I)."""
+    """o_i of eq. (25), the acceleration of one unit of Σ_j W_ij φ_j (u̇, ẇ: g; q̇: m g R₂ / I)."""
     return c[7 + i]
 
 
 def _known_terms(s: Any, c: Any) -> tuple[Any, ...]:
-    """g2(s^b) of eq. (17) with g = c[0]."""
+    """g2(s^b) of eqs. (17) and (23) with g = c[0]."""
     import sympy as sp
 
     return g2(s[0], s[1], s[2], sp.sin(s[5]), sp.cos(s[5]), c[0])
 
 
 def _observation(s: Any) -> tuple[Any, ...]:
-    """Y(s^b) = [ẋ, ż, q, x, z, θ] with z up."""
+    """Y(s^b) = [ẋ, ż, q, x, z, θ] with z up, the state whose cycle average (eq. 1) the twin reports."""
     import sympy as sp
 
     xdot, zdot = inertial_velocity(s[0], s[1], sp.sin(s[5]), sp.cos(s[5]))

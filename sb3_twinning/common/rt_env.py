@@ -1,0 +1,39 @@
+"""What reinforcement twinning needs from the training environment, checked at construction.
+
+RT records whole episodes of one environment and evaluates its policies in the twin on the very
+observation the real policy sees (e_k, eq. 1). So the VecEnv must hold one environment, and no wrapper
+may change the observations or rewards between the env and the policy (``VecNormalize`` rescales them,
+``VecFrameStack`` stacks them): the twin would then optimise and judge a different function from the one
+that flies. Wrappers that only watch (``VecMonitor``, ``VecCheckNan``, ``VecVideoRecorder``) are fine.
+"""
+
+from __future__ import annotations
+
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import VecCheckNan, VecEnv, VecEnvWrapper, VecMonitor, VecVideoRecorder
+
+#: VecEnv wrappers that leave observations, actions and rewards as the env gives them.
+TRANSPARENT_WRAPPERS: tuple[type[VecEnvWrapper], ...] = (VecMonitor, VecCheckNan, VecVideoRecorder)
+
+
+def check_rt_env(env: VecEnv) -> None:
+    """Raise ValueError if RT cannot train on ``env`` (see the module docstring).
+
+    :param env: the training VecEnv.
+    """
+    if env.num_envs != 1:
+        raise ValueError(
+            f"RT needs a single environment (it learns from whole real episodes), got n_envs={env.num_envs}"
+        )
+    wrapper: VecEnv = env
+    while isinstance(wrapper, VecEnvWrapper):
+        if not isinstance(wrapper, TRANSPARENT_WRAPPERS):
+            raise ValueError(
+                f"RT cannot train through {type(wrapper).__name__}: the twin evaluates the policy on the "
+                "env's own observations and rewards, which this wrapper changes; allowed VecEnv wrappers: "
+                f"{[w.__name__ for w in TRANSPARENT_WRAPPERS]} (normalise inside the env instead)"
+            )
+        wrapper = wrapper.venv
+    for name, space in (("observation", env.observation_space), ("action", env.action_space)):
+        if not isinstance(space, spaces.Box) or len(space.shape) != 1:
+            raise ValueError(f"RT needs a 1-D Box {name} space, got {space}")

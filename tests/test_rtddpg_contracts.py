@@ -1,0 +1,111 @@
+"""SB3 contracts RT cannot honour are refused with a clear error: wrappers and extractors that change what
+the policy sees, several envs, corrupt save files, out-of-range DDPG settings."""
+
+from __future__ import annotations
+
+import pytest
+import torch as th
+from rt_toy import ToyLinearEnv, make_toy_rt
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack, VecMonitor, VecNormalize
+
+from sb3_twinning import RTDDPG, make_ddpg_baseline
+
+
+class Scaled(BaseFeaturesExtractor):
+    """A features extractor that multiplies the observation by 10."""
+
+    def __init__(self, observation_space, features_dim: int = 2) -> None:
+        super().__init__(observation_space, features_dim)
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        return 10.0 * observations
+
+
+def test_a_features_extractor_is_refused():
+    kwargs = dict(net_arch=dict(pi=[], qf=[8]), n_critics=1, features_extractor_class=Scaled)
+    with pytest.raises(ValueError, match="features extractor \\(Scaled\\)"):
+        make_toy_rt(policy_kwargs=kwargs)
+
+
+@pytest.mark.parametrize(
+    ("wrap", "name"),
+    [
+        (lambda v: VecNormalize(v), "VecNormalize"),
+        (lambda v: VecFrameStack(v, 4), "VecFrameStack"),
+    ],
+)
+def test_observation_changing_vec_wrappers_are_refused(wrap, name):
+    env = wrap(DummyVecEnv([ToyLinearEnv]))
+    with pytest.raises(ValueError, match=f"RT cannot train through {name}"):
+        make_toy_rt(env=env)
+
+
+def test_transparent_wrappers_and_a_plain_env_are_accepted():
+    model = make_toy_rt(env=VecMonitor(DummyVecEnv([ToyLinearEnv])))
+    model.learn(20)
+
+
+def test_several_envs_are_refused_at_construction_load_and_set_env(tmp_path):
+    two = DummyVecEnv([ToyLinearEnv, ToyLinearEnv])
+    with pytest.raises(ValueError, match="n_envs=2"):
+        make_toy_rt(env=two)
+    model = make_toy_rt()
+    with pytest.raises(ValueError, match="n_envs=2"):
+        model.set_env(two)
+    with pytest.raises(ValueError, match="RT cannot train through VecNormalize"):
+        model.set_env(VecNormalize(DummyVecEnv([ToyLinearEnv])))
+    model.save(tmp_path / "toy")
+    with pytest.raises(ValueError, match="n_envs=2"):
+        RTDDPG.load(tmp_path / "toy", env=two, twin=model.twin)
+
+
+def test_corrupt_save_files_raise_one_error_naming_the_file(tmp_path):
+    model = make_toy_rt()
+    model.save(tmp_path / "good")
+    whole = (tmp_path / "good.zip").read_bytes()
+    (tmp_path / "truncated.zip").write_bytes(whole[: len(whole) // 2])
+    (tmp_path / "garbage.zip").write_bytes(b"not a zip at all" * 10)
+    for name in ("truncated", "garbage"):
+        with pytest.raises(ValueError, match=f"{name}.zip"):
+            RTDDPG.load(tmp_path / name, twin=model.twin)
+    with pytest.raises(ValueError, match="no RTDDPG save file"):
+        RTDDPG.load(tmp_path / "missing")
+    import zipfile
+
+    with zipfile.ZipFile(tmp_path / "good.zip") as src, zipfile.ZipFile(tmp_path / "partial.zip", "w") as dst:
+        for item in src.namelist():
+            if item != "policy.pth":
+                dst.writestr(item, src.read(item))
+    with pytest.raises(
+        ValueError, match=r"partial.zip is not a complete RTDDPG save: it has no \['policy.pth'\]"
+    ):
+        RTDDPG.load(tmp_path / "partial.zip", twin=model.twin)
+    assert RTDDPG.load(tmp_path / "good", twin=model.twin).n_real_episodes == model.n_real_episodes
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("gamma", -3.0, "gamma must be in \\(0, 1\\], got -3.0"),
+        ("tau", 0.0, "tau must be in"),
+        ("batch_size", 0, "batch_size must be an integer >= 1"),
+        ("learning_rate", float("nan"), "learning_rate must be a finite number"),
+        ("gradient_steps", 2.5, "gradient_steps must be an integer"),
+    ],
+)
+def test_out_of_range_ddpg_settings_are_refused(key, value, message):
+    with pytest.raises(ValueError, match=message):
+        make_toy_rt(**{key: value})
+    with pytest.raises(ValueError, match=message):
+        make_ddpg_baseline(ToyLinearEnv(), n_bootstrap_episodes=0, **{key: value})
+
+
+def test_policy_needs_a_flat_box_observation():
+    from gymnasium import spaces
+
+    from sb3_twinning import RTPolicy
+
+    with pytest.raises(ValueError, match="1-D Box observation space"):
+        RTPolicy(spaces.Box(-1, 1, (2, 2)), spaces.Box(-1, 1, (1,)), lambda _: 1e-3)
+    assert RTPolicy(spaces.Box(-1, 1, (2,)), spaces.Box(-1, 1, (1,)), lambda _: 1e-3).live == "model_free"
