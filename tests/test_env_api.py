@@ -162,6 +162,28 @@ def test_config_overrides_and_validation():
         cfg.body_mass = 1.0  # frozen
 
 
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"n_cycles": 30.0}, "n_cycles must be an integer >= 1, got 30.0 \\(float\\)"),
+        ({"n_cycles": True}, "n_cycles must be an integer"),
+        ({"max_abs_state": 0.0}, "max_abs_state must be a finite positive number"),
+        ({"max_abs_state": -5.0}, "max_abs_state must be a finite positive number"),
+        ({"pitch_amplitude": float("nan")}, "pitch_amplitude must be in"),
+        ({"action_high": (1.5, 0.5, float("inf"))}, "action_high must be finite numbers"),
+        ({"target": (0, 0, 0, 0, float("nan"), 0)}, "target must be finite numbers"),
+        ({"reward_eta": float("nan")}, "reward_eta must be finite"),
+    ],
+)
+def test_config_gaps_are_closed(overrides, message):
+    with pytest.raises(ValueError, match=message):
+        FWMAVConfig(**overrides)
+
+
+def test_numpy_integers_are_integers():
+    assert FWMAVConfig(n_cycles=np.int64(12)).n_cycles == 12
+
+
 def test_record_trajectory_shapes():
     env = FWMAVEnv(record_trajectory=True)
     env.reset()

@@ -121,7 +121,7 @@ def test_twin_rejects_bad_input():
         FWMAVTwin("M3", substeps=3)
     with pytest.raises(ValueError, match="39 finite numbers"):
         FWMAVTwin("M3", weights=np.zeros(30))
-    with pytest.raises(ValueError, match="39 finite numbers"):
+    with pytest.raises(ValueError, match="must be finite; entries"):
         FWMAVTwin("M3", weights=np.full(39, np.nan))
     with pytest.raises(ValueError, match="alpha_p"):
         FWMAVTwin("M3", alpha_p=-1.0)

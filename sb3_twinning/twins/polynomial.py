@@ -151,10 +151,16 @@ class PolynomialTwin(DigitalTwin):
     # weights and state --------------------------------------------------------------------------
     def _check_weights(self, weights: np.ndarray) -> np.ndarray:
         w = np.array(weights, dtype=np.float64).reshape(-1)
-        if w.shape != (self.model.n_weights,) or not np.all(np.isfinite(w)):
+        if w.shape != (self.model.n_weights,):
             raise ValueError(
                 f"closure weights for {self.model.name} must be {self.model.n_weights} finite numbers, "
                 f"got shape {np.shape(weights)}"
+            )
+        if not np.all(np.isfinite(w)):
+            bad = np.flatnonzero(~np.isfinite(w))
+            raise ValueError(
+                f"closure weights for {self.model.name} must be finite; entries {bad[:10].tolist()} are "
+                f"{w[bad[:10]].tolist()}"
             )
         return w
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -82,7 +83,12 @@ class FWMAVConfig:
     def __post_init__(self) -> None:
         for name in ("action_low", "action_high", "target", "reward_sigma"):
             object.__setattr__(self, name, _floats(*np.ravel(getattr(self, name))))
-        positive = ("body_mass", "pitch_inertia", "mass_scale", "mean_chord", "wing_span", "flap_frequency")
+        for name in ("action_low", "action_high", "target", "reward_sigma"):
+            values = getattr(self, name)
+            if not all(math.isfinite(v) for v in values):
+                raise ValueError(f"FWMAVConfig.{name} must be finite numbers, got {values}")
+        positive = ("body_mass", "pitch_inertia", "mass_scale", "mean_chord", "wing_span", "flap_frequency",
+                    "max_abs_state")  # fmt: skip
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -91,12 +97,23 @@ class FWMAVConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"FWMAVConfig.{name} must be finite and >= 0, got {value!r}")
-        if not math.isfinite(self.cop_shift):
-            raise ValueError(f"FWMAVConfig.cop_shift must be finite, got {self.cop_shift!r}")
+        for name in ("cop_shift", "reward_eta"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"FWMAVConfig.{name} must be finite, got {getattr(self, name)!r}")
+        if not (math.isfinite(self.pitch_amplitude) and abs(self.pitch_amplitude) < math.pi / 2):
+            raise ValueError(
+                "FWMAVConfig.pitch_amplitude must be in (-π/2, π/2) rad (negative flips the pitch sign), "
+                f"got {self.pitch_amplitude!r}"
+            )
+        if not self.reward_eta >= 0:
+            raise ValueError(f"FWMAVConfig.reward_eta must be >= 0, got {self.reward_eta!r}")
         for name, minimum in (("n_cycles", 1), ("substeps", 1), ("n_blade", 1)):
             value = getattr(self, name)
-            if int(value) != value or value < minimum:
-                raise ValueError(f"FWMAVConfig.{name} must be an integer >= {minimum}, got {value!r}")
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+                raise ValueError(
+                    f"FWMAVConfig.{name} must be an integer >= {minimum}, got {value!r} ({type(value).__name__})"
+                )
+            object.__setattr__(self, name, int(value))
         if len(self.action_low) != 3 or len(self.action_high) != 3:
             raise ValueError(
                 "action bounds must have 3 entries [A_phi, beta, A_off], "

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from sb3_twinning.common.gp_actions import GP_LENGTH_SCALE, GP_STD_FRACTION, gp_action_sequences
+from sb3_twinning.common.threads import preserve_torch_threads
 from sb3_twinning.common.trajectories import Trajectories
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.dynamics import PhysicsParams, integrate_open_loop
@@ -39,5 +40,6 @@ def generate_database(
         length_scale=length_scale, std_fraction=std_fraction,
     )  # fmt: skip
     physics = PhysicsParams(cfg)
-    states, _ = integrate_open_loop(actions, physics.vector, physics.radii, physics.weights, cfg.substeps)
+    with preserve_torch_threads():  # the parallel kernel must not change the caller's torch threads
+        states, _ = integrate_open_loop(actions, physics.vector, physics.radii, physics.weights, cfg.substeps)
     return Trajectories(states, actions)

@@ -8,26 +8,36 @@ calls :func:`default_twin`. Starts:
 - ``"offline"``: calibrated from zero weights on the open-loop GP trajectory database of the same config
   (paper §5.1: 100 trajectories, seed 0) with :func:`sb3_twinning.twins.calibration.calibrate`
   (:data:`OFFLINE_ITERATIONS` ADAM iterations, decaying rate), fresh ADAM moments afterwards — paper
-  case 1 (≈ 20 s once per process, cached; on 80 fresh GP trajectories ρ x/z/θ ≈ 0.999/0.997/0.983);
+  case 1 (on 80 fresh GP trajectories ρ x/z/θ ≈ 0.999/0.997/0.983). The calibration (≈ 20 s, with a
+  progress bar) runs once per machine: its weights are cached on disk (:func:`offline_cache_path`, keyed
+  by everything they depend on) and in the process;
 - a twin file written by :func:`sb3_twinning.envs.fwmav.twin_io.save_twin` (``*.json``): its content is
   embedded in the factory, so a saved model does not depend on the file later.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import hashlib
+import importlib.util
 import json
+import math
 from collections.abc import Callable
+from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
 
+from sb3_twinning.common.atomic import atomic_write_text
 from sb3_twinning.common.twin import DigitalTwin
+from sb3_twinning.envs.fwmav.closure import get_model
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.database import generate_database
 from sb3_twinning.envs.fwmav.twin import FWMAVTwin
 from sb3_twinning.envs.fwmav.twin_io import twin_from_dict
 from sb3_twinning.twins.calibration import calibrate
+from sb3_twinning.twins.codegen import cache_dir
 
 #: The paper's closure model set (Table 1: 39 parameters).
 DEFAULT_MODEL_SET = "M3"
@@ -36,19 +46,75 @@ OFFLINE_TRAJECTORIES = 100
 OFFLINE_ITERATIONS = 10000
 
 
+#: Modules whose source text determines the offline weights (database, twin, fit), hashed into the key.
+OFFLINE_SOURCES = (
+    "sb3_twinning.envs.fwmav.config", "sb3_twinning.envs.fwmav.frames", "sb3_twinning.envs.fwmav.kinematics",
+    "sb3_twinning.envs.fwmav.aerodynamics", "sb3_twinning.envs.fwmav.dynamics", "sb3_twinning.envs.fwmav.database",
+    "sb3_twinning.envs.fwmav.closure", "sb3_twinning.envs.fwmav.twin", "sb3_twinning.envs.fwmav.default_twin",
+    "sb3_twinning.common.gp_actions", "sb3_twinning.common.adam", "sb3_twinning.twins.polynomial",
+    "sb3_twinning.twins.calibration", "sb3_twinning.twins.integrator", "sb3_twinning.twins.symbolic",
+    "sb3_twinning.twins.codegen",
+)  # fmt: skip
+
+
+def offline_key(config: FWMAVConfig, model_set: str) -> str:
+    """Hash of everything the offline weights depend on: the config's fields, the model set and its
+    monomials, the database size and seed, the iterations, the package, numpy and sympy versions and the
+    source text of :data:`OFFLINE_SOURCES`.
+
+    :param config: drone constants.
+    :param model_set: closure model set.
+    """
+    from sb3_twinning import __version__
+
+    digest = hashlib.sha256()
+    identity = (dataclasses.astuple(config), model_set, get_model(model_set).monomials, OFFLINE_TRAJECTORIES,
+                OFFLINE_ITERATIONS, __version__, version("numpy"), version("sympy"))  # fmt: skip
+    digest.update(repr(identity).encode())
+    for name in OFFLINE_SOURCES:
+        digest.update(Path(importlib.util.find_spec(name).origin).read_bytes())
+    return digest.hexdigest()[:20]
+
+
+def offline_cache_path(config: FWMAVConfig, model_set: str = DEFAULT_MODEL_SET) -> Path:
+    """The disk-cache file of the offline weights of ``config`` (``$SB3_TWINNING_CACHE_DIR/offline/``).
+
+    :param config: drone constants.
+    :param model_set: closure model set.
+    """
+    return cache_dir("offline") / f"{model_set}_{offline_key(config, model_set)}.json"
+
+
+def _read_cached(path: Path, n_weights: int) -> tuple[float, ...] | None:
+    """The cached weights, or None if the file is missing or not a valid cache entry (then recomputed)."""
+    try:
+        weights = json.loads(path.read_text())["weights"]
+        values = tuple(float(w) for w in weights)
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return values if len(values) == n_weights and all(math.isfinite(v) for v in values) else None
+
+
 @functools.lru_cache(maxsize=4)
 def offline_weights(config: FWMAVConfig, model_set: str = DEFAULT_MODEL_SET) -> tuple[float, ...]:
-    """w_p fitted offline (eq. 10, ADAM) on the GP trajectory database of ``config``; cached per process.
+    """w_p fitted offline (eq. 10, ADAM) on the GP trajectory database of ``config``; cached on disk and
+    per process (a corrupt or foreign cache file is ignored and rewritten).
 
     :param config: drone constants (the database is simulated with them).
     :param model_set: closure model set.
     """
+    path = offline_cache_path(config, model_set)
+    cached = _read_cached(path, get_model(model_set).n_weights)
+    if cached is not None:
+        return cached
     twin = FWMAVTwin(model_set, config, weights=None, init_scale=0.0)
     data = generate_database(OFFLINE_TRAJECTORIES, seed=0, config=config)
-    report = calibrate(twin, data, n_iter=OFFLINE_ITERATIONS)
+    report = calibrate(twin, data, n_iter=OFFLINE_ITERATIONS, progress=True)
     if report.diverged:
         raise ValueError(f"the offline calibration of {model_set} diverged")
-    return tuple(twin.get_weights())
+    weights = tuple(float(w) for w in twin.get_weights())
+    atomic_write_text(path, json.dumps({"model": model_set, "key": path.stem, "weights": list(weights)}))
+    return weights
 
 
 def default_twin(
