@@ -107,7 +107,7 @@ def test_closed_loop_rollout_follows_the_env_convention():
     target = np.array(CFG.target)
     np.testing.assert_allclose(states[0], twin.initial_state)
     np.testing.assert_allclose(actions, policy(states[:-1] - target), rtol=1e-13)
-    reward = -np.sum(twin._reward(states[1:] - target))
+    reward = -np.sum(twin._tracking(states[1:] - target))
     assert twin.policy_cost(policy) == pytest.approx(reward, rel=1e-13)
     assert twin.policy_gradient(policy)[0] == pytest.approx(reward, rel=1e-13)  # the storing path
     # the open-loop replay of the same actions reproduces the closed-loop episode

@@ -46,6 +46,7 @@ class AssimilationBuffer:
         self.strategy = strategy
         self._states: list[np.ndarray] = []
         self._actions: list[np.ndarray] = []
+        self._rewards: list[np.ndarray | None] = []
         self._costs: list[float] = []
 
     def __len__(self) -> int:
@@ -60,7 +61,8 @@ class AssimilationBuffer:
         """The stored trajectories as one batch (what the twin is fitted to)."""
         if not self._states:
             raise ValueError("the assimilation buffer is empty")
-        return Trajectories(np.stack(self._states), np.stack(self._actions))
+        rewards = None if any(r is None for r in self._rewards) else np.stack(self._rewards)
+        return Trajectories(np.stack(self._states), np.stack(self._actions), rewards)
 
     def add(self, trajectory: Trajectories, cost: float) -> bool:
         """Offer one real trajectory; returns True if the buffer content changed.
@@ -82,11 +84,12 @@ class AssimilationBuffer:
             )
         self._states.append(states)
         self._actions.append(actions)
+        self._rewards.append(None if trajectory.rewards is None else trajectory.rewards[0])
         self._costs.append(float(cost))
         if len(self._states) <= self.capacity:
             return True
         drop = self._choose_drop()
-        for store in (self._states, self._actions, self._costs):
+        for store in (self._states, self._actions, self._rewards, self._costs):
             del store[drop]
         return drop != self.capacity
 

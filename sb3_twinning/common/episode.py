@@ -70,7 +70,7 @@ class EpisodeRecorder:
         ):
             return None
         return EpisodeRecord(
-            Trajectories(states[None], actions[None]), float(-rewards.sum()), bootstrap, live
+            Trajectories(states[None], actions[None], rewards[None]), float(-rewards.sum()), bootstrap, live
         )
 
 

@@ -45,7 +45,9 @@ def calibrate(
         raise ValueError(f"need 0 < lr_final <= lr, got lr={lr!r}, lr_final={lr_final!r}")
     base_lr, costs, rejected = twin.lr, [], 0
     sizes = np.diff(np.linspace(0, n_iter, blocks + 1).round().astype(int))
-    bar = tqdm(total=int(n_iter), desc="offline twin calibration", unit="it", disable=not progress, mininterval=2.0)
+    bar = tqdm(
+        total=int(n_iter), desc="offline twin calibration", unit="it", disable=not progress, mininterval=2.0
+    )
     try:
         for block, size in enumerate(sizes):
             twin.lr = lr * (lr_final / lr) ** (block / (blocks - 1))

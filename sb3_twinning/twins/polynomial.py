@@ -12,6 +12,11 @@ with M RK4 sub-steps and the reported state of a step is the Simpson average of 
 
 Gradients come from the adjoint of eqs. (11)–(12) and (14), exact for these discrete costs. The drone's
 M1–M5 surrogate is one configuration (``sb3_twinning.envs.fwmav.twin.FWMAVTwin``).
+
+Policies: the eq.-(6) :class:`LinearTanhPolicy` with the tracking reward from the initial state runs the
+drone's compiled fast path; anything else (any squashed MLP actor, :class:`MLPPolicy`, a generated reward,
+several recorded start states) runs the general compiled path, in which the twin's adjoint is composed
+with the MLP's reverse pass (``integrator.backward_closed_mlp``).
 """
 
 from __future__ import annotations
@@ -21,12 +26,21 @@ import math
 import numpy as np
 
 from sb3_twinning.common.adam import Adam, descend
+from sb3_twinning.common.mlp_policy import MLPPolicy
 from sb3_twinning.common.reward import TrackingReward
 from sb3_twinning.common.trajectories import Trajectories
 from sb3_twinning.common.twin import DigitalTwin, LinearTanhPolicy, OptimizationReport
 from sb3_twinning.twins.codegen import compiled
 from sb3_twinning.twins.library import ClosureModel
+from sb3_twinning.twins.reward import PolynomialReward, SymbolicReward, tracking_reward
 from sb3_twinning.twins.system import PolynomialSystem
+
+#: A policy the twin evaluates: eq. (6), or any squashed MLP actor.
+TwinPolicy = LinearTanhPolicy | MLPPolicy
+#: How a step's reported state is formed from the sub-step nodes.
+REPORTED = ("average", "end")
+#: Where the policy episodes of J_a start.
+STARTS = ("initial", "recorded")
 
 
 class TwinDivergenceError(RuntimeError):
@@ -46,6 +60,18 @@ def simpson_weights(substeps: int) -> np.ndarray:
     return weights / (3.0 * substeps)
 
 
+def end_weights(substeps: int) -> np.ndarray:
+    """Weights c_m that report the state at the end of the step (c_M = 1, the others 0).
+
+    :param substeps: M ≥ 1.
+    """
+    if int(substeps) != substeps or substeps < 1:
+        raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+    weights = np.zeros(int(substeps) + 1)
+    weights[-1] = 1.0
+    return weights
+
+
 class PolynomialTwin(DigitalTwin):
     """A polynomial twin implementing :class:`~sb3_twinning.common.twin.DigitalTwin`.
 
@@ -55,7 +81,10 @@ class PolynomialTwin(DigitalTwin):
     :param dt: Δt, the duration of one env step.
     :param n_steps: N, steps per episode.
     :param target: s̃, the tracking target in the reported order (the policy sees e = ȳ − s̃).
-    :param reward: r of eqs. (2)–(3) on e = [velocity part, position part].
+    :param reward: the reward of J_a: a :class:`~sb3_twinning.common.reward.TrackingReward` (eqs. 2–3 on
+        e_{k+1}; enables the eq.-(6) fast path), a :class:`~sb3_twinning.twins.reward.SymbolicReward` (exact,
+        e.g. a user's), or a :class:`~sb3_twinning.twins.reward.PolynomialReward` (fitted to the observed
+        rewards by :meth:`fit`; needs trajectories with rewards).
     :param weights: initial w_p (length ``model.n_weights``); default N(0, init_scale²) entries.
     :param init_scale: standard deviation of the default "near-zero" initial weights.
     :param seed: seed of the default initial weights.
@@ -67,6 +96,14 @@ class PolynomialTwin(DigitalTwin):
     :param max_abs_state: a state entry beyond this magnitude marks a rollout as diverged.
     :param state_weights: q_j > 0 weighting each reported state component in J_p,
         ‖ȳ − š‖²_q = Σ_j q_j (ȳ_j − š_j)²; default all ones (the paper's plain 2-norm of eq. 10).
+    :param reported: ``"average"`` (the step average of Y, the drone's cycle average, eq. 1) or ``"end"``
+        (Y at the end of the step, what most gymnasium envs report).
+    :param start_states: ``"initial"`` (every policy episode starts at ``initial_state``) or
+        ``"recorded"`` (J_a is the mean over the start states of the trajectories last given to :meth:`fit`:
+        the horizon-``n_steps`` cost from where the real episodes start).
+    :param fit_window: if set, J_p replays the recorded episodes in windows of this many steps, each from
+        its recorded start (:meth:`Trajectories.windows`; multiple shooting, for long or chaotic episodes);
+        None replays whole episodes (the paper's eq. 10).
     """
 
     def __init__(
@@ -78,7 +115,7 @@ class PolynomialTwin(DigitalTwin):
         dt: float,
         n_steps: int,
         target: np.ndarray,
-        reward: TrackingReward,
+        reward: TrackingReward | SymbolicReward | PolynomialReward,
         max_abs_state: float,
         weights: np.ndarray | None = None,
         init_scale: float = 1e-3,
@@ -89,6 +126,9 @@ class PolynomialTwin(DigitalTwin):
         policy_lr: float = 0.02,
         initial_state: np.ndarray | None = None,
         state_weights: np.ndarray | None = None,
+        reported: str = "average",
+        start_states: str = "initial",
+        fit_window: int | None = None,
     ) -> None:
         self.system, self.model = system, model
         d = system.state_dim
@@ -96,8 +136,16 @@ class PolynomialTwin(DigitalTwin):
         if not (math.isfinite(alpha_p) and alpha_p >= 0):
             raise ValueError(f"alpha_p must be finite and >= 0, got {alpha_p!r}")
         self.alpha_p = float(alpha_p)
+        if reported not in REPORTED:
+            raise ValueError(f"reported must be one of {REPORTED}, got {reported!r}")
+        if start_states not in STARTS:
+            raise ValueError(f"start_states must be one of {STARTS}, got {start_states!r}")
+        self.reported, self.start_states = reported, start_states
+        if fit_window is not None and (int(fit_window) != fit_window or fit_window < 1):
+            raise ValueError(f"fit_window must be None or an integer >= 1, got {fit_window!r}")
+        self.fit_window = None if fit_window is None else int(fit_window)
         self.substeps = int(substeps)
-        self._quadrature = simpson_weights(substeps)
+        self._quadrature = simpson_weights(substeps) if reported == "average" else end_weights(substeps)
         if int(n_steps) != n_steps or n_steps < 1:
             raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
         if not (math.isfinite(dt) and dt > 0):
@@ -125,8 +173,20 @@ class PolynomialTwin(DigitalTwin):
         self._target = np.asarray(target, dtype=np.float64)
         if self._target.shape != (d,):
             raise ValueError(f"target must have {d} entries, got {target!r}")
-        self._reward = reward
-        self._kernels = compiled(system, model)
+        self._tracking: TrackingReward | None = reward if isinstance(reward, TrackingReward) else None
+        self._reward_model: PolynomialReward | None = reward if isinstance(reward, PolynomialReward) else None
+        if isinstance(reward, TrackingReward):
+            self._reward = tracking_reward(reward.eta, reward.inv_sigma2, self._target)
+        elif isinstance(reward, PolynomialReward):
+            self._reward = reward.initial()
+        elif isinstance(reward, SymbolicReward):
+            self._reward = reward
+        else:
+            raise ValueError(
+                f"reward must be a TrackingReward, SymbolicReward or PolynomialReward, got {reward!r}"
+            )
+        self._recorded_starts: np.ndarray | None = None
+        self._kernels = compiled(system, model, self._reward)
         if weights is None:
             if not (math.isfinite(init_scale) and init_scale >= 0):
                 raise ValueError(f"init_scale must be finite and >= 0, got {init_scale!r}")
@@ -136,6 +196,16 @@ class PolynomialTwin(DigitalTwin):
         if not (math.isfinite(policy_lr) and policy_lr > 0):
             raise ValueError(f"policy_lr must be finite and > 0, got {policy_lr!r}")
         self.policy_lr = float(policy_lr)
+
+    def __getstate__(self) -> dict:
+        """Pickle everything but the compiled kernel module (re-imported from the disk cache on load)."""
+        state = dict(self.__dict__)
+        del state["_kernels"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._kernels = compiled(self.system, self.model, self._reward)
 
     @property
     def lr(self) -> float:
@@ -176,8 +246,11 @@ class PolynomialTwin(DigitalTwin):
         self._weights = self._check_weights(weights)
 
     def get_state(self) -> dict:
-        """Model name, weights and the ADAM state of :meth:`fit` (picklable)."""
-        return {"model": self.model.name, "weights": self.get_weights(), "adam": self._adam.state_dict()}
+        """Model name, weights, the ADAM state of :meth:`fit`, the reward parameters and the recorded start
+        states (picklable)."""
+        starts = None if self._recorded_starts is None else self._recorded_starts.copy()
+        return {"model": self.model.name, "weights": self.get_weights(), "adam": self._adam.state_dict(),
+                "reward_params": self._reward.params.copy(), "recorded_starts": starts}  # fmt: skip
 
     def set_state(self, state: dict) -> None:
         """Restore :meth:`get_state`.
@@ -190,6 +263,14 @@ class PolynomialTwin(DigitalTwin):
             )
         self.set_weights(state["weights"])
         self._adam.load_state_dict(state["adam"])
+        params = np.asarray(state.get("reward_params", self._reward.params), dtype=np.float64)
+        if params.shape != self._reward.params.shape:
+            raise ValueError(
+                f"state has {params.size} reward parameters, this twin's reward has {self._reward.params.size}"
+            )
+        self._reward = SymbolicReward(self._reward.name, self._reward.builder, params, self._reward.identity)
+        starts = state.get("recorded_starts")
+        self._recorded_starts = None if starts is None else np.array(starts, dtype=np.float64)
 
     # open loop: J_p -------------------------------------------------------------------------------
     def _check_data(self, data: Trajectories) -> None:
@@ -198,6 +279,10 @@ class PolynomialTwin(DigitalTwin):
                 f"trajectories must have {self.state_dim} state and {self.action_dim} action entries, "
                 f"got states {data.states.shape}, actions {data.actions.shape}"
             )
+
+    def _fit_data(self, data: Trajectories) -> Trajectories:
+        """The data J_p replays: the episodes, or their windows (``fit_window``)."""
+        return data if self.fit_window is None else data.windows(self.fit_window)
 
     def _forward_open(self, data: Trajectories, weights: np.ndarray) -> tuple:
         self._check_data(data)
@@ -278,7 +363,7 @@ class PolynomialTwin(DigitalTwin):
 
         :param data: recorded trajectories.
         """
-        return self._assimilation(data, self._weights, False)[0]
+        return self._assimilation(self._fit_data(data), self._weights, False)[0]
 
     def assimilation_gradient(self, data: Trajectories, weights: np.ndarray | None = None) -> tuple:
         """J_p (eq. 10) and dJ_p/dw_p by the adjoint of eqs. (11)–(12).
@@ -290,7 +375,7 @@ class PolynomialTwin(DigitalTwin):
         :param weights: w_p to evaluate at (default: the current weights).
         """
         w = self._weights if weights is None else self._check_weights(weights)
-        return self._assimilation(data, w, True)
+        return self._assimilation(self._fit_data(data), w, True)
 
     def fit(self, data: Trajectories, n_iter: int) -> OptimizationReport:
         """``n_iter`` ADAM iterations on w_p with adjoint gradients of J_p (eqs. 10–12).
@@ -306,6 +391,8 @@ class PolynomialTwin(DigitalTwin):
         """
         if int(n_iter) != n_iter or n_iter < 0:
             raise ValueError(f"n_iter must be an integer >= 0, got {n_iter!r}")
+        self._observe_data(data)
+        data = self._fit_data(data)
         w = self._weights
         cost, grad = self._assimilation(data, w, True)
         rejected = 0
@@ -321,32 +408,101 @@ class PolynomialTwin(DigitalTwin):
         self._weights = w
         return OptimizationReport(np.array(costs), rejected + step_rejections, False)
 
+    def _observe_data(self, data: Trajectories) -> None:
+        """What :meth:`fit` learns besides w_p: the start states of J_a and the reward model."""
+        if self.start_states == "recorded":
+            self._recorded_starts = np.ascontiguousarray(self.system.internal_state(data.states[:, 0].copy()))
+        if self._reward_model is not None and data.rewards is not None:
+            y, y_next = data.states[:, :-1], data.states[:, 1:]
+            flat = lambda x: x.reshape(-1, x.shape[-1])  # noqa: E731
+            self._reward = self._reward_model.fit(
+                flat(y), flat(data.actions), flat(y_next), data.rewards.ravel()
+            )
+
+    @property
+    def reward(self) -> SymbolicReward:
+        """The reward J_a uses (with its current parameters)."""
+        return self._reward
+
     # closed loop: J_a -----------------------------------------------------------------------------
-    def _check_policy(self, policy: LinearTanhPolicy) -> None:
-        expected = (self.action_dim, self.state_dim)
-        if policy.weight.shape != expected:
-            raise ValueError(f"policy weight must be {expected}, got {policy.weight.shape}")
+    def _check_policy(self, policy: TwinPolicy) -> None:
+        if isinstance(policy, LinearTanhPolicy):
+            expected = (self.action_dim, self.state_dim)
+            if policy.weight.shape != expected:
+                raise ValueError(f"policy weight must be {expected}, got {policy.weight.shape}")
+        elif isinstance(policy, MLPPolicy):
+            if policy.sizes[0] != self.state_dim or policy.sizes[-1] != self.action_dim:
+                raise ValueError(
+                    f"an MLP policy for this twin maps {self.state_dim} inputs to {self.action_dim} actions, "
+                    f"got sizes {policy.sizes}"
+                )
+        else:
+            raise ValueError(f"the twin evaluates LinearTanhPolicy or MLPPolicy, got {type(policy).__name__}")
+
+    def _fast_path(self, policy: TwinPolicy) -> bool:
+        """The drone's compiled eq.-(6) kernels apply: linear policy, tracking reward, one start state."""
+        return (
+            isinstance(policy, LinearTanhPolicy)
+            and self._tracking is not None
+            and self.start_states == "initial"
+        )
+
+    def _starts(self) -> np.ndarray:
+        if self.start_states == "recorded" and self._recorded_starts is not None:
+            return self._recorded_starts
+        return self._initial_internal[None]
+
+    @staticmethod
+    def _as_mlp(policy: TwinPolicy) -> MLPPolicy:
+        if isinstance(policy, MLPPolicy):
+            return policy
+        sizes = (policy.weight.shape[1], policy.weight.shape[0])
+        return MLPPolicy(sizes, "Identity", policy.params, policy.low, policy.high)
+
+    def _forward_mlp(self, policy: TwinPolicy, store: bool) -> tuple:
+        mlp = self._as_mlp(policy)
+        return mlp, self._kernels.forward_closed_mlp(
+            self._starts(), mlp.flat_params, np.array(mlp.sizes, dtype=np.int64), mlp.activation_code, mlp.low,
+            mlp.high, self._target, self.n_steps, self._weights, self._constants, self.substeps, self._substep,
+            self._quadrature, self.max_abs_state, self._reward.params, store,
+        )  # fmt: skip
+
+    def _policy_gradient_mlp(self, policy: TwinPolicy) -> tuple:
+        mlp, (nodes, stages, ybar, actions, zs, hs, cost, status) = self._forward_mlp(policy, True)
+        if np.any(status) or not math.isfinite(cost):
+            return math.inf, None
+        grad = self._kernels.backward_closed_mlp(
+            nodes, stages, ybar, actions, zs, hs, mlp.flat_params, np.array(mlp.sizes, dtype=np.int64),
+            mlp.activation_code, mlp.low, mlp.high, self._target, self._weights, self._constants, self.substeps,
+            self._substep, self._quadrature, self._reward.params,
+        )  # fmt: skip
+        if not np.all(np.isfinite(grad)):
+            return math.inf, None
+        return cost, grad
 
     def _forward_closed(self, policy: LinearTanhPolicy) -> tuple:
         self._check_policy(policy)
         return self._kernels.forward_closed(
             self._initial_internal, policy.weight, policy.bias, policy.low, policy.high, self._target,
             self.n_steps, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
-            self.max_abs_state, self._reward.eta, self._reward.inv_sigma2,
+            self.max_abs_state, self._tracking.eta, self._tracking.inv_sigma2,
         )  # fmt: skip
 
-    def policy_gradient(self, policy: LinearTanhPolicy) -> tuple:
+    def policy_gradient(self, policy: TwinPolicy) -> tuple:
         """J_a (eq. 13) and dJ_a/dw_a (eq. 14, w_a = ``policy.params``).
 
         A diverging episode, or a gradient that is not finite, gives (inf, None).
 
-        :param policy: the policy of eq. (6).
+        :param policy: the policy of eq. (6) or an MLP actor.
         """
+        self._check_policy(policy)
+        if not self._fast_path(policy):
+            return self._policy_gradient_mlp(policy)
         nodes, stages, ybar, actions, tanh, cost, status = self._forward_closed(policy)
         if status or not math.isfinite(cost):
             return math.inf, None
         ybar_bar = np.zeros_like(ybar)
-        ybar_bar[1:] = -self._reward.gradient(ybar[1:] - self._target)
+        ybar_bar[1:] = -self._tracking.gradient(ybar[1:] - self._target)
         w_bar, b_bar = self._kernels.backward_closed(
             nodes, stages, actions, tanh, ybar, policy.weight, policy.low, policy.high,
             self._target, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
@@ -357,25 +513,26 @@ class PolynomialTwin(DigitalTwin):
             return math.inf, None
         return cost, grad
 
-    def policy_cost(self, policy: LinearTanhPolicy) -> float:
-        """J_a = −Σ_k r(e_k) of one closed-loop twin episode (inf if it diverges).
+    def policy_cost(self, policy: TwinPolicy) -> float:
+        """J_a = −Σ_k r_k of the closed-loop twin episode(s) (inf if one diverges).
 
-        The fast path of the referee's twin episodes: one compiled call that keeps no trajectory and
-        evaluates r (eqs. 2–3) with the compiled copy of the env's :class:`TrackingReward`.
+        On the fast path one compiled call that keeps no trajectory and evaluates r (eqs. 2–3) with the
+        compiled copy of the env's :class:`TrackingReward`; otherwise the general path without storing.
 
-        :param policy: the policy of eq. (6).
+        :param policy: the policy of eq. (6) or an MLP actor.
         """
         self._check_policy(policy)
+        if not self._fast_path(policy):
+            cost = self._forward_mlp(policy, False)[1][6]
+            return cost if math.isfinite(cost) else math.inf
         cost = self._kernels.closed_loop_cost(
             self._initial_internal, policy.weight, policy.bias, policy.low, policy.high, self._target,
             self.n_steps, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
-            self.max_abs_state, self._reward.eta, self._reward.inv_sigma2,
+            self.max_abs_state, self._tracking.eta, self._tracking.inv_sigma2,
         )  # fmt: skip
         return cost if math.isfinite(cost) else math.inf
 
-    def optimize_policy(
-        self, policy: LinearTanhPolicy, n_iter: int
-    ) -> tuple[LinearTanhPolicy, OptimizationReport]:
+    def optimize_policy(self, policy: TwinPolicy, n_iter: int) -> tuple[TwinPolicy, OptimizationReport]:
         """``n_iter`` ADAM iterations on w_a with adjoint gradients of J_a (eqs. 13–14), fresh moments.
 
         Diverging steps (or non-finite gradients) are rejected like in :meth:`fit`; if the starting
@@ -397,15 +554,22 @@ class PolynomialTwin(DigitalTwin):
         )
         return policy.with_params(params), OptimizationReport(np.array(costs), rejected, False)
 
-    def rollout(self, policy: LinearTanhPolicy) -> Trajectories:
-        """One closed-loop twin episode in the real environment's reporting convention.
+    def rollout(self, policy: TwinPolicy) -> Trajectories:
+        """The closed-loop twin episode(s) of ``policy`` in the real environment's reporting convention
+        (one per start state).
 
         Raises on divergence like :meth:`simulate`; :meth:`policy_cost` is the non-raising alternative
         (inf for a diverging episode).
 
-        :param policy: the policy of eq. (6).
-        :raises TwinDivergenceError: if the episode diverges (the message names the cycle).
+        :param policy: the policy of eq. (6) or an MLP actor.
+        :raises TwinDivergenceError: if an episode diverges (the message names the step).
         """
+        self._check_policy(policy)
+        if not self._fast_path(policy):
+            _, (_, _, ybar, actions, _, _, _, status) = self._forward_mlp(policy, False)
+            if np.any(status):
+                raise TwinDivergenceError(f"closed-loop twin episodes diverged in steps {status.tolist()}")
+            return Trajectories(ybar, actions)
         _, _, ybar, actions, _, _, status = self._forward_closed(policy)
         if status:
             raise TwinDivergenceError(f"closed-loop twin episode diverged in cycle {status}")

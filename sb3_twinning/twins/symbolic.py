@@ -16,12 +16,16 @@ from functools import cache
 import sympy as sp
 
 from sb3_twinning.twins.library import ClosureModel
+from sb3_twinning.twins.reward import SymbolicReward
 from sb3_twinning.twins.system import PolynomialSystem
 
 S = sp.IndexedBase("s")
 A = sp.IndexedBase("a")
 WP = sp.IndexedBase("wp")
 C = sp.IndexedBase("c")
+Y = sp.IndexedBase("y")
+Y1 = sp.IndexedBase("y1")
+RP = sp.IndexedBase("rp")
 
 
 @dataclass(frozen=True)
@@ -104,4 +108,41 @@ def derive(system: PolynomialSystem, model: ClosureModel) -> SymbolicDynamics:
         y=y,
         jac_y=_jacobian(y, s_vars),
         n_weights=model.n_weights,
+    )
+
+
+@dataclass(frozen=True)
+class SymbolicRewardTerms:
+    """r(y, a, y1; p, c) and its gradients.
+
+    :param r: the expression.
+    :param grad_y: ∂r/∂y_k.
+    :param grad_a: ∂r/∂a_k.
+    :param grad_y1: ∂r/∂y_{k+1}.
+    """
+
+    r: sp.Expr
+    grad_y: tuple[sp.Expr, ...]
+    grad_a: tuple[sp.Expr, ...]
+    grad_y1: tuple[sp.Expr, ...]
+
+
+@cache
+def derive_reward(system: PolynomialSystem, reward: SymbolicReward) -> SymbolicRewardTerms:
+    """Build the reward of a twin and its gradients with sympy — once per (system, reward structure).
+
+    :param system: the twin's structure (dimensions).
+    :param reward: the reward (its builder is called on lists of sympy entries).
+    """
+    y = [Y[i] for i in range(system.state_dim)]
+    a = [A[k] for k in range(system.action_dim)]
+    y1 = [Y1[i] for i in range(system.state_dim)]
+    p = [RP[j] for j in range(reward.params.size)]
+    c = [C[j] for j in range(system.n_constants)]
+    r = sp.sympify(reward.builder(y, a, y1, p, c))
+    return SymbolicRewardTerms(
+        r=r,
+        grad_y=tuple(sp.diff(r, v) for v in y),
+        grad_a=tuple(sp.diff(r, v) for v in a),
+        grad_y1=tuple(sp.diff(r, v) for v in y1),
     )

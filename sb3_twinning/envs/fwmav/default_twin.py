@@ -24,7 +24,7 @@ import importlib.util
 import json
 import math
 from collections.abc import Callable
-from importlib.metadata import version
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +57,13 @@ OFFLINE_SOURCES = (
 )  # fmt: skip
 
 
+def _package_version() -> str:
+    try:
+        return version("sb3-twinning")
+    except PackageNotFoundError:  # running from a source tree that is not installed
+        return "source"
+
+
 def offline_key(config: FWMAVConfig, model_set: str) -> str:
     """Hash of everything the offline weights depend on: the config's fields, the model set and its
     monomials, the database size and seed, the iterations, the package, numpy and sympy versions and the
@@ -65,11 +72,9 @@ def offline_key(config: FWMAVConfig, model_set: str) -> str:
     :param config: drone constants.
     :param model_set: closure model set.
     """
-    from sb3_twinning import __version__
-
     digest = hashlib.sha256()
     identity = (dataclasses.astuple(config), model_set, get_model(model_set).monomials, OFFLINE_TRAJECTORIES,
-                OFFLINE_ITERATIONS, __version__, version("numpy"), version("sympy"))  # fmt: skip
+                OFFLINE_ITERATIONS, _package_version(), version("numpy"), version("sympy"))  # fmt: skip
     digest.update(repr(identity).encode())
     for name in OFFLINE_SOURCES:
         digest.update(Path(importlib.util.find_spec(name).origin).read_bytes())

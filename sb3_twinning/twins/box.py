@@ -1,0 +1,179 @@
+"""A polynomial twin for any environment with ``Box`` observation and action spaces (SINDy-style).
+
+The observation y is the twin's state; it evolves by the ODE dy/dt = known(y; c) + o ∘ (W φ(ŷ, â)) with
+φ all monomials of the scaled variables ŷ = y / y_ref, â = a / a_ref up to a chosen degree, integrated with
+RK4 between env steps (Δt = the env's step duration) and reported at the end of each step. The weights W
+are fitted online from the recorded episodes by the same J_p (eq. 10) and ADAM as the drone's twin, with
+the same divergence guards; :func:`least_squares_weights` gives a regression start from the data.
+
+The reward of J_a is the env's own if the user gives it (a :class:`~sb3_twinning.twins.reward.SymbolicReward`,
+e.g. :func:`~sb3_twinning.twins.reward.pendulum_reward`), else a polynomial model fitted to the observed
+rewards. Policy episodes start from the recorded start states and last ``horizon`` steps.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from sb3_twinning.common.trajectories import Trajectories
+from sb3_twinning.twins.library import ClosureModel
+from sb3_twinning.twins.polynomial import PolynomialTwin
+from sb3_twinning.twins.reward import PolynomialReward, SymbolicReward, monomials
+from sb3_twinning.twins.system import PolynomialSystem
+
+#: ``(s, c) -> [known_0, …]``: known terms of dy/dt in sympy (e.g. a gravity term); default none.
+KnownTerms = Callable[[Any, Any], Sequence[Any]]
+
+
+def _identity(states: np.ndarray) -> np.ndarray:
+    """Y = identity: the recorded state is the integrated one."""
+    return np.array(states, dtype=np.float64)
+
+
+def _variables(d: int, m: int, s: Any, a: Any, c: Any) -> list[Any]:
+    """ŷ = y ∘ (1/y_ref), â = a ∘ (1/a_ref)."""
+    return [s[i] * c[i] for i in range(d)] + [a[k] * c[d + k] for k in range(m)]
+
+
+def _output_scale(d: int, m: int, c: Any, i: int) -> Any:
+    """o_i."""
+    return c[d + m + i]
+
+
+def _no_known_terms(d: int, s: Any, c: Any) -> list[Any]:
+    """No known part: the closure is the whole right-hand side."""
+    return [0] * d
+
+
+def _observation(d: int, s: Any) -> list[Any]:
+    """Y(s) = s."""
+    return [s[i] for i in range(d)]
+
+
+@functools.cache
+def box_system(state_dim: int, action_dim: int, known_terms: KnownTerms | None = None) -> PolynomialSystem:
+    """The structure of a Box twin: closure on every row, Y = identity, c = [1/y_ref, 1/a_ref, o].
+
+    Cached, so equal arguments give the same (picklable) object.
+
+    :param state_dim: observation dimension d.
+    :param action_dim: action dimension m.
+    :param known_terms: known part of dy/dt (sympy), or None.
+    """
+    d, m = int(state_dim), int(action_dim)
+    known = known_terms if known_terms is not None else functools.partial(_no_known_terms, d)
+    return PolynomialSystem(
+        name=f"box{d}x{m}",
+        state_dim=d,
+        action_dim=m,
+        n_constants=2 * d + m,
+        closure_rows=tuple(range(d)),
+        variables=functools.partial(_variables, d, m),
+        output_scale=functools.partial(_output_scale, d, m),
+        known_terms=known,
+        observation=functools.partial(_observation, d),
+        internal_state=_identity,
+        source_modules=("sb3_twinning.twins.box",),
+    )
+
+
+def box_model(state_dim: int, action_dim: int, degree: int = 2) -> ClosureModel:
+    """All monomials of (ŷ, â) with total degree 1..``degree`` (d outputs).
+
+    :param state_dim: d.
+    :param action_dim: m.
+    :param degree: highest total degree.
+    """
+    names = tuple(f"y{i}" for i in range(state_dim)) + tuple(f"a{k}" for k in range(action_dim))
+    return ClosureModel(f"degree{degree}", monomials(state_dim + action_dim, degree), names, state_dim)
+
+
+def space_scale(space: spaces.Box, fallback: float = 1.0) -> np.ndarray:
+    """Per-entry reference magnitudes of a Box: max(|low|, |high|) where finite and > 0, else ``fallback``.
+
+    :param space: the Box.
+    :param fallback: the scale of unbounded entries.
+    """
+    bound = np.maximum(np.abs(space.low.astype(np.float64)), np.abs(space.high.astype(np.float64)))
+    return np.where(np.isfinite(bound) & (bound > 0), bound, fallback)
+
+
+def box_twin(
+    observation_space: spaces.Box,
+    action_space: spaces.Box,
+    *,
+    dt: float = 1.0,
+    horizon: int = 50,
+    degree: int = 2,
+    reward: SymbolicReward | None = None,
+    known_terms: KnownTerms | None = None,
+    state_scale: Sequence[float] | None = None,
+    rate_scale: Sequence[float] | None = None,
+    max_abs_state: float = 1e3,
+    **kwargs: Any,
+) -> PolynomialTwin:
+    """A :class:`PolynomialTwin` for an env with these spaces (see the module docstring).
+
+    :param observation_space: 1-D Box of the observation (the twin's state).
+    :param action_space: 1-D Box of the action.
+    :param dt: Δt, the env's step duration (the ODE's time unit).
+    :param horizon: H, steps of a policy episode in the twin (from the recorded start states).
+    :param degree: highest monomial degree of the closure (and of the fitted reward model).
+    :param reward: the env's reward as a differentiable expression; None fits a polynomial model.
+    :param known_terms: known part of dy/dt, or None.
+    :param state_scale: y_ref (default: the observation bounds, 1 where unbounded).
+    :param rate_scale: o, the closure's output scale per state entry (default y_ref per unit time).
+    :param max_abs_state: a state entry beyond this marks a rollout as diverged.
+    :param kwargs: further :class:`PolynomialTwin` options (``substeps``, ``lr``, ``policy_lr``, ``alpha_p``,
+        ``weights``, ``init_scale``, ``seed``, ``state_weights``).
+    """
+    for name, space in (("observation", observation_space), ("action", action_space)):
+        if not isinstance(space, spaces.Box) or len(space.shape) != 1:
+            raise ValueError(f"a Box twin needs a 1-D Box {name} space, got {space}")
+    d, m = observation_space.shape[0], action_space.shape[0]
+    y_ref = (
+        space_scale(observation_space) if state_scale is None else np.asarray(state_scale, dtype=np.float64)
+    )
+    a_ref = space_scale(action_space)
+    rate = y_ref if rate_scale is None else np.asarray(rate_scale, dtype=np.float64)
+    if y_ref.shape != (d,) or rate.shape != (d,) or np.any(y_ref <= 0) or np.any(rate <= 0):
+        raise ValueError(f"state_scale and rate_scale must be {d} positive numbers")
+    constants = np.concatenate([1.0 / y_ref, 1.0 / a_ref, rate])
+    twin_reward = reward if reward is not None else PolynomialReward(y_ref, a_ref, degree)
+    kwargs.setdefault("substeps", 2)
+    return PolynomialTwin(
+        box_system(d, m, known_terms), box_model(d, m, degree), constants, dt=dt, n_steps=horizon,
+        target=np.zeros(d), reward=twin_reward, max_abs_state=max_abs_state, reported="end",
+        start_states="recorded", **kwargs,
+    )  # fmt: skip
+
+
+def least_squares_weights(twin: PolynomialTwin, data: Trajectories, ridge: float = 1e-6) -> np.ndarray:
+    """Closure weights from a regression of the finite-difference rates on the features (SINDy's step):
+    (y_{k+1} − y_k)/Δt − known(ȳ) ≈ o ∘ W φ(ȳ, a_k) at the step midpoints ȳ = (y_k + y_{k+1})/2.
+
+    A start for the adjoint fit (``twin.set_weights``), not a replacement of it: the finite difference is
+    first-order accurate, J_p then fits the integrated trajectories.
+
+    :param twin: a twin from :func:`box_twin` (its system's known terms must be zero).
+    :param data: recorded trajectories.
+    :param ridge: Tikhonov weight (relative to the mean squared feature).
+    """
+    d, m = twin.state_dim, twin.action_dim
+    c = twin._constants
+    y0, y1 = data.states[:, :-1].reshape(-1, d), data.states[:, 1:].reshape(-1, d)
+    a = data.actions.reshape(-1, m)
+    rates = (y1 - y0) / twin.dt
+    mid = 0.5 * (y0 + y1)
+    z = np.concatenate([mid * c[:d], a * c[d : d + m]], axis=1)
+    exps = np.array(twin.model.monomials, dtype=np.int64)
+    phi = np.prod(z[:, None, :] ** exps[None, :, :], axis=2)
+    gram = phi.T @ phi
+    lam = ridge * max(float(np.trace(gram)) / len(gram), 1e-12)
+    coef = np.linalg.solve(gram + lam * np.eye(len(gram)), phi.T @ (rates / c[d + m :]))
+    return coef.T.ravel()
