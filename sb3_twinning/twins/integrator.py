@@ -25,6 +25,10 @@ import numpy as np
 
 #: Names of the model-specific kernels the generated module defines before this code.
 KERNELS = ("rhs", "vjp_w", "vjp_a", "observe", "observe_vjp", "reward_value", "reward_vjp")
+#: State and action dimensions: the generated module defines them as integer constants before this code,
+#: so numba compiles the per-entry loops with constant bounds (unrolled); here they are placeholders.
+N_STATE = 0
+N_ACTION = 0
 
 
 def rhs(s, a, wp, c, out):
@@ -76,7 +80,7 @@ def _cycle(s, a, wp, c, substeps, h, quad, bound, g0, nodes, stages, ybar_row, x
     ``y`` (n,) are work arrays (no array views are created in the loop); ``y`` must hold Y(s) on entry
     and holds Y at the cycle's last node on exit.
     """
-    n = s.shape[0]
+    n = N_STATE
     for j in range(n):
         ybar_row[j] = quad[0] * y[j]
     for m in range(substeps):
@@ -118,7 +122,7 @@ def forward_open(s0, actions, wp, c, substeps, h, quad, bound):
     Returns nodes (n, G+1, d), stages (n, G, 4, d), ȳ (n, N+1, d) and status (n,): 0, or 1 + the
     cycle in which the state left [−bound, bound] or stopped being finite (d = state dimension).
     """
-    n, n_cyc, d = actions.shape[0], actions.shape[1], s0.shape[1]
+    n, n_cyc, d = actions.shape[0], actions.shape[1], N_STATE
     n_nodes = n_cyc * substeps
     nodes = np.zeros((n, n_nodes + 1, d))
     stages = np.zeros((n, n_nodes, 4, d))
@@ -159,7 +163,7 @@ def _closed_loop(s0, w_pi, b_pi, low, high, target, wp, c, substeps, h, quad, bo
     actions (N, m) and tanh values (N, m); nodes (G+1, d) and stages (G, 4, d) only if ``store``.
     Returns (J_a, status): status 0, or 1 + the cycle in which the rollout diverged (J_a = inf).
     """
-    d = s0.shape[0]
+    d = N_STATE
     work = np.empty((7, d))  # work vectors of one RK4 step
     e, x, k1, k2, k3, k4, y = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
     s = s0.copy()
@@ -190,7 +194,7 @@ def forward_closed(
     Returns nodes (G+1, d), stages (G, 4, d), ȳ (N+1, d), actions (N, m), tanh values (N, m), J_a
     (inf if diverged) and status.
     """
-    n_nodes, d, m = n_cyc * substeps, s0.shape[0], w_pi.shape[0]
+    n_nodes, d, m = n_cyc * substeps, N_STATE, N_ACTION
     nodes = np.zeros((n_nodes + 1, d))
     stages = np.zeros((n_nodes, 4, d))
     ybar = np.zeros((n_cyc + 1, d))
@@ -224,7 +228,7 @@ def closed_loop_cost(
 
     Returns inf if the rollout diverges.
     """
-    d, m = s0.shape[0], w_pi.shape[0]
+    d, m = N_STATE, N_ACTION
     cost, _ = _closed_loop(s0, w_pi, b_pi, low, high, target, wp, c, substeps, h, quad, bound, eta, inv_sigma2,
                            False, np.empty((1, d)), np.empty((1, 4, d)), np.empty((n_cyc + 1, d)),
                            np.empty((n_cyc, m)), np.empty((n_cyc, m)))  # fmt: skip
@@ -236,7 +240,7 @@ def _step_back(stages, g, a, wp, c, h, lam, bar, wrt_actions, x, kb, xb, xb_next
 
     ``x``, ``kb``, ``xb``, ``xb_next``, ``xb_sum`` (n,) are work arrays.
     """
-    n = lam.shape[0]
+    n = N_STATE
     for j in range(n):
         xb_sum[j] = 0.0
     for i in range(3, -1, -1):
@@ -262,7 +266,7 @@ def _node_source(g, substeps, n_nodes, quad, ybar_bar, v):
     """v = ∂J/∂(Y at node g): the quadrature weights of the (one or two) cycle averages using node g."""
     m = g % substeps
     k = g // substeps
-    for j in range(v.shape[0]):
+    for j in range(N_STATE):
         v[j] = 0.0
         if g < n_nodes:
             v[j] += quad[m] * ybar_bar[k + 1, j]
@@ -272,7 +276,7 @@ def _node_source(g, substeps, n_nodes, quad, ybar_bar, v):
 
 def backward_open(nodes, stages, actions, wp, c, substeps, h, quad, ybar_bar):
     """dJ/dw_p = Σ_i ∫ λ_pᵀ ∂f/∂w_p dt (eq. 12) given ∂J/∂ȳ (n, N+1, 6), via the adjoint of eq. (11)."""
-    n, n_nodes, d = stages.shape[0], stages.shape[1], stages.shape[3]
+    n, n_nodes, d = stages.shape[0], stages.shape[1], N_STATE
     w_bar = np.zeros(wp.shape[0])
     lam = np.zeros(d)
     v = np.zeros(d)
@@ -295,7 +299,7 @@ def backward_closed(
 
     Returns (dJ/dW (m, d), dJ/db (m,)).
     """
-    n_nodes, d, m = stages.shape[0], stages.shape[2], w_pi.shape[0]
+    n_nodes, d, m = stages.shape[0], N_STATE, N_ACTION
     yb = ybar_bar.copy()
     w_bar = np.zeros(w_pi.shape)
     b_bar = np.zeros(m)
@@ -429,7 +433,7 @@ def forward_closed_mlp(s0s, params, sizes, code, low, high, target, n_cyc, wp, c
     J_a (inf if any episode diverged) and the status of each episode (0, or 1 + the diverging step); nodes
     and stages only if ``store``.
     """
-    n_b, d, m = s0s.shape[0], s0s.shape[1], low.shape[0]
+    n_b, d, m = s0s.shape[0], N_STATE, N_ACTION
     n_nodes = n_cyc * substeps if store else 1
     units = 0
     for layer in range(sizes.shape[0] - 1):
@@ -475,8 +479,8 @@ def backward_closed_mlp(nodes, stages, ybar, actions, zs, hs, params, sizes, cod
     The adjoint of the twin (λ, as in :func:`backward_closed`) accumulates ∂J/∂a_k over each step; the
     reward adds ∂r_k/∂(ȳ_k, a_k, ȳ_{k+1}); the MLP's reverse pass turns ∂J/∂a_k into ∂J/∂w_a and ∂J/∂e_k.
     """
-    n_b, n_nodes, d = stages.shape[0], stages.shape[1], stages.shape[3]
-    n_cyc, m = actions.shape[1], actions.shape[2]
+    n_b, n_nodes, d = stages.shape[0], stages.shape[1], N_STATE
+    n_cyc, m = actions.shape[1], N_ACTION
     width = 0
     for layer in range(sizes.shape[0]):
         width = max(width, sizes[layer])
