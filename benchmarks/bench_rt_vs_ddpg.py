@@ -26,12 +26,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 import sb3_twinning  # noqa: F401
 from sb3_twinning import RTDDPG
+from sb3_twinning.common.baseline import baseline_timesteps, episode_length, make_ddpg_baseline
 from sb3_twinning.common.defaults import N_BOOTSTRAP
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.default_twin import offline_weights
-from sb3_twinning.rtddpg import make_ddpg_baseline
-
-N_C = 30
 
 
 class EpisodeClock(BaseCallback):
@@ -58,7 +56,7 @@ class EpisodeClock(BaseCallback):
 def run_rt(seed: int, episodes: int) -> tuple[np.ndarray, np.ndarray, dict]:
     model = RTDDPG("FWMAV-v0", twin_start="offline", seed=seed, device="cpu")
     clock = EpisodeClock()
-    model.learn(episodes * N_C, callback=clock)
+    model.learn(episodes * episode_length(model), callback=clock)  # N_ep · N_c
     returns = np.array(model.env.envs[0].get_episode_rewards())
     info = {"live_model_based_final": model.policy.live == "model_based"}
     return returns, clock.durations, info
@@ -67,7 +65,7 @@ def run_rt(seed: int, episodes: int) -> tuple[np.ndarray, np.ndarray, dict]:
 def run_ddpg(seed: int, episodes: int) -> tuple[np.ndarray, np.ndarray]:
     model = make_ddpg_baseline("FWMAV-v0", seed=seed, device="cpu")
     clock = EpisodeClock()
-    model.learn((episodes - N_BOOTSTRAP) * N_C, callback=clock)
+    model.learn(baseline_timesteps(episodes, episode_length(model), N_BOOTSTRAP), callback=clock)
     return np.array(model.env.envs[0].get_episode_rewards()), clock.durations
 
 
@@ -133,11 +131,13 @@ def main() -> None:
         "rt_mean_curve": rt_mean.tolist(),
         "ddpg_mean_curve": ddpg_mean.tolist(),
         "rt_model_based_live_at_end": [i["live_model_based_final"] for i in rt_info],
+        "rt_returns_per_seed": [r.tolist() for r in rt_returns],
+        "ddpg_returns_per_seed": [r.tolist() for r in ddpg_returns],
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=1))
     for key, value in result.items():
-        if not key.endswith("curve"):
+        if not key.endswith(("curve", "_per_seed")):
             print(f"{key}: {value}")
     marks = sorted({m for m in (1, 5, 6, 10, 20, 30, 50, 75) if m <= args.episodes} | {args.episodes})
     print("episode  " + "  ".join(f"{m:>7d}" for m in marks))

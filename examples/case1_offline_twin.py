@@ -11,9 +11,8 @@ from pathlib import Path
 from _common import calibrate_offline_twin, summary
 
 from sb3_twinning import RTDDPG
-from sb3_twinning.rtddpg import make_ddpg_baseline
-
-N_C, N_BOOTSTRAP = 30, 5
+from sb3_twinning.common.baseline import baseline_timesteps, episode_length, make_ddpg_baseline
+from sb3_twinning.common.defaults import N_BOOTSTRAP
 
 
 def main() -> None:
@@ -28,11 +27,11 @@ def main() -> None:
     twin_file = calibrate_offline_twin(args.out / "twin_M3.json", args.calibration_iterations)
 
     rt = RTDDPG("FWMAV-v0", twin_start=twin_file, seed=args.seed, device="cpu")
-    rt.learn(args.episodes * N_C)
+    rt.learn(args.episodes * episode_length(rt))  # N_ep · N_c
     summary("RT (offline twin)", rt)
     print(f"  live policy at the end: {rt.policy.live}")
     ddpg = make_ddpg_baseline("FWMAV-v0", seed=args.seed, device="cpu")
-    ddpg.learn((args.episodes - N_BOOTSTRAP) * N_C)
+    ddpg.learn(baseline_timesteps(args.episodes, episode_length(ddpg), N_BOOTSTRAP))
     summary("DDPG", ddpg)
 
 

@@ -10,9 +10,8 @@ import argparse
 from _common import summary
 
 from sb3_twinning import RTDDPG
-from sb3_twinning.rtddpg import make_ddpg_baseline
-
-N_C, N_BOOTSTRAP = 30, 5
+from sb3_twinning.common.baseline import baseline_timesteps, episode_length, make_ddpg_baseline
+from sb3_twinning.common.defaults import N_BOOTSTRAP
 
 
 def main() -> None:
@@ -24,7 +23,7 @@ def main() -> None:
     args = parser.parse_args()
 
     ddpg = make_ddpg_baseline("FWMAV-v0", seed=args.seed, device="cpu")
-    ddpg.learn((args.episodes - N_BOOTSTRAP) * N_C)
+    ddpg.learn(baseline_timesteps(args.episodes, episode_length(ddpg), N_BOOTSTRAP))
     summary("model-free (DDPG)", ddpg)
     runs = {
         "model-based only": {"mode": "model_based"},
@@ -33,7 +32,7 @@ def main() -> None:
     }
     for name, kwargs in runs.items():
         model = RTDDPG("FWMAV-v0", seed=args.seed, device="cpu", **kwargs)  # default: near-zero M3 twin
-        model.learn(args.episodes * N_C)
+        model.learn(args.episodes * episode_length(model))  # N_ep · N_c
         summary(name, model)
 
 

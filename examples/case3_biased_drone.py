@@ -15,8 +15,7 @@ from _common import calibrate_offline_twin, summary
 
 import sb3_twinning  # noqa: F401
 from sb3_twinning import RTDDPG
-
-N_C = 30
+from sb3_twinning.common.baseline import episode_length
 
 
 def main() -> None:
@@ -33,7 +32,7 @@ def main() -> None:
     for name, bias in {"RT mass bias": {"mass_scale": 1.33}, "RT cop bias": {"cop_shift": 0.003}}.items():
         env = gym.make("FWMAV-v0", **bias)
         model = RTDDPG("RTPolicy", env, twin_start=twin_file, seed=args.seed, device="cpu")
-        model.learn(args.episodes * N_C)
+        model.learn(args.episodes * episode_length(model))  # N_ep · N_c
         summary(name, model)
 
 

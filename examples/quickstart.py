@@ -26,7 +26,8 @@ def main() -> None:
     args = parser.parse_args()
 
     model = RTDDPG("FWMAV-v0", seed=args.seed, tensorboard_log=args.logdir, device="cpu")
-    model.learn(total_timesteps=args.episodes * 30, progress_bar=True)
+    config = model.env.get_attr("config")[0]  # the drone's FWMAVConfig
+    model.learn(total_timesteps=args.episodes * config.n_cycles, progress_bar=True)
     returns = np.array(model.env.envs[0].get_episode_rewards())
     print(
         f"episode return: first {returns[0]:.2f}, best {returns.max():.2f}, last-10 mean {returns[-10:].mean():.2f}"
@@ -35,11 +36,13 @@ def main() -> None:
 
     env = model.env.envs[0].unwrapped
     obs, _ = env.reset()
-    for _ in range(30):
+    for _ in range(config.n_cycles):
         action, _ = model.predict(obs, deterministic=True)
         obs, *_ = env.step(action)
     x, z, theta = obs[3], obs[4] + 1.0, np.degrees(obs[5])
-    print(f"trained flight after 1.5 s: x = {x:+.3f} m, z = {z:.3f} m (target 1 m), θ = {theta:+.1f}°")
+    print(
+        f"trained flight after {config.episode_duration:.1f} s: x = {x:+.3f} m, z = {z:.3f} m (target 1 m), θ = {theta:+.1f}°"
+    )
     print(f"TensorBoard: tensorboard --logdir {args.logdir}")
 
 

@@ -18,9 +18,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from sb3_twinning import RTDDPG  # noqa: E402
-from sb3_twinning.rtddpg import make_ddpg_baseline  # noqa: E402
-
-N_C, N_BOOTSTRAP = 30, 5
+from sb3_twinning.common.baseline import (  # noqa: E402
+    baseline_timesteps,
+    episode_length,
+    make_ddpg_baseline,
+)
+from sb3_twinning.common.defaults import N_BOOTSTRAP  # noqa: E402
 
 
 def main() -> None:
@@ -34,11 +37,13 @@ def main() -> None:
 
     curves: dict[str, list[np.ndarray]] = {"RT": [], "DDPG": []}
     for seed in range(args.seeds):
+        print(f"seed {seed}: RT", flush=True)
         rt = RTDDPG("FWMAV-v0", twin_start="offline", seed=seed, device="cpu")
-        rt.learn(args.episodes * N_C)
+        rt.learn(args.episodes * episode_length(rt), progress_bar=True)  # N_ep · N_c
         curves["RT"].append(np.array(rt.env.envs[0].get_episode_rewards())[: args.episodes])
+        print(f"seed {seed}: DDPG", flush=True)
         ddpg = make_ddpg_baseline("FWMAV-v0", seed=seed, device="cpu")
-        ddpg.learn((args.episodes - N_BOOTSTRAP) * N_C)
+        ddpg.learn(baseline_timesteps(args.episodes, episode_length(ddpg), N_BOOTSTRAP), progress_bar=True)
         curves["DDPG"].append(np.array(ddpg.env.envs[0].get_episode_rewards())[: args.episodes])
         print(
             f"seed {seed}: RT last-10 {curves['RT'][-1][-10:].mean():.2f}, DDPG last-10 {curves['DDPG'][-1][-10:].mean():.2f}"

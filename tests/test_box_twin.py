@@ -21,7 +21,7 @@ from sb3_twinning.twins.box import box_twin, least_squares_weights
 from sb3_twinning.twins.reward import PolynomialReward, monomials, pendulum_reward, user_reward
 
 CFG = FWMAVConfig()
-OBS = spaces.Box(-np.array([1.0, 1.0, 8.0]), np.array([1.0, 1.0, 8.0]), dtype=np.float32)
+OBS = spaces.Box(-np.array([1, 1, 8], np.float32), np.array([1, 1, 8], np.float32), dtype=np.float32)
 ACT = spaces.Box(-2.0, 2.0, (1,), dtype=np.float32)
 
 

@@ -10,9 +10,13 @@ import pytest
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
-CASES = {
+#: script → (arguments, text or texts its standard output must contain).
+CASES: dict[str, tuple[list[str], str | tuple[str, ...]]] = {
     "quickstart.py": (["--episodes", "7"], "trained flight after 1.5 s"),
-    "rt_vs_ddpg.py": (["--seeds", "1", "--episodes", "7", "--out", "fig.png"], "wrote fig.png"),
+    "rt_vs_ddpg.py": (
+        ["--seeds", "1", "--episodes", "7", "--out", "fig.png"],
+        ("seed 0: RT\n", "seed 0: DDPG\n", "wrote fig.png"),  # progress, then the figure
+    ),
     "model_selection.py": (["--iterations", "20", "--trajectories", "25", "--out", "ms"], "M3"),
     "case1_offline_twin.py": (["--episodes", "7", "--calibration-iterations", "20", "--out", "c1"], "DDPG"),
     "case2_online_twin.py": (["--episodes", "7"], "RT min-error"),
@@ -34,7 +38,8 @@ def test_example_runs(script, tmp_path):
         timeout=600,
     )
     assert result.returncode == 0, result.stderr[-3000:]
-    assert expected in result.stdout
+    for text in (expected,) if isinstance(expected, str) else expected:
+        assert text in result.stdout, result.stdout[-3000:]
 
 
 def test_every_example_is_covered():

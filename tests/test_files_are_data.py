@@ -57,9 +57,11 @@ def test_generated_kernels_contain_no_model_strings(tmp_path, monkeypatch):
 
     monkeypatch.setenv("SB3_TWINNING_CACHE_DIR", str(tmp_path))
     twin = FWMAVTwin("M1")
-    source = codegen.module_source(twin.system, twin.model)
+    source = codegen.module_source(twin.system, twin.model, twin.reward)
     assert (
-        "A_phi" not in source and "M1" not in source and codegen.source_key(twin.system, twin.model) in source
+        "A_phi" not in source
+        and "M1" not in source
+        and codegen.source_key(twin.system, twin.model, twin.reward) in source
     )
 
 

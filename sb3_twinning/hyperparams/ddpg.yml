@@ -1,4 +1,5 @@
 # Stand-alone DDPG baseline on FWMAV-v0 (rl-zoo3 format), the same DDPG settings as rtddpg.yml.
+# Shipped as package data: sb3_twinning.hyperparams.default_path("ddpg").
 #   python -m sb3_twinning.zoo train --algo ddpg --env FWMAV-v0 -conf hyperparams/ddpg.yml
 # rl-zoo3 builds plain DDPG, without the N_e GP bootstrap episodes; the paper's comparison (bootstrap
 # included) is sb3_twinning.rtddpg.make_ddpg_baseline(env, seed) followed by learn(7350).

@@ -1,5 +1,7 @@
 # RTDDPG on FWMAV-v0 (rl-zoo3 format): paper Table 1 plus the documented choices of
-# sb3_twinning/rtddpg/defaults.py. The DDPG block is identical to hyperparams/ddpg.yml.
+# sb3_twinning/common/defaults.py. The DDPG block is identical to ddpg.yml.
+# Shipped as package data: sb3_twinning.hyperparams.default_path("rtddpg") (the default of
+# `sb3-twinning train`); in a checkout hyperparams/ links to sb3_twinning/hyperparams/.
 #   python -m sb3_twinning.zoo train --algo rtddpg --env FWMAV-v0 -conf hyperparams/rtddpg.yml
 FWMAV-v0:
   n_timesteps: 7500                 # N_ep = 250 episodes x N_c = 30 cycles
