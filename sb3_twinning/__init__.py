@@ -1,7 +1,8 @@
 """sb3-twinning: reinforcement twinning for Stable-Baselines3 and the flapping-wing drone FWMAV-v0.
 
 Layout (``docs/architecture.md``): :mod:`sb3_twinning.common` is the drone-free RT core,
-:mod:`sb3_twinning.callbacks` the RT steps as SB3 callbacks, :mod:`sb3_twinning.rtddpg` the algorithm,
+:mod:`sb3_twinning.callbacks` the RT steps as SB3 callbacks, :mod:`sb3_twinning.rt` the RT algorithm they
+share, :mod:`sb3_twinning.rtddpg` (the paper's) and :mod:`sb3_twinning.rttd3` the algorithms,
 :mod:`sb3_twinning.twins` the generic polynomial twin, :mod:`sb3_twinning.envs.fwmav` the drone (env and
 its twin), :mod:`sb3_twinning.experiments` the paper's studies.
 """
@@ -15,5 +16,6 @@ if "FWMAV-v0" not in registry:
 
 from sb3_twinning.common.baseline import make_ddpg_baseline  # noqa: E402
 from sb3_twinning.rtddpg import RTDDPG, RTPolicy  # noqa: E402
+from sb3_twinning.rttd3 import RTTD3  # noqa: E402
 
-__all__ = ["RTDDPG", "RTPolicy", "__version__", "make_ddpg_baseline"]
+__all__ = ["RTDDPG", "RTTD3", "RTPolicy", "__version__", "make_ddpg_baseline"]

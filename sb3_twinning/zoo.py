@@ -1,4 +1,4 @@
-"""rl-zoo3 entry point with ``rtddpg`` registered: ``python -m sb3_twinning.zoo {train,enjoy} ...``.
+"""rl-zoo3 entry point with ``rtddpg`` and ``rttd3`` registered: ``python -m sb3_twinning.zoo {train,enjoy} ...``.
 
 Examples::
 
@@ -22,14 +22,15 @@ MISSING = "rl-zoo3 is an optional extra: pip install 'sb3-twinning[zoo]'"
 
 
 def register_algorithms() -> None:
-    """Add ``rtddpg`` to rl-zoo3's algorithm table (``rl_zoo3.ALGOS``)."""
+    """Add ``rtddpg`` and ``rttd3`` to rl-zoo3's algorithm table (``rl_zoo3.ALGOS``)."""
     try:
         from rl_zoo3.utils import ALGOS
     except ImportError as exc:
         raise ImportError(MISSING) from exc
-    from sb3_twinning import RTDDPG
+    from sb3_twinning import RTDDPG, RTTD3
 
     ALGOS["rtddpg"] = RTDDPG
+    ALGOS["rttd3"] = RTTD3
 
 
 def _zoo_available() -> bool:
@@ -41,7 +42,7 @@ def _zoo_available() -> bool:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Run rl-zoo3's ``train`` or ``enjoy`` with RTDDPG registered.
+    """Run rl-zoo3's ``train`` or ``enjoy`` with RTDDPG and RTTD3 registered.
 
     :param argv: ``[command, *zoo_arguments]``; defaults to ``sys.argv[1:]``. ``-h``/``--help`` alone prints
         this module's help and exits 0.

@@ -15,13 +15,26 @@ ALLOWED: dict[str, set[str]] = {
     "common": {"common"},
     "twins": {"common", "twins"},
     "callbacks": {"common", "callbacks"},
-    "rtddpg": {"common", "callbacks", "rtddpg"},
+    "rt": {"common", "callbacks", "rt"},  # the RT algorithm RTDDPG and RTTD3 share
+    "rtddpg": {"common", "callbacks", "rt", "rtddpg"},
+    "rttd3": {"common", "callbacks", "rt", "rttd3"},
     "envs": {"common", "twins", "envs"},
     "twin": {"common", "twins", "envs"},  # 0.1 import paths, re-exported (CHANGELOG)
-    "root": {"common", "rtddpg"},  # sb3_twinning/__init__.py: exports and the FWMAV-v0 registration
+    "root": {"common", "rtddpg", "rttd3"},  # sb3_twinning/__init__.py: exports and the FWMAV-v0 registration
     "hyperparams": set(),
-    "experiments": {"common", "twins", "callbacks", "rtddpg", "envs", "root", "hyperparams", "experiments"},
-    "zoo": {"root", "rtddpg", "hyperparams"},
+    "experiments": {
+        "common",
+        "twins",
+        "callbacks",
+        "rt",
+        "rtddpg",
+        "rttd3",
+        "envs",
+        "root",
+        "hyperparams",
+        "experiments",
+    },
+    "zoo": {"root", "rtddpg", "rttd3", "hyperparams"},
 }
 #: Layers allowed to import the drone (``sb3_twinning.envs``).
 DRONE_USERS = {"envs", "twin", "experiments"}

@@ -51,8 +51,8 @@ class Probe(BaseCallback):
                 "episode": model.n_real_episodes + 1,
                 "bootstrap": model.in_bootstrap,
                 "action": np.array(self.locals["actions"], dtype=np.float64),
-                MF: model.policy.get_linear_policy(MF)(obs.astype(np.float64)),
-                MB: model.policy.get_linear_policy(MB)(obs.astype(np.float64)),
+                MF: model.policy.get_twin_policy(MF)(obs.astype(np.float64)),
+                MB: model.policy.get_twin_policy(MB)(obs.astype(np.float64)),
             }
         )
         return True
@@ -189,8 +189,8 @@ def test_clone_copies_the_better_idle_policy_into_the_live_one():
     # the idle model-based actor is optimised in the (exact) twin beforehand and then frozen (n_mb = 0,
     # so dw_idle = 0 < T_w every episode); T_J = 100 prevents a switch: the clone must go idle -> live
     model = make_toy_rt(referee={"c_w": 1, "t_j": 100.0}, n_mb_iterations=0, action_noise=None)
-    good, _ = model.twin.optimize_policy(model.policy.get_linear_policy(MB), 100)
-    model.policy.set_linear_policy(MB, good)
+    good, _ = model.twin.optimize_policy(model.policy.get_twin_policy(MB), 100)
+    model.policy.set_twin_policy(MB, good)
     rows = with_rows(model)
     probe = Probe(rows)
     model.learn(2 * N_STEPS, callback=probe)

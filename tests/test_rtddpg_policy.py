@@ -33,11 +33,6 @@ def test_architecture():
     assert policy.live == "model_free"
 
 
-def test_actor_with_hidden_layer_is_rejected():
-    with pytest.raises(ValueError, match="pi"):
-        RTPolicy(OBS, ACT, lambda _: 1e-3, net_arch=dict(pi=[64], qf=[256, 256]))
-
-
 def test_conversion_is_eq_6_exactly():
     policy = make_policy()
     e = np.random.default_rng(0).normal(size=(20, 6)).astype(np.float32)
@@ -60,7 +55,7 @@ def test_switch_changes_the_acting_actor():
     policy.set_live("model_based")
     assert policy.live == "model_based" and policy.idle == "model_free"
     mb_action, _ = policy.predict(e)
-    np.testing.assert_allclose(mb_action, policy.get_linear_policy("model_based")(e), rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(mb_action, policy.get_twin_policy("model_based")(e), rtol=1e-5, atol=1e-6)
     assert not np.allclose(mf_action, mb_action)
     assert bool(policy.state_dict()["live_model_based"])
     with pytest.raises(ValueError, match="policy type"):
@@ -85,10 +80,10 @@ def test_clone_into_model_based_leaves_the_target():
     np.testing.assert_array_equal(actor_to_policy(policy.actor_target, ACT).params, target_before)
 
 
-def test_set_linear_policy_into_model_free_sets_target():
+def test_set_twin_policy_into_model_free_sets_target():
     policy = make_policy()
     new = LinearTanhPolicy(np.full((3, 6), 0.2), np.zeros(3), ACT.low, ACT.high)
-    policy.set_linear_policy("model_free", new)
+    policy.set_twin_policy("model_free", new)
     np.testing.assert_allclose(actor_to_policy(policy.actor_target, ACT).params, new.params, rtol=1e-6)
 
 

@@ -79,5 +79,5 @@ def test_load_without_env_predicts_with_the_live_actor(tmp_path):
     e = np.array([[0.3, -0.2]], dtype=np.float32)
     np.testing.assert_allclose(loaded.predict(e)[0], model.predict(e)[0])
     np.testing.assert_allclose(
-        loaded.predict(e)[0], model.policy.get_linear_policy("model_based")(e), rtol=1e-5
+        loaded.predict(e)[0], model.policy.get_twin_policy("model_based")(e), rtol=1e-5
     )

@@ -1,6 +1,7 @@
-"""sb3_twinning.callbacks: the steps of Algorithm 1 that run around DDPG's update, as SB3 callbacks.
+"""sb3_twinning.callbacks: the steps of Algorithm 1 that run around the model-free update, as SB3 callbacks.
 
-``RTDDPG.learn`` composes them, in this order, in front of the user's callbacks:
+Every RT algorithm's ``learn`` (:meth:`sb3_twinning.rt.RTAlgorithm.learn`: RTDDPG, RTTD3) composes them, in
+this order, in front of the user's callbacks:
 :class:`RefereeCallback` (step 7, closes the previous episode), :class:`TwinAssimilationCallback`
 (steps 3–4), :class:`ModelBasedUpdateCallback` (steps 5–6).
 """

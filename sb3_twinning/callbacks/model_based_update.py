@@ -35,11 +35,11 @@ class ModelBasedUpdateCallback(BaseCallback):
         self.logger.record("twin/mb_paused", float(paused))
         if paused or model.n_mb_iterations == 0:
             return
-        policy = model.policy.get_linear_policy(MODEL_BASED)
+        policy = model.policy.get_twin_policy(MODEL_BASED)
         updated, report = model.twin.optimize_policy(policy, model.n_mb_iterations)
         accepted = not report.diverged and bool(np.all(np.isfinite(updated.params)))
         if accepted:
-            model.policy.set_linear_policy(MODEL_BASED, updated)
+            model.policy.set_twin_policy(MODEL_BASED, updated)
         self.logger.record("twin/mb_rejected", float(not accepted))
         cost = float(report.costs[-1]) if len(report.costs) else float("inf")
         self.logger.record("twin/mb_cost", cost if accepted and np.isfinite(cost) else float("inf"))

@@ -56,7 +56,7 @@ class RefereeCallback(BaseCallback):
             return
         model.pending_episode = None
         policy, record, log = model.policy, pending.record, self.logger.record
-        costs = {w: safe_policy_cost(model.twin, policy.get_linear_policy(w)) for w in POLICY_TYPES}
+        costs = {w: safe_policy_cost(model.twin, policy.get_twin_policy(w)) for w in POLICY_TYPES}
         live, idle = policy.live, policy.idle
         real = None if record is None or record.bootstrap else record.cost
         log("rt/bootstrap", float(record is not None and record.bootstrap))

@@ -1,8 +1,16 @@
-"""SB3 ``Actor`` (net_arch=[]) ⇄ :class:`LinearTanhPolicy` — both are the policy of paper eq. (6).
+"""SB3 deterministic ``Actor`` ⇄ the numpy policy the twin evaluates (eq. 6 and its MLP generalisation).
 
-An SB3 ``Actor`` with no hidden layer is ``mu = Sequential(Linear(obs_dim, action_dim), Tanh())``;
-SB3 then maps its output from [−1, 1] to [a_min, a_max] with ``unscale_action``:
-a = a_min + (tanh(W e + b) + 1) / 2 · (a_max − a_min), i.e. eq. (6) with the same W and b.
+An SB3 TD3/DDPG ``Actor`` is ``mu = Sequential(Linear, act, …, Linear, Tanh)`` (``create_mlp`` with
+``squash_output=True``) followed by ``unscale_action``: a = a_min + (tanh(z_L) + 1) / 2 · (a_max − a_min).
+
+- No hidden layer (``net_arch=[]``): ``mu = Sequential(Linear(obs_dim, action_dim), Tanh())`` is exactly the
+  policy of eq. (6) with the same W and b, read into a :class:`~sb3_twinning.common.twin.LinearTanhPolicy`
+  (the twin's fast path for the drone).
+- Hidden layers: an :class:`~sb3_twinning.common.mlp_policy.MLPPolicy` with the same layer sizes, hidden
+  activation and parameters, flat in the order of ``parameters_to_vector(mu.parameters())``.
+
+Both directions copy values only: :func:`policy_to_actor` writes into the actor's existing parameter
+tensors, so its optimiser (and anything else holding the parameters) stays valid.
 """
 
 from __future__ import annotations
@@ -13,49 +21,116 @@ from gymnasium import spaces
 from stable_baselines3.td3.policies import Actor
 from torch import nn
 
+from sb3_twinning.common.mlp_policy import ACTIVATIONS, MLPPolicy, TwinPolicy
 from sb3_twinning.common.twin import LinearTanhPolicy
 
+#: The policies a twin evaluates and optimises: eq. (6), or a squashed MLP.
 
-def linear_layer(actor: Actor) -> nn.Linear:
-    """The single ``Linear`` of an eq.-(6) actor; ValueError if the actor has hidden layers.
+#: Parameters of the hidden activations the numpy/compiled twin policies implement (torch's defaults).
+_ACTIVATION_SETTINGS: dict[str, dict[str, float]] = {
+    "LeakyReLU": {"negative_slope": 0.01},
+    "ELU": {"alpha": 1.0},
+}
 
-    :param actor: an SB3 TD3/DDPG actor built with ``net_arch=[]``.
-    """
-    layers = list(actor.mu)
-    if len(layers) != 2 or not isinstance(layers[0], nn.Linear) or not isinstance(layers[1], nn.Tanh):
+
+def _check_activation(module: nn.Module) -> str:
+    """The :data:`~sb3_twinning.common.mlp_policy.ACTIVATIONS` name of a hidden activation module."""
+    name = type(module).__name__
+    if name not in ACTIVATIONS or type(module) is not getattr(nn, name):
         raise ValueError(
-            "the actor must be Linear -> Tanh (net_arch=[], paper eq. 6), "
-            f"got {[type(m).__name__ for m in layers]}"
+            f"the twin implements the hidden activations {sorted(ACTIVATIONS)} (torch.nn classes), got "
+            f"{type(module).__module__}.{type(module).__qualname__}"
         )
-    return layers[0]
+    for attribute, expected in _ACTIVATION_SETTINGS.get(name, {}).items():
+        if getattr(module, attribute) != expected:
+            raise ValueError(
+                f"the twin implements {name} with {attribute}={expected} only, got {getattr(module, attribute)}"
+            )
+    return name
 
 
-def actor_to_policy(actor: Actor, action_space: spaces.Box) -> LinearTanhPolicy:
-    """Read W, b of an eq.-(6) actor into a numpy :class:`LinearTanhPolicy`.
+def actor_layers(actor: Actor) -> tuple[list[nn.Linear], str | None]:
+    """The ``Linear`` layers of a squashed SB3 actor and its hidden activation (None without hidden layer).
 
-    :param actor: the actor (``net_arch=[]``).
+    ValueError unless ``actor.mu`` is ``Linear, act, Linear, act, …, Linear, Tanh`` with one activation
+    class of :data:`~sb3_twinning.common.mlp_policy.ACTIVATIONS` (LeakyReLU with slope 0.01, ELU with
+    α = 1) and biases on every layer.
+
+    :param actor: an SB3 TD3/DDPG actor (any ``net_arch``).
+    """
+    modules = list(actor.mu)
+    shape = [type(m).__name__ for m in modules]
+    if not modules or len(modules) % 2 or not isinstance(modules[-1], nn.Tanh):
+        raise ValueError(
+            f"the actor must be Linear, act, ..., Linear, Tanh (SB3's squashed MLP), got {shape}"
+        )
+    linears = [m for m in modules[0:-1:2] if isinstance(m, nn.Linear) and m.bias is not None]
+    if len(linears) != len(modules) // 2:
+        raise ValueError(f"every other module of the actor must be a Linear layer with bias, got {shape}")
+    names = {_check_activation(m) for m in modules[1:-1:2]}
+    if len(names) > 1:
+        raise ValueError(f"the actor's hidden activations must all be of one class, got {shape}")
+    return linears, (names.pop() if names else None)
+
+
+def _sizes(linears: list[nn.Linear]) -> tuple[int, ...]:
+    return (linears[0].in_features, *(layer.out_features for layer in linears))
+
+
+def _to_numpy(tensor: th.Tensor) -> np.ndarray:
+    return tensor.detach().cpu().numpy().astype(np.float64)
+
+
+def actor_to_policy(actor: Actor, action_space: spaces.Box) -> TwinPolicy:
+    """The actor as a numpy policy: a :class:`LinearTanhPolicy` (eq. 6) without hidden layer, else an
+    :class:`MLPPolicy`.
+
+    :param actor: the SB3 TD3/DDPG actor.
     :param action_space: its Box action space (a_min = ``low``, a_max = ``high``).
     """
-    layer = linear_layer(actor)
+    linears, activation = actor_layers(actor)
     with th.no_grad():
-        weight = layer.weight.detach().cpu().numpy().astype(np.float64)
-        bias = layer.bias.detach().cpu().numpy().astype(np.float64)
-    return LinearTanhPolicy(weight, bias, action_space.low, action_space.high)
+        if activation is None:
+            (layer,) = linears
+            return LinearTanhPolicy(
+                _to_numpy(layer.weight), _to_numpy(layer.bias), action_space.low, action_space.high
+            )
+        flat = _to_numpy(
+            nn.utils.parameters_to_vector(p for layer in linears for p in (layer.weight, layer.bias))
+        )
+    return MLPPolicy(_sizes(linears), activation, flat, action_space.low, action_space.high)
 
 
-def policy_to_actor(policy: LinearTanhPolicy, actor: Actor) -> None:
-    """Write W, b of ``policy`` into ``actor`` in place (same parameter objects: optimisers stay valid).
+def _layer_values(policy: TwinPolicy) -> tuple[tuple[int, ...], list[tuple[np.ndarray, np.ndarray]]]:
+    """Layer sizes and (W_l, b_l) of either policy form."""
+    if isinstance(policy, LinearTanhPolicy):
+        return (policy.weight.shape[1], policy.weight.shape[0]), [(policy.weight, policy.bias)]
+    if isinstance(policy, MLPPolicy):
+        return policy.sizes, policy.layers()
+    raise TypeError(f"expected a LinearTanhPolicy or an MLPPolicy, got {type(policy).__name__}")
 
-    :param policy: the eq.-(6) policy; its W must have the actor's shape and finite entries.
-    :param actor: the destination actor (``net_arch=[]``).
+
+def policy_to_actor(policy: TwinPolicy, actor: Actor) -> None:
+    """Write the weights of ``policy`` into ``actor`` in place (same parameter objects: optimisers stay valid).
+
+    ValueError, leaving the actor untouched, if the policy has another layer structure (sizes or hidden
+    activation) than the actor or non-finite weights.
+
+    :param policy: a :class:`LinearTanhPolicy` or an :class:`MLPPolicy` of the actor's architecture.
+    :param actor: the destination SB3 TD3/DDPG actor.
     """
-    layer = linear_layer(actor)
-    if policy.weight.shape != tuple(layer.weight.shape):
+    linears, activation = actor_layers(actor)
+    sizes, values = _layer_values(policy)
+    expected = _sizes(linears)
+    if sizes != expected:
+        raise ValueError(f"the policy has layer shape {sizes}, the actor expects {expected}")
+    if isinstance(policy, MLPPolicy) and activation is not None and policy.activation != activation:
         raise ValueError(
-            f"policy W has shape {policy.weight.shape}, the actor expects {tuple(layer.weight.shape)}"
+            f"the policy's hidden activation is {policy.activation}, the actor's is {activation}"
         )
     if not np.all(np.isfinite(policy.params)):
         raise ValueError("refusing to write non-finite policy weights into the actor")
     with th.no_grad():
-        layer.weight.copy_(th.as_tensor(policy.weight, dtype=layer.weight.dtype))
-        layer.bias.copy_(th.as_tensor(policy.bias, dtype=layer.bias.dtype))
+        for layer, (weight, bias) in zip(linears, values, strict=True):
+            layer.weight.copy_(th.as_tensor(weight, dtype=layer.weight.dtype))
+            layer.bias.copy_(th.as_tensor(bias, dtype=layer.bias.dtype))

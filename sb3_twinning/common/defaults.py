@@ -1,9 +1,10 @@
 """Default hyperparameters of RT (paper Table 1) and the choices for what Table 1 leaves open.
 
-Shared by :class:`~sb3_twinning.rtddpg.RTDDPG` and the model-free baseline
-(:func:`~sb3_twinning.common.baseline.make_ddpg_baseline`) so that the comparison uses the same DDPG, and
-mirrored in ``sb3_twinning/hyperparams/rtddpg.yml`` / ``ddpg.yml``. Both also resolve their exploration noise
-(:func:`resolve_action_noise`) and their bootstrap sequences (:func:`bootstrap_sequences`) here.
+Shared by every RT algorithm (:class:`~sb3_twinning.rtddpg.RTDDPG`, :class:`~sb3_twinning.rttd3.RTTD3`) and
+the model-free baseline (:func:`~sb3_twinning.common.baseline.make_ddpg_baseline`) so that the comparison
+uses the same DDPG, and mirrored in ``sb3_twinning/hyperparams/rtddpg.yml`` / ``ddpg.yml``. Both also
+resolve their exploration noise (:func:`resolve_action_noise`) and their bootstrap sequences
+(:func:`bootstrap_sequences`) here.
 
 From Table 1: N_ep = 250 episodes of N_c = 30 cycles, replay buffer N_R = 2000 (FIFO), n_a = n_q = 30
 actor/critic updates per episode, N_e = 5 assimilation trajectories and bootstrap episodes, n_G = 50,
@@ -14,6 +15,10 @@ Chosen (not in the paper): learning rate 1e-3 for actor and critic (SB3's DDPG d
 Gaussian exploration noise σ = 0.1 on the scaled action in [−1, 1]; the referee's moving-average window 5
 and RVET denominator guard 1e-2 (see ``RefereeConfig``). The twin's α_p and ADAM learning rates are the
 twin's own defaults (``FWMAVTwin``).
+
+RTTD3 (not in the paper) uses the same settings plus TD3's own (:data:`TD3_KWARGS`, SB3's defaults):
+policy delay 2, target policy smoothing noise 0.2 clipped at 0.5, and two critics (clipped double Q).
+With n_a = n_q = 30 critic updates per episode the delayed actor then gets 15.
 """
 
 from __future__ import annotations
@@ -53,6 +58,11 @@ DDPG_KWARGS: dict[str, Any] = {
     "gradient_steps": 30,
 }
 
+#: TD3's additions to DDPG, used by RTTD3 unless overridden (SB3's TD3 defaults).
+TD3_KWARGS: dict[str, Any] = {"policy_delay": 2, "target_policy_noise": 0.2, "target_noise_clip": 0.5}
+#: Critics of DDPG (one) and of TD3 (clipped double Q, two).
+DDPG_N_CRITICS, TD3_N_CRITICS = 1, 2
+
 
 def check_ddpg_settings(
     learning_rate: Any, buffer_size: Any, batch_size: Any, tau: Any, gamma: Any, gradient_steps: Any
@@ -82,9 +92,29 @@ def check_ddpg_settings(
         raise ValueError(f"gradient_steps must be an integer >= 1 or -1, got {gradient_steps!r}")
 
 
-def policy_kwargs() -> dict[str, Any]:
-    """``policy_kwargs`` of both RT and the baseline: eq. (6) actor, 2 × 256 ReLU critic, one critic."""
-    return {"net_arch": {k: list(v) for k, v in DEFAULT_NET_ARCH.items()}, "n_critics": 1}
+def check_td3_settings(policy_delay: Any, target_policy_noise: Any, target_noise_clip: Any) -> None:
+    """ValueError naming the setting, for TD3 settings SB3 accepts silently (and fails on later, or never).
+
+    :param policy_delay: integer >= 1 (0 would divide by zero in the first update).
+    :param target_policy_noise: σ of the target smoothing noise, finite and >= 0.
+    :param target_noise_clip: its clip, finite and >= 0.
+    """
+    if isinstance(policy_delay, bool) or int(policy_delay) != policy_delay or policy_delay < 1:
+        raise ValueError(f"policy_delay must be an integer >= 1, got {policy_delay!r}")
+    for name, value in (
+        ("target_policy_noise", target_policy_noise),
+        ("target_noise_clip", target_noise_clip),
+    ):
+        if not (math.isfinite(float(value)) and float(value) >= 0):
+            raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+
+
+def policy_kwargs(n_critics: int = DDPG_N_CRITICS) -> dict[str, Any]:
+    """``policy_kwargs`` of RT and the baseline: eq. (6) actor, 2 × 256 ReLU critic(s).
+
+    :param n_critics: one for DDPG (RTDDPG, the baseline), :data:`TD3_N_CRITICS` for RTTD3.
+    """
+    return {"net_arch": {k: list(v) for k, v in DEFAULT_NET_ARCH.items()}, "n_critics": n_critics}
 
 
 def rt_rngs(seed: int | None) -> tuple[np.random.Generator, np.random.Generator]:

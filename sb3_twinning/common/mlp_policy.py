@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sb3_twinning.common.twin import LinearTanhPolicy
+
 #: Hidden activations the twin's compiled kernels implement, by name → code (``integrator._activate``).
 ACTIVATIONS: dict[str, int] = {"Identity": 0, "ReLU": 1, "Tanh": 2, "LeakyReLU": 3, "ELU": 4}
 
@@ -64,7 +66,9 @@ class MLPPolicy:
                 f"{self.flat_params.size}"
             )
         if self.low.shape != (self.sizes[-1],) or self.high.shape != (self.sizes[-1],):
-            raise ValueError(f"action bounds must have {self.sizes[-1]} entries, got {self.low} / {self.high}")
+            raise ValueError(
+                f"action bounds must have {self.sizes[-1]} entries, got {self.low} / {self.high}"
+            )
 
     @staticmethod
     def n_params(sizes: tuple[int, ...]) -> int:
@@ -113,3 +117,7 @@ class MLPPolicy:
             if i < len(layers) - 1:
                 h = _activate(h, self.activation_code)
         return 0.5 * (np.tanh(h) + 1.0) * (self.high - self.low) + self.low
+
+
+#: A policy a twin evaluates and optimises: eq. (6), or any squashed MLP actor.
+TwinPolicy = LinearTanhPolicy | MLPPolicy

@@ -1,7 +1,7 @@
 """The typed view of an RT algorithm that the RT callbacks read and write (drone- and algorithm-free).
 
-:class:`~sb3_twinning.rtddpg.RTDDPG` satisfies :class:`RTModel` (any future ``RT<algo>`` must too); the
-callbacks in :mod:`sb3_twinning.callbacks` see a model only through it, so they import nothing from an
+Every RT algorithm (:class:`~sb3_twinning.rt.RTAlgorithm`: ``RTDDPG``, ``RTTD3``) satisfies :class:`RTModel`;
+the callbacks in :mod:`sb3_twinning.callbacks` see a model only through it, so they import nothing from an
 algorithm package. :func:`as_rt_model` checks the contract when a callback starts.
 """
 
@@ -13,8 +13,9 @@ import numpy as np
 
 from sb3_twinning.common.assimilation_buffer import AssimilationBuffer
 from sb3_twinning.common.episode import PendingEpisode
+from sb3_twinning.common.mlp_policy import TwinPolicy
 from sb3_twinning.common.referee import Referee
-from sb3_twinning.common.twin import DigitalTwin, LinearTanhPolicy
+from sb3_twinning.common.twin import DigitalTwin
 
 
 @runtime_checkable
@@ -32,10 +33,10 @@ class DualActorPolicy(Protocol):
     def set_live(self, which: str) -> None:
         """Make ``which`` the live policy."""
 
-    def get_linear_policy(self, which: str) -> LinearTanhPolicy:
-        """Actor ``which`` as the policy the twin evaluates and optimises."""
+    def get_twin_policy(self, which: str) -> TwinPolicy:
+        """Actor ``which`` as the policy the twin evaluates and optimises (eq. 6 or a squashed MLP)."""
 
-    def set_linear_policy(self, which: str, policy: LinearTanhPolicy) -> None:
+    def set_twin_policy(self, which: str, policy: TwinPolicy) -> None:
         """Overwrite the weights of actor ``which``."""
 
     def clone(self, source: str) -> str:

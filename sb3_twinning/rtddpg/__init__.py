@@ -1,6 +1,7 @@
 """sb3_twinning.rtddpg: reinforcement twinning on SB3's DDPG (paper §3), laid out like ``sb3_contrib.tqc``.
 
-The RT machinery it runs (twin interface, buffers, referee, callbacks) is in :mod:`sb3_twinning.common` and
+The RT algorithm it shares with RTTD3 is in :mod:`sb3_twinning.rt` (``RTAlgorithm``, ``RTPolicy``), the
+machinery that runs (twin interface, buffers, referee, callbacks) in :mod:`sb3_twinning.common` and
 :mod:`sb3_twinning.callbacks`; the names below that live there are re-exported for code written against 0.1.
 """
 

@@ -17,13 +17,20 @@ import functools
 from collections.abc import Callable, Sequence
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from sb3_twinning.common.trajectories import Trajectories
 from sb3_twinning.twins.library import ClosureModel
 from sb3_twinning.twins.polynomial import PolynomialTwin
-from sb3_twinning.twins.reward import PolynomialReward, SymbolicReward, monomials
+from sb3_twinning.twins.reward import (
+    PolynomialReward,
+    SymbolicReward,
+    monomials,
+    pendulum_reward,
+    user_reward,
+)
 from sb3_twinning.twins.system import PolynomialSystem
 
 #: ``(s, c) -> [known_0, …]``: known terms of dy/dt in sympy (e.g. a gravity term); default none.
@@ -177,3 +184,44 @@ def least_squares_weights(twin: PolynomialTwin, data: Trajectories, ridge: float
     lam = ridge * max(float(np.trace(gram)) / len(gram), 1e-12)
     coef = np.linalg.solve(gram + lam * np.eye(len(gram)), phi.T @ (rates / c[d + m :]))
     return coef.T.ravel()
+
+
+#: Exact rewards shipped with the package, by name (what a YAML file's ``twin_kwargs.reward`` may select).
+KNOWN_REWARDS: dict[str, Callable[[Any, Any, Any], Any]] = {"pendulum": pendulum_reward}
+
+
+def episode_steps(env: gym.Env) -> int | None:
+    """Steps of an episode of ``env`` (its ``spec.max_episode_steps``), or None if unknown.
+
+    :param env: a gymnasium env (wrapped or not).
+    """
+    spec = getattr(env, "spec", None) or getattr(env.unwrapped, "spec", None)
+    return int(spec.max_episode_steps) if spec is not None and spec.max_episode_steps else None
+
+
+def box_twin_factory(
+    env: gym.Env, seed: int | None = None, reward: str | SymbolicReward | None = None, **kwargs: Any
+) -> Callable[[], PolynomialTwin]:
+    """A picklable factory of the default twin of an env that has no twin of its own: :func:`box_twin` on its
+    spaces, Δt = ``env.unwrapped.dt`` (else 1), horizon H = min(50, episode length), degree 2, windows of
+    10 steps for J_p, the fitted polynomial reward unless ``reward`` names one of :data:`KNOWN_REWARDS` or is
+    a :class:`SymbolicReward`.
+
+    :param env: the (unwrapped or wrapped) gymnasium env.
+    :param seed: seed of the near-zero initial weights.
+    :param reward: None, a name in :data:`KNOWN_REWARDS`, or a reward expression.
+    :param kwargs: :func:`box_twin` overrides (``horizon``, ``degree``, ``dt``, ``fit_window``, ``lr``, ...).
+    """
+    if isinstance(reward, str):
+        if reward not in KNOWN_REWARDS:
+            raise ValueError(f"unknown twin reward {reward!r}; known: {sorted(KNOWN_REWARDS)}")
+        reward = user_reward(reward, KNOWN_REWARDS[reward])
+    steps = episode_steps(env)
+    options: dict[str, Any] = {
+        "dt": float(getattr(env.unwrapped, "dt", 1.0)),
+        "horizon": min(50, steps) if steps else 50,
+        "fit_window": 10,
+        "seed": seed,
+        **kwargs,
+    }
+    return functools.partial(box_twin, env.observation_space, env.action_space, reward=reward, **options)

@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from sb3_twinning.common.adam import Adam, descend
-from sb3_twinning.common.mlp_policy import MLPPolicy
+from sb3_twinning.common.mlp_policy import MLPPolicy, TwinPolicy
 from sb3_twinning.common.reward import TrackingReward
 from sb3_twinning.common.trajectories import Trajectories
 from sb3_twinning.common.twin import DigitalTwin, LinearTanhPolicy, OptimizationReport
@@ -35,8 +35,6 @@ from sb3_twinning.twins.library import ClosureModel
 from sb3_twinning.twins.reward import PolynomialReward, SymbolicReward, tracking_reward
 from sb3_twinning.twins.system import PolynomialSystem
 
-#: A policy the twin evaluates: eq. (6), or any squashed MLP actor.
-TwinPolicy = LinearTanhPolicy | MLPPolicy
 #: How a step's reported state is formed from the sub-step nodes.
 REPORTED = ("average", "end")
 #: Where the policy episodes of J_a start.

@@ -7,7 +7,9 @@ Env: s_{k+1} = A s_k + B a_k (position/velocity, one force), target s̃ = [1, 0]
 reward r = −‖e‖², ``info["state"] = s``, episodes of ``N_STEPS`` steps ending by truncation.
 Twin: the same model class with weights w = [vec(A), vec(B)]; J_p (eq. 10 without Δt and α_p) and J_a
 (eq. 13) are differentiated with torch autograd, and both loops run ADAM (eqs. 11–14 by autograd instead of
-an adjoint: fine for 6 weights and 10 steps).
+an adjoint: fine for 6 weights and 10 steps). The policies it evaluates and optimises are eq. (6)
+(:class:`~sb3_twinning.common.twin.LinearTanhPolicy`) or a squashed MLP
+(:class:`~sb3_twinning.common.mlp_policy.MLPPolicy`), evaluated in torch layer by layer.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 
+from sb3_twinning.common.mlp_policy import TwinPolicy
 from sb3_twinning.common.trajectories import Trajectories
 from sb3_twinning.common.twin import DigitalTwin, LinearTanhPolicy, OptimizationReport
 
@@ -72,9 +75,35 @@ class ToyLinearEnv(gym.Env):
         return ToyTwin(), ToyTwin, False
 
 
-def _policy_torch(params: th.Tensor, e: th.Tensor, low: th.Tensor, high: th.Tensor) -> th.Tensor:
-    weight, bias = params[:2].reshape(1, 2), params[2:]
-    return low + 0.5 * (th.tanh(e @ weight.T + bias) + 1.0) * (high - low)
+#: Hidden activations of :data:`~sb3_twinning.common.mlp_policy.ACTIVATIONS` in torch (torch's defaults).
+_TORCH_ACTIVATIONS: dict[str, Callable[[th.Tensor], th.Tensor]] = {
+    "Identity": lambda z: z,
+    "ReLU": th.relu,
+    "Tanh": th.tanh,
+    "LeakyReLU": lambda z: th.nn.functional.leaky_relu(z, 0.01),
+    "ELU": th.nn.functional.elu,
+}
+
+
+def _policy_torch(policy: TwinPolicy, params: th.Tensor, e: th.Tensor) -> th.Tensor:
+    """π(e; w_a) of eq. (6) or its MLP form (``MLPPolicy``) with the flat parameters ``params``.
+
+    Both forms store W_0, b_0, W_1, b_1, … flat (for eq. 6 that is [vec(W), b]).
+    """
+    if isinstance(policy, LinearTanhPolicy):
+        sizes, activation = (policy.weight.shape[1], policy.weight.shape[0]), "Identity"
+    else:
+        sizes, activation = policy.sizes, policy.activation
+    h, start = e, 0
+    for layer, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
+        weight = params[start : start + n_out * n_in].reshape(n_out, n_in)
+        start += n_out * n_in
+        h = h @ weight.T + params[start : start + n_out]
+        start += n_out
+        if layer < len(sizes) - 2:
+            h = _TORCH_ACTIVATIONS[activation](h)
+    low, high = th.as_tensor(policy.low), th.as_tensor(policy.high)
+    return low + 0.5 * (th.tanh(h) + 1.0) * (high - low)
 
 
 class ToyTwin(DigitalTwin):
@@ -113,12 +142,12 @@ class ToyTwin(DigitalTwin):
             loss = loss + ((s - states[:, k + 1]) ** 2).sum(dim=1).mean()
         return loss
 
-    def _ja(self, params: th.Tensor, w: th.Tensor) -> th.Tensor:
-        """J_a = Σ_k ‖s_k − s̃‖² of the closed-loop episode of the eq.-(6) policy ``params``."""
-        target, low, high = th.as_tensor(TARGET), th.as_tensor(LOW), th.as_tensor(HIGH)
+    def _ja(self, policy: TwinPolicy, params: th.Tensor, w: th.Tensor) -> th.Tensor:
+        """J_a = Σ_k ‖s_k − s̃‖² of the closed-loop episode of ``policy`` with parameters ``params``."""
+        target = th.as_tensor(TARGET)
         s, cost = th.zeros(2, dtype=th.float64), th.zeros((), dtype=th.float64)
         for _ in range(N_STEPS):
-            s = self._step(w, s, _policy_torch(params, s - target, low, high))
+            s = self._step(w, s, _policy_torch(policy, params, s - target))
             cost = cost + ((s - target) ** 2).sum()
         return cost
 
@@ -151,21 +180,19 @@ class ToyTwin(DigitalTwin):
         costs.append(float(self._jp(data, self._w)))
         return OptimizationReport(np.array(costs))
 
-    def policy_cost(self, policy: LinearTanhPolicy) -> float:
+    def policy_cost(self, policy: TwinPolicy) -> float:
         """J_a of ``policy`` (inf if not finite).
 
-        :param policy: the eq.-(6) policy.
+        :param policy: the eq.-(6) or MLP policy.
         """
         self.calls.append("policy_cost")
-        cost = float(self._ja(th.as_tensor(policy.params), self._w))
+        cost = float(self._ja(policy, th.as_tensor(policy.params), self._w))
         return cost if math.isfinite(cost) else math.inf
 
-    def optimize_policy(
-        self, policy: LinearTanhPolicy, n_iter: int
-    ) -> tuple[LinearTanhPolicy, OptimizationReport]:
+    def optimize_policy(self, policy: TwinPolicy, n_iter: int) -> tuple[TwinPolicy, OptimizationReport]:
         """``n_iter`` ADAM steps on w_a (fresh moments).
 
-        :param policy: the starting policy (not modified).
+        :param policy: the starting eq.-(6) or MLP policy (not modified).
         :param n_iter: n_mb.
         """
         self.calls.append("optimize_policy")
@@ -173,13 +200,13 @@ class ToyTwin(DigitalTwin):
         m, v, costs = th.zeros_like(params), th.zeros_like(params), []
         for t in range(1, n_iter + 1):
             p = params.clone().requires_grad_(True)
-            cost = self._ja(p, self._w)
+            cost = self._ja(policy, p, self._w)
             (grad,) = th.autograd.grad(cost, p)
             costs.append(float(cost.detach()))
             m, v = 0.9 * m + 0.1 * grad, 0.999 * v + 0.001 * grad**2
             params = params - self.policy_lr * (m / (1 - 0.9**t)) / (th.sqrt(v / (1 - 0.999**t)) + 1e-8)
         new = policy.with_params(params.numpy())
-        costs.append(float(self._ja(params, self._w)))
+        costs.append(float(self._ja(policy, params, self._w)))
         return new, OptimizationReport(np.array(costs))
 
     def get_weights(self) -> np.ndarray:

@@ -1,0 +1,447 @@
+"""RTAlgorithm: reinforcement twinning (paper §3, Algorithm 1) around SB3's DDPG or TD3, implemented once.
+
+:class:`RTAlgorithm` is an ``OffPolicyAlgorithm`` subclass meant to come first in the bases of an RT
+algorithm, before the SB3 algorithm it extends: ``RTDDPG(RTAlgorithm, DDPG)``,
+``RTTD3(RTAlgorithm, TD3)``. Everything RT-specific lives here (acting with the bootstrap sequences,
+recording episodes, the RT callbacks, the gating of ``train()``, save/load of the RT state); the model-free
+update (step 2) is the SB3 algorithm's ``train()``, unchanged.
+
+One iteration of Algorithm 1 is one real episode. With ``train_freq=(1, "episode")`` SB3's off-policy
+loop gives the order below; the RT steps live in callbacks (``sb3_twinning.callbacks``) that
+:meth:`RTAlgorithm.learn` puts in front of the user's callbacks (see ``docs/rtddpg.md``):
+
+1. ``collect_rollouts``: ``on_rollout_start`` → [referee, step 7, of the previous episode] → N_c steps of
+   the live actor (or of the GP bootstrap sequence) with ``on_step`` after each; every transition goes
+   into the replay buffer D_R and into the episode recorder (step 1) → ``on_rollout_end`` →
+   [twin assimilation, steps 3–4] → [model-based policy update, steps 5–6].
+2. ``train()``: the model-free updates of critic and actor (step 2; DDPG: n_a = n_q updates of both, eq. 9).
+3. The next ``on_rollout_start`` (or ``on_training_end`` after the last episode) runs the referee (step 7):
+   both policies are evaluated in the twin after both updates, switch/clone are applied to
+   :class:`~sb3_twinning.rt.policies.RTPolicy`, and one TensorBoard row is written for the episode.
+
+Steps 2 and 3–6 are independent (different weights), so running 3–6 before 2 is the same algorithm.
+"""
+
+from __future__ import annotations
+
+import io
+import pickle
+import zipfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+
+from sb3_twinning.callbacks import ModelBasedUpdateCallback, RefereeCallback, TwinAssimilationCallback
+from sb3_twinning.common import defaults
+from sb3_twinning.common.assimilation_buffer import AssimilationBuffer
+from sb3_twinning.common.critic_q import MeanQMonitor
+from sb3_twinning.common.defaults import BootstrapFn, rt_rngs
+from sb3_twinning.common.episode import EpisodeRecorder, PendingEpisode
+from sb3_twinning.common.policy_types import MODEL_BASED, POLICY_TYPES
+from sb3_twinning.common.referee import Referee, RefereeConfig
+from sb3_twinning.common.rt_env import check_rt_env
+from sb3_twinning.common.twin import DigitalTwin
+from sb3_twinning.common.twin_start import resolve_twin
+from sb3_twinning.rt.policies import MlpPolicy, RTPolicy
+from sb3_twinning.rt.save_file import capture_rng, check_save_file, restore_rng
+
+SelfRTAlgorithm = TypeVar("SelfRTAlgorithm", bound="RTAlgorithm")
+
+#: ``mode`` values: full reinforcement twinning, or the model-based branch alone (Alg. 1 steps 1, 3–6).
+MODES = ("rt", "model_based")
+#: Key of ``info`` holding the state the twin is fitted to (``FWMAV-v0``: the cycle-averaged state);
+#: environments without it contribute their observations.
+STATE_INFO_KEY = "state"
+
+
+def _is_policy_spec(policy: Any, aliases: dict[str, type[BasePolicy]]) -> bool:
+    return (isinstance(policy, str) and policy in aliases) or (
+        isinstance(policy, type) and issubclass(policy, BasePolicy)
+    )
+
+
+class RTAlgorithm(OffPolicyAlgorithm):
+    """Reinforcement twinning: a model-free actor-critic (the SB3 base) + adjoint optimisation in a twin.
+
+    ``RT<algo>("FWMAV-v0")`` (env first) and ``RT<algo>("RTPolicy", env)`` (SB3 order) both work. The
+    off-policy arguments are SB3's, with the defaults of :mod:`sb3_twinning.common.defaults` (Table 1 +
+    documented choices). ``gradient_steps=-1`` is SB3's "as many updates as env steps in the rollout", i.e.
+    one update per step of the real episode. RT arguments:
+
+    :param twin: the digital twin (a :class:`~sb3_twinning.common.twin.DigitalTwin`) or a zero-argument factory
+        returning one (a picklable factory lets ``save`` store only the twin's state). Default: the env's own
+        (``env.unwrapped.default_twin``; for ``FWMAV-v0`` the M3 ``FWMAVTwin`` of its config); required
+        for envs without one.
+    :param twin_start: ``"as_given"`` (keep the twin's weights: for the default FWMAV twin its seeded
+        near-zero start, paper case 2), ``"random"`` (w_p ~ N(0, 1e-3²) from ``seed``), ``"offline"`` (default
+        FWMAV twin only: calibrated on the GP trajectory database, paper case 1), or the path of a file:
+        a twin file from ``sb3_twinning.envs.fwmav.twin_io.save_twin`` (``.json``; for a user twin only its
+        ``weights`` are read), a ``.npy`` weight array or a ``.npz`` with ``weights``.
+    :param mode: ``"rt"`` (full Algorithm 1) or ``"model_based"`` (the model-based actor is always live and
+        the model-free branch never updates; steps 1, 3–6). The model-free baseline is plain DDPG:
+        :func:`~sb3_twinning.common.baseline.make_ddpg_baseline`.
+    :param n_bootstrap_episodes: N_e, first episodes that act with GP action sequences (fill D_R and D_A).
+    :param bootstrap_actions: ``f(rng, n, n_steps, low, high) -> (n, n_steps, action_dim)`` physical actions;
+        default :func:`sb3_twinning.common.gp_actions.gp_action_sequences`.
+    :param assimilation_size: N_e, trajectories in the assimilation buffer.
+    :param assimilation_strategy: ``"max_variance"`` (eq. 7) or ``"min_error"``.
+    :param n_twin_iterations: n_G, ADAM iterations of the twin fit per episode.
+    :param n_mb_iterations: n_mb, ADAM iterations of the model-based policy per episode.
+    :param referee: :class:`~sb3_twinning.common.referee.RefereeConfig` or a dict of its fields.
+    :param action_noise: SB3 action noise; ``"default"`` is N(0, 0.1²) per action on the scaled action,
+        None disables exploration noise. The GP bootstrap episodes are never noised.
+    :param policy_kwargs: the policy's arguments; default :func:`sb3_twinning.common.defaults.policy_kwargs`
+        with :attr:`default_n_critics` critics (eq. 6 actor; any ``net_arch["pi"]`` is accepted, see
+        :class:`~sb3_twinning.rt.policies.RTPolicy`).
+    :param algorithm_kwargs: further arguments of the SB3 algorithm (``replay_buffer_class``,
+        ``replay_buffer_kwargs``, ``optimize_memory_usage``, ``n_steps``; TD3's ``policy_delay``, ...).
+
+    The model-free updates start after the first episode that follows the bootstrap (the same point as in
+    the baseline, whose replay buffer is pre-filled with the same bootstrap episodes). ``save``/``load`` keep
+    the whole RT state (both actors, critic(s) and targets, twin state, assimilation buffer, referee, live
+    flag, pending episode and the global RNG states, which ``load`` restores); the replay buffer follows
+    SB3's convention (``save_replay_buffer``/``load_replay_buffer``).
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"RTPolicy": RTPolicy, "MlpPolicy": MlpPolicy}
+    policy: RTPolicy
+    #: Critics of the default ``policy_kwargs`` (DDPG: one; TD3 overrides with two).
+    default_n_critics: ClassVar[int] = defaults.DDPG_N_CRITICS
+
+    def __init__(
+        self,
+        policy: str | type[RTPolicy] | GymEnv = "RTPolicy",
+        env: GymEnv | str | None = None,
+        learning_rate: float | Schedule = defaults.DDPG_KWARGS["learning_rate"],
+        buffer_size: int = defaults.DDPG_KWARGS["buffer_size"],
+        learning_starts: int = defaults.DDPG_KWARGS["learning_starts"],
+        batch_size: int = defaults.DDPG_KWARGS["batch_size"],
+        tau: float = defaults.DDPG_KWARGS["tau"],
+        gamma: float = defaults.DDPG_KWARGS["gamma"],
+        train_freq: int | tuple[int, str] = defaults.DDPG_KWARGS["train_freq"],
+        gradient_steps: int = defaults.DDPG_KWARGS["gradient_steps"],
+        action_noise: ActionNoise | str | None = "default",
+        twin: DigitalTwin | Callable[[], DigitalTwin] | None = None,
+        twin_start: str | Path = "as_given",
+        mode: str = "rt",
+        n_bootstrap_episodes: int = defaults.N_BOOTSTRAP,
+        bootstrap_actions: BootstrapFn | None = None,
+        assimilation_size: int = defaults.N_BOOTSTRAP,
+        assimilation_strategy: str = "max_variance",
+        n_twin_iterations: int = 50,
+        n_mb_iterations: int = 30,
+        referee: RefereeConfig | dict[str, Any] | None = None,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+        **algorithm_kwargs: Any,
+    ) -> None:
+        name = type(self).__name__
+        if env is None and not _is_policy_spec(policy, self.policy_aliases):
+            policy, env = "RTPolicy", policy
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        defaults.check_ddpg_settings(learning_rate, buffer_size, batch_size, tau, gamma, gradient_steps)
+        for setting, value in (
+            ("n_bootstrap_episodes", n_bootstrap_episodes),
+            ("n_twin_iterations", n_twin_iterations),
+            ("n_mb_iterations", n_mb_iterations),
+        ):
+            if int(value) != value or value < 0:
+                raise ValueError(f"{setting} must be an integer >= 0, got {value!r}")
+        if _init_setup_model and not (
+            isinstance(train_freq, (tuple, list)) and tuple(train_freq) == (1, "episode")
+        ):
+            raise ValueError(
+                f"RT runs once per real episode: train_freq must be (1, 'episode'), got {train_freq!r}"
+            )
+        train_freq = tuple(train_freq) if isinstance(train_freq, list) else train_freq  # YAML lists
+        if policy_kwargs is None:
+            policy_kwargs = defaults.policy_kwargs(self.default_n_critics)
+        super().__init__(
+            policy=policy,
+            env=env,
+            learning_rate=learning_rate,
+            buffer_size=buffer_size,
+            learning_starts=learning_starts,
+            batch_size=batch_size,
+            tau=tau,
+            gamma=gamma,
+            train_freq=train_freq,
+            gradient_steps=gradient_steps,
+            action_noise=None,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=dict(policy_kwargs),
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=False,
+            **algorithm_kwargs,
+        )
+        if not issubclass(self.policy_class, RTPolicy):
+            raise ValueError(
+                f"{name} needs an RTPolicy (or 'RTPolicy'/'MlpPolicy'), got {self.policy_class!r}"
+            )
+        self.mode = mode
+        self.n_bootstrap_episodes = int(n_bootstrap_episodes)
+        self.n_twin_iterations = int(n_twin_iterations)
+        self.n_mb_iterations = int(n_mb_iterations)
+        self.referee = Referee(RefereeConfig(**referee) if isinstance(referee, dict) else referee)
+        self.assimilation_buffer = AssimilationBuffer(assimilation_size, assimilation_strategy)
+        self.twin: DigitalTwin | None = None
+        self.twin_factory: Callable[[], DigitalTwin] | None = None
+        self.n_real_episodes = 0
+        self.pending_episode: PendingEpisode | None = None
+        self._recorder = EpisodeRecorder()
+        self._episode_start_state: np.ndarray | None = None
+        self._last_action: np.ndarray | None = None
+        self._bootstrap_sequences: np.ndarray | None = None
+        if _init_setup_model:
+            self._init_rt(action_noise, twin, twin_start, bootstrap_actions)
+            self._setup_model()
+            if self.mode == "model_based":
+                self.policy.set_live(MODEL_BASED)
+
+    # -- construction -----------------------------------------------------------------------------
+    def _init_rt(
+        self,
+        action_noise: ActionNoise | str | None,
+        twin: DigitalTwin | Callable[[], DigitalTwin] | None,
+        twin_start: str | Path,
+        bootstrap_actions: BootstrapFn | None,
+    ) -> None:
+        """Resolve the twin, its start, the exploration noise and the bootstrap sequences."""
+        if self.env is None:
+            raise ValueError(
+                f"{type(self).__name__} needs an environment (an env id or a gymnasium/VecEnv instance)"
+            )
+        check_rt_env(self.env)
+        action_dim = int(self.action_space.shape[0])
+        self.action_noise = defaults.resolve_action_noise(action_noise, action_dim)
+
+        rng_twin, rng_bootstrap = rt_rngs(self.seed)
+        self.twin, self.twin_factory = resolve_twin(self.env, twin, twin_start, self.seed, rng_twin)
+        if self.twin.action_dim != action_dim:
+            raise ValueError(f"twin.action_dim = {self.twin.action_dim} but the env has {action_dim} actions")
+
+        if self.n_bootstrap_episodes > 0:
+            self._bootstrap_sequences = defaults.bootstrap_sequences(
+                bootstrap_actions,
+                rng_bootstrap,
+                self.n_bootstrap_episodes,
+                self.twin.n_steps,
+                self.action_space,
+            )
+
+    # -- step 1: acting and recording ---------------------------------------------------------------
+    @property
+    def in_bootstrap(self) -> bool:
+        """The running episode acts with a GP bootstrap sequence."""
+        return self.n_real_episodes < self.n_bootstrap_episodes
+
+    def _sample_action(
+        self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        if self.in_bootstrap:
+            assert self._bootstrap_sequences is not None
+            sequence = self._bootstrap_sequences[self.n_real_episodes]
+            k = len(self._recorder)
+            if k >= len(sequence):
+                raise ValueError(f"the episode is longer than the twin's n_steps = {len(sequence)}")
+            action = sequence[k][None].astype(self.action_space.dtype)
+            buffer_action = self.policy.scale_action(action)
+        else:
+            action, buffer_action = super()._sample_action(learning_starts, action_noise, n_envs)
+        self._last_action = np.asarray(action[0], dtype=np.float64)
+        return action, buffer_action
+
+    def _store_transition(
+        self,
+        replay_buffer: Any,
+        buffer_action: np.ndarray,
+        new_obs: Any,
+        reward: np.ndarray,
+        dones: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        info = infos[0]
+        obs_after = info.get("terminal_observation", new_obs[0]) if dones[0] else new_obs[0]
+        state_after = info.get(STATE_INFO_KEY, obs_after)
+        if self._episode_start_state is None:
+            self._episode_start_state = np.asarray(self._last_obs[0], dtype=np.float64)  # type: ignore[index]
+        self._recorder.add(self._episode_start_state, self._last_action, float(reward[0]), state_after)
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
+        if dones[0]:
+            self._finish_episode(new_obs)
+
+    def _finish_episode(self, reset_obs: np.ndarray) -> None:
+        """Close the real episode: snapshot both actors (weights before the updates) and queue steps 3–7."""
+        record = self._recorder.finish(bootstrap=self.in_bootstrap, live=self.policy.live)
+        self.n_real_episodes += 1
+        before = {which: self.policy.flat_weights(which) for which in POLICY_TYPES}
+        self.pending_episode = PendingEpisode(record, before)
+        self._episode_start_state = self._reset_state(reset_obs)
+
+    def _reset_state(self, reset_obs: np.ndarray) -> np.ndarray:
+        assert self.env is not None
+        info = self.env.reset_infos[0] if getattr(self.env, "reset_infos", None) else {}
+        return np.asarray(info.get(STATE_INFO_KEY, reset_obs[0]), dtype=np.float64)
+
+    # -- step 2: the model-free update --------------------------------------------------------------
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        """Step 2: the SB3 algorithm's update, skipped in model-based mode and until the bootstrap is over.
+
+        Also logs ``rt/mean_q``, the mean of q(e, a) over the critic's mini-batches
+        (:class:`~sb3_twinning.common.critic_q.MeanQMonitor`: the critic-loss passes only, over all
+        critics), so the update itself is SB3's. Nothing is logged when there was no gradient step.
+
+        :param gradient_steps: updates of this call (SB3 resolves ``gradient_steps=-1`` to the episode's
+            length before calling).
+        :param batch_size: mini-batch size.
+        """
+        if self.mode == "model_based" or self.n_real_episodes <= self.n_bootstrap_episodes:
+            return
+        monitor = MeanQMonitor(self.policy.critic)
+        try:
+            super().train(gradient_steps, batch_size)
+        finally:
+            monitor.remove()
+        if monitor.values:
+            self.logger.record("rt/mean_q", monitor.pop_mean())
+
+    # -- learn ---------------------------------------------------------------------------------------
+    def rt_callbacks(self) -> list[BaseCallback]:
+        """The RT steps as callbacks, in running order (the referee first: it closes the previous episode)."""
+        return [RefereeCallback(), TwinAssimilationCallback(), ModelBasedUpdateCallback()]
+
+    def learn(
+        self: SelfRTAlgorithm,
+        total_timesteps: int | None = None,
+        callback: MaybeCallback = None,
+        log_interval: int = 1,
+        tb_log_name: str | None = None,
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfRTAlgorithm:
+        """Train with RT; the RT callbacks run before ``callback``.
+
+        :param total_timesteps: environment steps; default N_ep = 250 episodes of ``twin.n_steps``.
+        :param callback: SB3 callback(s) (a callback, a list, or a function ``f(locals, globals) -> bool``).
+        :param log_interval: episodes between SB3's ``rollout/`` log rows (the ``rt/``, ``twin/`` rows are
+            written every episode).
+        :param tb_log_name: TensorBoard run name; default the class name (``"RTDDPG"``, ``"RTTD3"``).
+        :param reset_num_timesteps: as in SB3 (the bootstrap and RT state are never reset).
+        :param progress_bar: show a progress bar.
+        """
+        assert self.twin is not None
+        if total_timesteps is None:
+            total_timesteps = defaults.N_EPISODES * self.twin.n_steps
+        user = callback if isinstance(callback, list) else ([] if callback is None else [callback])
+        user = [c if isinstance(c, BaseCallback) else ConvertCallback(c) for c in user]
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=CallbackList(self.rt_callbacks() + user),
+            log_interval=log_interval,
+            tb_log_name=type(self).__name__ if tb_log_name is None else tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> tuple[int, BaseCallback]:
+        """SB3's ``_setup_learn``; (re)starts the episode recorder whenever the env is reset.
+
+        An episode left unfinished by the previous ``learn`` (a callback returned False on one of its steps,
+        so SB3 skipped that step's ``_store_transition`` and the episode was never closed) is discarded: the
+        env is reset and the next episode is recorded from its start.
+        """
+        if len(self._recorder) > 0:
+            self._last_obs = None
+        env_reset = reset_num_timesteps or self._last_obs is None
+        result = super()._setup_learn(
+            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
+        )
+        if env_reset:
+            self._recorder.clear()
+            self._episode_start_state = self._reset_state(self._last_obs)  # type: ignore[arg-type]
+        return result
+
+    # -- save / load ------------------------------------------------------------------------------------
+    def save(self, path: Any, exclude: Any = None, include: Any = None) -> None:
+        """SB3's ``save`` plus the twin state (and the twin itself unless it came from a factory) and RNGs.
+
+        :param path: destination (as in SB3).
+        :param exclude: extra attributes not to save.
+        :param include: attributes to save although excluded by default.
+        """
+        assert self.twin is not None
+        self._rt_saved = {"twin_state": self.twin.get_state(), "rng": capture_rng()}
+        extra = ["twin"] if self.twin_factory is not None else []
+        try:
+            super().save(path, exclude=[*(exclude or []), *extra], include=include)
+        finally:
+            del self._rt_saved
+
+    def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
+        """SB3's ``set_env``, refusing environments RT cannot train on (:func:`~sb3_twinning.common.rt_env.check_rt_env`).
+
+        :param env: the new environment.
+        :param force_reset: as in SB3.
+        """
+        check_rt_env(self._wrap_env(env, self.verbose))
+        super().set_env(env, force_reset)
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls: type[SelfRTAlgorithm],
+        path: str | Path | io.BufferedIOBase,
+        env: GymEnv | None = None,
+        **kwargs: Any,
+    ) -> SelfRTAlgorithm:
+        """SB3's ``load``; a file that is not a whole save of this algorithm raises one ValueError naming it.
+
+        :param path: the ``.zip`` written by :meth:`save` (the suffix may be omitted, as in SB3).
+        :param env: the environment to continue on (checked like the constructor's).
+        :param kwargs: SB3's ``load`` arguments (``device``, ``custom_objects``, ...).
+        """
+        if isinstance(path, (str, Path)):
+            check_save_file(path, cls.__name__)
+        try:
+            return super().load(path, env=env, **kwargs)
+        except (zipfile.BadZipFile, EOFError, pickle.UnpicklingError, AssertionError, KeyError) as exc:
+            raise ValueError(
+                f"{path!s} is not a complete {cls.__name__} save file ({type(exc).__name__}: {exc})"
+            ) from exc
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        if self.env is not None:
+            check_rt_env(self.env)
+        saved = self.__dict__.pop("_rt_saved", None)
+        if saved is None:
+            return
+        if self.twin is None:
+            if self.twin_factory is None:
+                raise ValueError(
+                    "the saved model has neither a twin nor a twin factory; pass twin=... to load()"
+                )
+            self.twin = self.twin_factory()
+        self.twin.set_state(saved["twin_state"])
+        restore_rng(saved["rng"])
