@@ -15,7 +15,7 @@ ALLOWED: dict[str, set[str]] = {
     "common": {"common"},
     "twins": {"common", "twins"},
     "callbacks": {"common", "callbacks"},
-    "rt": {"common", "callbacks", "rt"},  # the RT algorithm RTDDPG and RTTD3 share
+    "rt": {"common", "callbacks", "twins", "rt"},  # twins: the generic twin of envs without one  # the RT algorithm RTDDPG and RTTD3 share
     "rtddpg": {"common", "callbacks", "rt", "rtddpg"},
     "rttd3": {"common", "callbacks", "rt", "rttd3"},
     "envs": {"common", "twins", "envs"},

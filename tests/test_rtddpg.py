@@ -214,13 +214,28 @@ def test_policy_must_be_an_rt_policy():
         make_toy_rt(policy=TD3Policy)
 
 
-def test_default_twin_needs_an_env_that_provides_one():
+def test_an_env_without_a_twin_gets_the_generic_polynomial_twin():
     import gymnasium as gym
 
-    with pytest.raises(ValueError, match="PendulumEnv has no default twin: pass twin="):
-        RTDDPG("RTPolicy", gym.make("Pendulum-v1"), bootstrap_actions=toy_bootstrap)
+    from sb3_twinning.twins.box import BoxTwin
+
+    model = RTDDPG("Pendulum-v1", seed=0, twin_kwargs={"horizon": 20, "reward": "pendulum"})
+    assert (
+        isinstance(model.twin, BoxTwin) and model.twin.n_steps == 20 and model.twin.reward.name == "pendulum"
+    )
+    assert model.episode_steps == 200 and model._bootstrap_sequences.shape == (5, 200, 1)
+    assert model.twin.dt == gym.make("Pendulum-v1").unwrapped.dt
+    with pytest.raises(ValueError, match="unknown twin reward 'cartpole'"):
+        RTDDPG("Pendulum-v1", twin_kwargs={"reward": "cartpole"})
+    with pytest.raises(ValueError, match="this env provides its own twin"):
+        RTDDPG("RTPolicy", ToyLinearEnv(), bootstrap_actions=toy_bootstrap, twin_kwargs={"horizon": 5})
+
+
+def test_an_env_that_provides_a_twin_gets_its_own():
     model = RTDDPG("RTPolicy", ToyLinearEnv(), bootstrap_actions=toy_bootstrap, twin_start="random", seed=1)
-    assert isinstance(model.twin, ToyTwin) and model.twin_factory is ToyTwin  # the env's own, started randomly
+    assert (
+        isinstance(model.twin, ToyTwin) and model.twin_factory is ToyTwin
+    )  # the env's own, started randomly
     assert not np.allclose(model.twin.get_weights(), ToyTwin().get_weights())
 
 

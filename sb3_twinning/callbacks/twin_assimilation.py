@@ -3,7 +3,7 @@
 Step 3 offers the finished episode to the assimilation buffer D_A (max-variance eq. 7 or min-error rule);
 step 4 runs n_G ADAM iterations of the twin's closure weights w_p on D_A (adjoint gradient, eqs. 10–12).
 A fit that diverges or leaves non-finite weights is undone (the twin's state before the fit is restored)
-and flagged as a model failure for the referee. An episode shorter than the twin's ``n_steps`` (terminated
+and flagged as a model failure for the referee. An episode shorter than the env's episode length (terminated
 early, e.g. diverged) is not offered to D_A. Logs ``twin/assimilation_cost``, ``twin/buffer_changed``,
 ``twin/buffer_size``, ``twin/episode_skipped``, ``twin/fit_rejected`` and ``twin/fit_diverged``.
 """
@@ -32,8 +32,8 @@ class TwinAssimilationCallback(BaseCallback):
             return
         record, buffer, twin = pending.record, model.assimilation_buffer, model.twin
         full_length = (
-            record.trajectory.actions.shape[1] == twin.n_steps
-        )  # early-terminated episodes are skipped
+            record.trajectory.actions.shape[1] == model.episode_steps
+        )  # early-ended ones are skipped
         changed = buffer.add(record.trajectory, record.cost) if full_length else False
         self.logger.record("twin/episode_skipped", float(not full_length))
         self.logger.record("twin/buffer_changed", float(changed))

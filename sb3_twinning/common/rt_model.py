@@ -58,6 +58,7 @@ class RTModel(Protocol):
     :ivar n_twin_iterations: n_G.
     :ivar n_mb_iterations: n_mb.
     :ivar n_real_episodes: real episodes finished so far.
+    :ivar episode_steps: steps of a full real episode (shorter ones are not assimilated).
     :ivar num_timesteps: SB3's step counter (the TensorBoard step).
     """
 
@@ -70,6 +71,7 @@ class RTModel(Protocol):
     n_twin_iterations: int
     n_mb_iterations: int
     n_real_episodes: int
+    episode_steps: int
     num_timesteps: int
 
 

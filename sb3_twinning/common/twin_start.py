@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
@@ -87,6 +87,7 @@ def resolve_twin(
     start: str | Path,
     seed: int | None,
     rng: np.random.Generator,
+    fallback: Callable[[Any, int | None], TwinFactory] | None = None,
 ) -> tuple[DigitalTwin, TwinFactory | None]:
     """The twin RT uses, with its start applied, and its factory (None for a twin passed as an instance).
 
@@ -95,14 +96,22 @@ def resolve_twin(
     :param start: ``twin_start``.
     :param seed: the RT model's seed (the default twin's near-zero weights).
     :param rng: the generator of the ``"random"`` start.
+    :param fallback: ``(unwrapped env, seed) -> factory`` of the twin of an env that has no default twin of
+        its own (RT passes the generic polynomial twin, ``sb3_twinning.twins.box``); None: such an env is an
+        error.
     """
     if twin is None:
         unwrapped = env.get_attr("unwrapped")[0]
         if not isinstance(unwrapped, DefaultTwinProvider):
-            raise ValueError(
-                f"{type(unwrapped).__name__} has no default twin: pass twin=<DigitalTwin or factory> "
-                "(docs/rtddpg.md, 'Your own twin'), or give the env a default_twin(start, seed) method"
-            )
+            if fallback is None:
+                raise ValueError(
+                    f"{type(unwrapped).__name__} has no default twin: pass twin=<DigitalTwin or factory> "
+                    "(docs/rtddpg.md, 'Your own twin'), or give the env a default_twin(start, seed) method"
+                )
+            factory = fallback(unwrapped, seed)
+            made = factory()
+            apply_start(made, start, rng)
+            return made, factory
         made, factory, applied = unwrapped.default_twin(start, seed)
         if not applied:
             apply_start(made, start, rng)

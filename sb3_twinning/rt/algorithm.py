@@ -24,6 +24,7 @@ Steps 2 and 3–6 are independent (different weights), so running 3–6 before 2
 
 from __future__ import annotations
 
+import functools
 import io
 import pickle
 import zipfile
@@ -38,6 +39,7 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_twinning.callbacks import ModelBasedUpdateCallback, RefereeCallback, TwinAssimilationCallback
 from sb3_twinning.common import defaults
@@ -49,9 +51,10 @@ from sb3_twinning.common.policy_types import MODEL_BASED, POLICY_TYPES
 from sb3_twinning.common.referee import Referee, RefereeConfig
 from sb3_twinning.common.rt_env import check_rt_env
 from sb3_twinning.common.twin import DigitalTwin
-from sb3_twinning.common.twin_start import resolve_twin
+from sb3_twinning.common.twin_start import DefaultTwinProvider, resolve_twin
 from sb3_twinning.rt.policies import MlpPolicy, RTPolicy
 from sb3_twinning.rt.save_file import capture_rng, check_save_file, restore_rng
+from sb3_twinning.twins.box import box_twin_factory
 
 SelfRTAlgorithm = TypeVar("SelfRTAlgorithm", bound="RTAlgorithm")
 
@@ -60,6 +63,19 @@ MODES = ("rt", "model_based")
 #: Key of ``info`` holding the state the twin is fitted to (``FWMAV-v0``: the cycle-averaged state);
 #: environments without it contribute their observations.
 STATE_INFO_KEY = "state"
+
+
+def _box_fallback(
+    twin_kwargs: dict[str, Any], episode_length: int | None, env: Any, seed: int | None
+) -> Callable[[], DigitalTwin]:
+    """The generic polynomial twin of an env without a twin of its own (``twin_kwargs`` configure it)."""
+    return box_twin_factory(env, seed, episode_length, **twin_kwargs)
+
+
+def _episode_length(env: VecEnv) -> int | None:
+    """``max_episode_steps`` of the (first) env's spec, or None if it has none."""
+    spec = env.get_attr("spec")[0]
+    return int(spec.max_episode_steps) if spec is not None and spec.max_episode_steps else None
 
 
 def _is_policy_spec(policy: Any, aliases: dict[str, type[BasePolicy]]) -> bool:
@@ -85,6 +101,10 @@ class RTAlgorithm(OffPolicyAlgorithm):
         FWMAV twin only: calibrated on the GP trajectory database, paper case 1), or the path of a file:
         a twin file from ``sb3_twinning.envs.fwmav.twin_io.save_twin`` (``.json``; for a user twin only its
         ``weights`` are read), a ``.npy`` weight array or a ``.npz`` with ``weights``.
+    :param twin_kwargs: options of the generic polynomial twin that an env without a twin of its own gets
+        (:func:`sb3_twinning.twins.box.box_twin_factory`: ``horizon``, ``degree``, ``reward`` (a name of
+        ``KNOWN_REWARDS``, e.g. ``"pendulum"``, or None to fit a polynomial reward), ``fit_window``, ``lr``,
+        ``policy_lr``, ``dt``, ...); refused for envs that provide their own twin or when ``twin`` is given.
     :param mode: ``"rt"`` (full Algorithm 1) or ``"model_based"`` (the model-based actor is always live and
         the model-free branch never updates; steps 1, 3–6). The model-free baseline is plain DDPG:
         :func:`~sb3_twinning.common.baseline.make_ddpg_baseline`.
@@ -131,6 +151,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
         action_noise: ActionNoise | str | None = "default",
         twin: DigitalTwin | Callable[[], DigitalTwin] | None = None,
         twin_start: str | Path = "as_given",
+        twin_kwargs: dict[str, Any] | None = None,
         mode: str = "rt",
         n_bootstrap_episodes: int = defaults.N_BOOTSTRAP,
         bootstrap_actions: BootstrapFn | None = None,
@@ -207,6 +228,8 @@ class RTAlgorithm(OffPolicyAlgorithm):
         self._episode_start_state: np.ndarray | None = None
         self._last_action: np.ndarray | None = None
         self._bootstrap_sequences: np.ndarray | None = None
+        self.twin_kwargs = dict(twin_kwargs or {})
+        self.episode_steps = 0
         if _init_setup_model:
             self._init_rt(action_noise, twin, twin_start, bootstrap_actions)
             self._setup_model()
@@ -231,16 +254,25 @@ class RTAlgorithm(OffPolicyAlgorithm):
         self.action_noise = defaults.resolve_action_noise(action_noise, action_dim)
 
         rng_twin, rng_bootstrap = rt_rngs(self.seed)
-        self.twin, self.twin_factory = resolve_twin(self.env, twin, twin_start, self.seed, rng_twin)
+        provides_twin = isinstance(self.env.get_attr("unwrapped")[0], DefaultTwinProvider)
+        if self.twin_kwargs and (twin is not None or provides_twin):
+            raise ValueError(
+                "twin_kwargs configure the generic polynomial twin of an env without a twin of its own; "
+                f"this env provides its own twin or twin= was given (got twin_kwargs={self.twin_kwargs})"
+            )
+        steps = _episode_length(self.env)
+        fallback = functools.partial(_box_fallback, self.twin_kwargs, steps)
+        self.twin, self.twin_factory = resolve_twin(self.env, twin, twin_start, self.seed, rng_twin, fallback)
         if self.twin.action_dim != action_dim:
             raise ValueError(f"twin.action_dim = {self.twin.action_dim} but the env has {action_dim} actions")
+        self.episode_steps = steps if steps else int(self.twin.n_steps)
 
         if self.n_bootstrap_episodes > 0:
             self._bootstrap_sequences = defaults.bootstrap_sequences(
                 bootstrap_actions,
                 rng_bootstrap,
                 self.n_bootstrap_episodes,
-                self.twin.n_steps,
+                self.episode_steps,
                 self.action_space,
             )
 
@@ -258,7 +290,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
             sequence = self._bootstrap_sequences[self.n_real_episodes]
             k = len(self._recorder)
             if k >= len(sequence):
-                raise ValueError(f"the episode is longer than the twin's n_steps = {len(sequence)}")
+                raise ValueError(f"the episode is longer than the env's episode length {len(sequence)}")
             action = sequence[k][None].astype(self.action_space.dtype)
             buffer_action = self.policy.scale_action(action)
         else:
@@ -336,7 +368,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
     ) -> SelfRTAlgorithm:
         """Train with RT; the RT callbacks run before ``callback``.
 
-        :param total_timesteps: environment steps; default N_ep = 250 episodes of ``twin.n_steps``.
+        :param total_timesteps: environment steps; default N_ep = 250 episodes of ``episode_steps``.
         :param callback: SB3 callback(s) (a callback, a list, or a function ``f(locals, globals) -> bool``).
         :param log_interval: episodes between SB3's ``rollout/`` log rows (the ``rt/``, ``twin/`` rows are
             written every episode).
@@ -346,7 +378,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
         """
         assert self.twin is not None
         if total_timesteps is None:
-            total_timesteps = defaults.N_EPISODES * self.twin.n_steps
+            total_timesteps = defaults.N_EPISODES * self.episode_steps
         user = callback if isinstance(callback, list) else ([] if callback is None else [callback])
         user = [c if isinstance(c, BaseCallback) else ConvertCallback(c) for c in user]
         return super().learn(
@@ -445,3 +477,5 @@ class RTAlgorithm(OffPolicyAlgorithm):
             self.twin = self.twin_factory()
         self.twin.set_state(saved["twin_state"])
         restore_rng(saved["rng"])
+        if not self.episode_steps:  # a save of 0.1, before the episode length was its own attribute
+            self.episode_steps = int(self.twin.n_steps)

@@ -22,6 +22,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sb3_twinning.common.trajectories import Trajectories
+from sb3_twinning.common.twin import OptimizationReport
 from sb3_twinning.twins.library import ClosureModel
 from sb3_twinning.twins.polynomial import PolynomialTwin
 from sb3_twinning.twins.reward import (
@@ -110,6 +111,54 @@ def space_scale(space: spaces.Box, fallback: float = 1.0) -> np.ndarray:
     return np.where(np.isfinite(bound) & (bound > 0), bound, fallback)
 
 
+class BoxTwin(PolynomialTwin):
+    """:class:`PolynomialTwin` on a :func:`box_system`, whose first :meth:`fit` starts from the least-squares
+    regression of the data (:func:`least_squares_weights`) when ``warm_start`` is set and no weights were
+    set since construction.
+
+    :param warm_start: replace the initial weights by the regression on the first fit's data.
+    :param args: :class:`PolynomialTwin` arguments.
+    :param kwargs: :class:`PolynomialTwin` keyword arguments.
+    """
+
+    def __init__(self, *args: Any, warm_start: bool = True, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.warm_start_pending = bool(warm_start)
+
+    def fit(self, data: Trajectories, n_iter: int) -> OptimizationReport:
+        """:meth:`PolynomialTwin.fit`, after the least-squares start on the first call (if pending).
+
+        :param data: recorded trajectories.
+        :param n_iter: ADAM iterations.
+        """
+        if self.warm_start_pending and len(data) > 0:
+            self.warm_start_pending = False
+            start = least_squares_weights(self, data)
+            if np.all(np.isfinite(start)):
+                self.set_weights(start)
+        return super().fit(data, n_iter)
+
+    def set_weights(self, weights: np.ndarray) -> None:
+        """Replace w_p (weights set by the user also cancel a pending warm start).
+
+        :param weights: flat vector of length ``model.n_weights``, finite.
+        """
+        super().set_weights(weights)
+        self.warm_start_pending = False
+
+    def get_state(self) -> dict:
+        """:meth:`PolynomialTwin.get_state` and whether the warm start is still pending."""
+        return {**super().get_state(), "warm_start_pending": self.warm_start_pending}
+
+    def set_state(self, state: dict) -> None:
+        """Restore :meth:`get_state`.
+
+        :param state: a dict from :meth:`get_state`.
+        """
+        super().set_state(state)
+        self.warm_start_pending = bool(state.get("warm_start_pending", False))
+
+
 def box_twin(
     observation_space: spaces.Box,
     action_space: spaces.Box,
@@ -122,8 +171,9 @@ def box_twin(
     state_scale: Sequence[float] | None = None,
     rate_scale: Sequence[float] | None = None,
     max_abs_state: float = 1e3,
+    warm_start: bool = True,
     **kwargs: Any,
-) -> PolynomialTwin:
+) -> BoxTwin:
     """A :class:`PolynomialTwin` for an env with these spaces (see the module docstring).
 
     :param observation_space: 1-D Box of the observation (the twin's state).
@@ -136,6 +186,7 @@ def box_twin(
     :param state_scale: y_ref (default: the observation bounds, 1 where unbounded).
     :param rate_scale: o, the closure's output scale per state entry (default y_ref per unit time).
     :param max_abs_state: a state entry beyond this marks a rollout as diverged.
+    :param warm_start: start the first fit from the least-squares regression of its data.
     :param kwargs: further :class:`PolynomialTwin` options (``substeps``, ``lr``, ``policy_lr``, ``alpha_p``,
         ``weights``, ``init_scale``, ``seed``, ``state_weights``).
     """
@@ -153,10 +204,10 @@ def box_twin(
     constants = np.concatenate([1.0 / y_ref, 1.0 / a_ref, rate])
     twin_reward = reward if reward is not None else PolynomialReward(y_ref, a_ref, degree)
     kwargs.setdefault("substeps", 2)
-    return PolynomialTwin(
+    return BoxTwin(
         box_system(d, m, known_terms), box_model(d, m, degree), constants, dt=dt, n_steps=horizon,
         target=np.zeros(d), reward=twin_reward, max_abs_state=max_abs_state, reported="end",
-        start_states="recorded", **kwargs,
+        start_states="recorded", warm_start=warm_start, **kwargs,
     )  # fmt: skip
 
 
@@ -190,17 +241,12 @@ def least_squares_weights(twin: PolynomialTwin, data: Trajectories, ridge: float
 KNOWN_REWARDS: dict[str, Callable[[Any, Any, Any], Any]] = {"pendulum": pendulum_reward}
 
 
-def episode_steps(env: gym.Env) -> int | None:
-    """Steps of an episode of ``env`` (its ``spec.max_episode_steps``), or None if unknown.
-
-    :param env: a gymnasium env (wrapped or not).
-    """
-    spec = getattr(env, "spec", None) or getattr(env.unwrapped, "spec", None)
-    return int(spec.max_episode_steps) if spec is not None and spec.max_episode_steps else None
-
-
 def box_twin_factory(
-    env: gym.Env, seed: int | None = None, reward: str | SymbolicReward | None = None, **kwargs: Any
+    env: gym.Env,
+    seed: int | None = None,
+    episode_length: int | None = None,
+    reward: str | SymbolicReward | None = None,
+    **kwargs: Any,
 ) -> Callable[[], PolynomialTwin]:
     """A picklable factory of the default twin of an env that has no twin of its own: :func:`box_twin` on its
     spaces, Δt = ``env.unwrapped.dt`` (else 1), horizon H = min(50, episode length), degree 2, windows of
@@ -209,6 +255,7 @@ def box_twin_factory(
 
     :param env: the (unwrapped or wrapped) gymnasium env.
     :param seed: seed of the near-zero initial weights.
+    :param episode_length: steps of the env's episodes (the default horizon is at most this), if known.
     :param reward: None, a name in :data:`KNOWN_REWARDS`, or a reward expression.
     :param kwargs: :func:`box_twin` overrides (``horizon``, ``degree``, ``dt``, ``fit_window``, ``lr``, ...).
     """
@@ -216,10 +263,9 @@ def box_twin_factory(
         if reward not in KNOWN_REWARDS:
             raise ValueError(f"unknown twin reward {reward!r}; known: {sorted(KNOWN_REWARDS)}")
         reward = user_reward(reward, KNOWN_REWARDS[reward])
-    steps = episode_steps(env)
     options: dict[str, Any] = {
         "dt": float(getattr(env.unwrapped, "dt", 1.0)),
-        "horizon": min(50, steps) if steps else 50,
+        "horizon": min(50, episode_length) if episode_length else 50,
         "fit_window": 10,
         "seed": seed,
         **kwargs,
