@@ -20,15 +20,24 @@ def zoo(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 
 
 @needs_zoo
-@pytest.mark.parametrize("algo", ["rtddpg", "ddpg"])
-def test_zoo_train_and_enjoy(algo, tmp_path):
+@pytest.mark.parametrize(
+    ("algo", "env", "steps"),
+    [
+        ("rtddpg", "FWMAV-v0", 210),
+        ("ddpg", "FWMAV-v0", 210),
+        ("rttd3", "FWMAV-v0", 210),
+        ("rtddpg", "Pendulum-v1", 1200),  # 5 bootstrap episodes of 200 steps, then one RT episode
+        ("rttd3", "Pendulum-v1", 1200),
+    ],
+)
+def test_zoo_train_and_enjoy(algo, env, steps, tmp_path):
     conf = str(HYPERPARAMS / f"{algo}.yml")
-    train = zoo("train", "--algo", algo, "--env", "FWMAV-v0", "-conf", conf, "-n", "210",
+    train = zoo("train", "--algo", algo, "--env", env, "-conf", conf, "-n", str(steps),
                 "--log-folder", "logs", "--eval-freq", "-1", "--seed", "0", cwd=tmp_path)  # fmt: skip
     assert train.returncode == 0, train.stderr[-3000:]
-    assert (tmp_path / "logs" / algo / "FWMAV-v0_1" / "FWMAV-v0.zip").exists()
-    if algo == "rtddpg":
-        enjoy = zoo("enjoy", "--algo", algo, "--env", "FWMAV-v0", "-f", "logs", "--no-render", "-n", "60",
+    assert (tmp_path / "logs" / algo / f"{env}_1" / f"{env}.zip").exists()
+    if algo.startswith("rt"):
+        enjoy = zoo("enjoy", "--algo", algo, "--env", env, "-f", "logs", "--no-render", "-n", "60" if env == "FWMAV-v0" else "210",
                     "--exp-id", "1", cwd=tmp_path)  # fmt: skip
         assert enjoy.returncode == 0, enjoy.stderr[-3000:]
         assert "Mean reward" in enjoy.stdout

@@ -1,7 +1,8 @@
 """The hyperparameter files shipped with the package (rl-zoo3 format, keyed by env id).
 
 ``rtddpg.yml`` is RTDDPG with paper Table 1 and the documented choices of
-:mod:`sb3_twinning.common.defaults`; ``ddpg.yml`` is the stand-alone DDPG baseline with the same DDPG
+:mod:`sb3_twinning.common.defaults` (and a Pendulum-v1 entry), ``rttd3.yml`` the same with TD3 as the
+model-free branch; ``ddpg.yml`` is the stand-alone DDPG baseline with the same DDPG
 settings. They are package data, so they are found from an installed wheel as well as from a checkout
 (where the top-level ``hyperparams/`` folder is a symlink to this one)::
 
@@ -20,13 +21,13 @@ from pathlib import Path
 __all__ = ["ALGORITHMS", "default_path"]
 
 #: Algorithms with a shipped hyperparameter file ``<algo>.yml``.
-ALGORITHMS: tuple[str, ...] = ("rtddpg", "ddpg")
+ALGORITHMS: tuple[str, ...] = ("rtddpg", "rttd3", "ddpg")
 
 
 def default_path(algo: str) -> Path:
     """The shipped hyperparameter YAML of ``algo``.
 
-    :param algo: one of :data:`ALGORITHMS` (``"rtddpg"`` or ``"ddpg"``).
+    :param algo: one of :data:`ALGORITHMS`.
     :return: the path of ``<algo>.yml`` inside the installed package.
     :raises ValueError: ``algo`` has no shipped file.
     :raises FileNotFoundError: the file is missing (a broken installation) or the package is not installed

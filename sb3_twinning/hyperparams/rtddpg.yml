@@ -37,3 +37,31 @@ FWMAV-v0:
     rvet_high: 40.0
     window: 5
     rvet_rel_tol: !!float 1e-2
+
+# RTDDPG on Pendulum-v1 (docs/any-env.md): the generic polynomial twin (degree 2, J_p on 10-step windows,
+# least-squares start) with Pendulum's exact reward, policy episodes of H = 50 steps from the recorded
+# start states; one DDPG update per env step and rl-zoo3's tuned DDPG settings otherwise (gamma, buffer,
+# noise, critic 400x300); a smaller 64x64 actor (both actors: the model-based one is optimised through the
+# twin, and its cost grows with the actor's size).
+Pendulum-v1:
+  n_timesteps: 20000
+  policy: 'RTPolicy'
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], qf=[400, 300]), n_critics=1)"
+  learning_rate: !!float 1e-3
+  buffer_size: 200000
+  learning_starts: 0
+  batch_size: 256
+  gamma: 0.98
+  tau: 0.005
+  train_freq: [1, "episode"]
+  gradient_steps: -1                # one update per env step of the episode
+  noise_type: 'normal'
+  noise_std: 0.1
+  n_bootstrap_episodes: 5
+  assimilation_size: 5
+  n_twin_iterations: 50
+  n_mb_iterations: 100
+  twin_kwargs:
+    reward: 'pendulum'              # sb3_twinning.twins.box.KNOWN_REWARDS; omit to fit a polynomial reward
+    horizon: 50
+    policy_lr: 0.01
