@@ -20,6 +20,7 @@ CASES: dict[str, tuple[list[str], str | tuple[str, ...]]] = {
     "model_selection.py": (["--iterations", "20", "--trajectories", "25", "--out", "ms"], "M3"),
     "case1_offline_twin.py": (["--episodes", "7", "--calibration-iterations", "20", "--out", "c1"], "DDPG"),
     "case2_online_twin.py": (["--episodes", "7"], "RT min-error"),
+    "pendulum_twin.py": (["--train", "3", "--test", "3", "--steps", "60", "--iterations", "50"], "true ODE"),
     "case3_biased_drone.py": (
         ["--episodes", "7", "--calibration-iterations", "20", "--out", "c3"],
         "RT cop bias",
