@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from sb3_twinning.experiments import figures
+from sb3_twinning.experiments.cases import CASES
 from sb3_twinning.experiments.records import EPISODE_FIELDS, episode_reaching, load_case, mean_ci
-from sb3_twinning.experiments.report import claim_checks, overtaking_episode, summary_rows, write_report
+from sb3_twinning.experiments.report import overtaking_episode, summary_rows, write_report
 from sb3_twinning.experiments.runner import Job, write_npz_atomic
 
 EPISODES, N_CYCLES = 60, 30
@@ -57,11 +58,11 @@ def test_load_and_summarise(case2):
 
 def test_claims_follow_the_data(case2):
     _, results = case2
-    lines = claim_checks("case2", results)
+    lines = CASES["case2"].claims(results)
     assert lines and all("HOLDS" in line for line in lines)
     assert not any("DOES NOT HOLD" in line for line in lines)
     swapped = {"model_free": results["model_based"], "model_based": results["model_free"]}
-    assert any("DOES NOT HOLD" in line for line in claim_checks("case2", swapped))
+    assert any("DOES NOT HOLD" in line for line in CASES["case2"].claims(swapped))
 
 
 def test_figures_and_report(case2):
@@ -76,7 +77,7 @@ def test_figures_and_report(case2):
         figures.plot_paths(results, out / "f" / "paths.png", "paths"),
     ]
     assert all(p.stat().st_size > 10_000 for p in paths)
-    report = write_report(out / "report.md", {"case2": results}, {"case2": paths})
+    report = write_report(out / "report.md", {"case2": results}, {"case2": paths}, CASES)
     text = report.read_text()
     assert "| rt_max_variance |" in text and "HOLDS" in text and "f/rewards.png" in text
 

@@ -9,9 +9,11 @@ from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.twin import FWMAVTwin
 from sb3_twinning.envs.fwmav.twin_io import save_twin
 from sb3_twinning.experiments.cases import CASES, OFFLINE_TWIN, build_model, canonical_jobs, run_job
-from sb3_twinning.experiments.cli import load_hyperparams, main
+from sb3_twinning.experiments.cli import main
+from sb3_twinning.experiments.hyperparams import load_hyperparams
 from sb3_twinning.experiments.records import EPISODE_FIELDS, load_case
 from sb3_twinning.experiments.runner import Job
+from sb3_twinning.hyperparams import default_path
 
 EPISODES = 7  # 5 GP bootstrap episodes + 2 learned ones
 
@@ -47,7 +49,7 @@ def test_biased_case_uses_the_given_twin_and_biased_drone(tmp_path):
     twin_file = tmp_path / OFFLINE_TWIN
     given = FWMAVTwin("M3", FWMAVConfig(), seed=1)
     save_twin(given, twin_file)
-    model = build_model(CASES["case3"]["rt_mass_bias"], 0, twin_file)
+    model = build_model(CASES["case3"].methods["rt_mass_bias"], 0, twin_file)
     assert model.env.get_attr("config")[0].mass_scale == pytest.approx(1.33)
     np.testing.assert_allclose(model.twin.get_weights(), given.get_weights())
     arrays = run_job(Job("case3", "rt_mass_bias", 0, EPISODES), None, twin_file=twin_file)
@@ -67,7 +69,7 @@ def test_reproduce_writes_records_figures_and_report(tmp_path, capsys):
     argv = f"reproduce case2 --seeds 1 --episodes {EPISODES} --out {tmp_path} --workers 1".split()
     main(argv)
     results = load_case(tmp_path, "case2")
-    assert set(results) == set(CASES["case2"])
+    assert set(results) == set(CASES["case2"].methods)
     report = (tmp_path / "report.md").read_text()
     assert "| rt_min_error |" in report and "rewards.png" in report
     assert (tmp_path / "case2" / "figures" / "rewards.png").stat().st_size > 10_000
@@ -83,7 +85,7 @@ def test_train_from_yaml(tmp_path, capsys):
         [
             "train",
             "--conf",
-            "hyperparams/ddpg.yml",
+            str(default_path("ddpg")),
             "--algo",
             "ddpg",
             "--episodes",
@@ -96,30 +98,30 @@ def test_train_from_yaml(tmp_path, capsys):
 
 
 def test_hyperparams_are_parsed():
-    params = load_hyperparams("hyperparams/rtddpg.yml", "FWMAV-v0", 3)
+    params = load_hyperparams(default_path("rtddpg"), "FWMAV-v0", 3)
     assert params["policy_kwargs"]["net_arch"] == {"pi": [], "qf": [256, 256]}
     assert params["train_freq"] == (1, "episode") and params["action_noise"]._sigma[0] == pytest.approx(0.1)
     with pytest.raises(ValueError, match="no entry"):
-        load_hyperparams("hyperparams/rtddpg.yml", "CartPole-v1", 1)
+        load_hyperparams(default_path("rtddpg"), "CartPole-v1", 1)
 
 
-def test_bad_cli_arguments():
-    with pytest.raises(SystemExit):
+def test_bad_cli_arguments(capsys):
+    with pytest.raises(SystemExit) as caught:
         main(["reproduce", "case9"])
-    with pytest.raises(SystemExit, match="episodes"):
+    assert caught.value.code == 2
+    with pytest.raises(SystemExit) as caught:
         main(["reproduce", "case1", "--episodes", "3"])
+    assert caught.value.code == 2 and "--episodes 3" in capsys.readouterr().err
 
 
 def test_case_notes_explain_the_cop_bias():
-    from sb3_twinning.experiments.cli import case_notes
-
-    (note,) = case_notes("case3")
+    (note,) = CASES["case3"].notes()
     assert note.startswith("- rt_cop_bias") and "cannot trim" in note
-    assert case_notes("case1") == []
+    assert CASES["case1"].notes() == []
 
 
 def test_identical_trainings_run_once():
-    jobs = [Job(c, m, s, EPISODES) for c in CASES for m in CASES[c] for s in range(2)]
+    jobs = [Job(c, m, s, EPISODES) for c in CASES for m in CASES[c].methods for s in range(2)]
     unique, alias = canonical_jobs(jobs)
     assert alias == {
         Job("case2", "model_free", s, EPISODES): Job("case1", "ddpg", s, EPISODES) for s in range(2)

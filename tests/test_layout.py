@@ -15,7 +15,8 @@ ALLOWED: dict[str, set[str]] = {
     "common": {"common"},
     "twins": {"common", "twins"},
     "callbacks": {"common", "callbacks"},
-    "rt": {"common", "callbacks", "twins", "rt"},  # twins: the generic twin of envs without one  # the RT algorithm RTDDPG and RTTD3 share
+    # the RT algorithm RTDDPG and RTTD3 share; twins: the generic twin of envs without one of their own
+    "rt": {"common", "callbacks", "twins", "rt"},
     "rtddpg": {"common", "callbacks", "rt", "rtddpg"},
     "rttd3": {"common", "callbacks", "rt", "rttd3"},
     "envs": {"common", "twins", "envs"},

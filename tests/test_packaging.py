@@ -39,6 +39,7 @@ PACKAGE_DATA = (
     "sb3_twinning/hyperparams/__init__.py",
     "sb3_twinning/hyperparams/rtddpg.yml",
     "sb3_twinning/hyperparams/ddpg.yml",
+    "sb3_twinning/hyperparams/rttd3.yml",
     "sb3_twinning/py.typed",
 )
 #: Not copied to the build tree: VCS data, build products and run outputs.
@@ -144,7 +145,7 @@ def test_default_path_resolves_in_the_installed_wheel(wheel: Path, tmp_path: Pat
     )
     found = json.loads(run([sys.executable, "-c", probe], cwd=work, PYTHONPATH=str(target)).splitlines()[-1])
     assert Path(found["package"]).resolve().is_relative_to(target.resolve())  # the wheel, not the checkout
-    assert set(found["files"]) == {"rtddpg", "ddpg"}
+    assert set(found["files"]) == {"rtddpg", "rttd3", "ddpg"}
     for algo, path in found["files"].items():
         path = Path(path)
         assert path.resolve() == (target / "sb3_twinning" / "hyperparams" / f"{algo}.yml").resolve()
@@ -160,7 +161,7 @@ def test_default_path_of_the_checkout() -> None:
         )
     # the top-level hyperparams/ of a checkout is the same folder (the README's -conf hyperparams/...)
     assert (ROOT / "hyperparams").resolve() == (ROOT / "sb3_twinning" / "hyperparams").resolve()
-    with pytest.raises(ValueError, match=r"'td3'.*rtddpg, ddpg"):
+    with pytest.raises(ValueError, match=r"'td3'.*rtddpg, rttd3, ddpg"):
         default_path("td3")
 
 

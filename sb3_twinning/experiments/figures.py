@@ -1,7 +1,9 @@
-"""Figures mirroring the paper's (Figs. 6–11), drawn from stacked per-seed records (mean and 95 % CI)."""
+"""Figures mirroring the paper's (Figs. 6–11), drawn from stacked per-seed records (mean and 95 % CI), and
+the choice of figures per case (:func:`case_figures`, driven by :attr:`~sb3_twinning.experiments.case.Case.figures`)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
@@ -10,9 +12,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from sb3_twinning.experiments.records import mean_ci  # noqa: E402
-
-Results = dict[str, dict[str, np.ndarray]]
+from sb3_twinning.common.atomic import atomic_write  # noqa: E402
+from sb3_twinning.experiments.case import Case, FigureKind  # noqa: E402
+from sb3_twinning.experiments.records import Results, mean_ci  # noqa: E402
 
 
 def _band(
@@ -25,12 +27,11 @@ def _band(
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    try:
+        fig.tight_layout()
+        return atomic_write(path, lambda handle: fig.savefig(handle, format="png", dpi=120))
+    finally:
+        plt.close(fig)
 
 
 def plot_rewards(results: Results, path: Path, title: str) -> Path:
@@ -223,3 +224,77 @@ def plot_twin_rewards(rec: dict[str, np.ndarray], path: Path, title: str) -> Pat
     share.set(ylabel="% of runs", ylim=(0, 105))
     share.legend(loc="lower right")
     return _save(fig, path)
+
+
+def _rewards(case: Case, results: Results, folder: Path) -> list[Path]:
+    title = f"{case.name}: cumulative reward (Fig. {case.reward_figure})"
+    return [plot_rewards(results, folder / "rewards.png", title)]
+
+
+def _referee(case: Case, results: Results, folder: Path) -> list[Path]:
+    twinned = case.twinned(results)
+    if not twinned:
+        return []
+    return [plot_fractions(twinned, folder / "model_free_and_failure.png", f"{case.name}: referee")]
+
+
+def _twin_rewards(case: Case, results: Results, folder: Path) -> list[Path]:
+    return [
+        plot_twin_rewards(rec, folder / f"twin_rewards_{method}.png", f"{case.name} {method} (Fig. 6b)")
+        for method, rec in case.twinned(results).items()
+        if np.any(rec["live_model_free"] < 1)
+    ]
+
+
+def _assimilation(case: Case, results: Results, folder: Path) -> list[Path]:
+    return [plot_assimilation(case.twinned(results), folder / "assimilation.png")]
+
+
+def _q_value(case: Case, results: Results, folder: Path) -> list[Path]:
+    return [plot_q(results, folder / "q_value.png")]
+
+
+def _buffer(case: Case, results: Results, folder: Path) -> list[Path]:
+    return [
+        plot_buffer_scatter(rec, folder / f"buffer_{method}.png", f"{method}: final buffer (Fig. 9)")
+        for method, rec in results.items()
+        if method in case.rt_methods and "buffer_real" in rec
+    ]
+
+
+def _flight(case: Case, results: Results, folder: Path) -> list[Path]:
+    best = max(results, key=lambda m: float(np.mean(results[m]["reward"][:, -10:])))
+    title = f"{case.name} {best}: trained flight (Fig. 7)"
+    return [plot_flight(results[best], folder / f"flight_{best}.png", title)]
+
+
+def _paths(case: Case, results: Results, folder: Path) -> list[Path]:
+    return [plot_paths(results, folder / "paths.png", f"{case.name}: trained x–z paths (Fig. 11d)")]
+
+
+#: How each :data:`~sb3_twinning.experiments.case.FigureKind` is drawn: ``draw(case, results, folder)``
+#: returns the written files (none when the case has nothing to show, e.g. no twinned method).
+CASE_FIGURES: dict[FigureKind, Callable[[Case, Results, Path], list[Path]]] = {
+    "rewards": _rewards,
+    "referee": _referee,
+    "twin_rewards": _twin_rewards,
+    "assimilation": _assimilation,
+    "q_value": _q_value,
+    "buffer": _buffer,
+    "flight": _flight,
+    "paths": _paths,
+}
+
+
+def case_figures(case: Case, results: Results, folder: Path) -> list[Path]:
+    """The paper's figures of one case, in the order of :attr:`~sb3_twinning.experiments.case.Case.figures`.
+
+    The twin-related figures show the twinned methods (:meth:`~sb3_twinning.experiments.case.Case.twinned`),
+    the buffer scatter the case's RT methods, the flight the method with the best final reward.
+
+    :param case: the case.
+    :param results: method → stacked records of the case's methods.
+    :param folder: output folder.
+    :return: the written figure files.
+    """
+    return [path for kind in case.figures for path in CASE_FIGURES[kind](case, results, folder)]

@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import json
+import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -25,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sb3_twinning.common.atomic import atomic_write_text
 from sb3_twinning.common.gp_actions import GP_LENGTH_SCALE, GP_STD_FRACTION
 from sb3_twinning.common.trajectories import Trajectories
 from sb3_twinning.envs.fwmav.closure import MODEL_SETS
@@ -145,7 +148,7 @@ def run(
     train, test = database[:n_train], database[n_train:]
     tasks = [(m, train, test, settings) for m in models]
     if jobs > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
             results = list(pool.map(_study_one, tasks))
     else:
         results = [_study_one(t) for t in tasks]
@@ -153,11 +156,12 @@ def run(
     for model, (row, twin_dict, pred, ok) in zip(models, results, strict=True):
         rows.append(row)
         predictions[model] = (pred, ok)
-        (out / f"weights_{model}.json").write_text(json.dumps(twin_dict, indent=1))
-    with open(out / "table.csv", "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
-        writer.writeheader()
-        writer.writerows(rows)
+        atomic_write_text(out / f"weights_{model}.json", json.dumps(twin_dict, indent=1))
+    table = io.StringIO(newline="")
+    writer = csv.DictWriter(table, fieldnames=COLUMNS)
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(out / "table.csv", table.getvalue())
     if figures:
         from sb3_twinning.experiments.twin_figures import scatter_figure, trajectory_figure
 

@@ -1,8 +1,9 @@
 """Collect the per-episode records of :mod:`sb3_twinning.experiments.records` during ``learn``.
 
 Works for ``RTDDPG`` (its referee writes one logger row per episode, captured by :class:`RowCapture`)
-and for the plain-DDPG baseline alike; the mean critic Q is measured the same way for both, by a
-forward hook on the critic during ``train()`` (the critic-loss forward passes over the mini-batches).
+and for the plain-DDPG baseline alike; the mean critic Q is measured the same way for both, and the same
+way as RTDDPG's ``rt/mean_q`` log (:class:`~sb3_twinning.common.critic_q.MeanQMonitor`: the critic-loss
+forward passes over the mini-batches).
 """
 
 from __future__ import annotations
@@ -11,10 +12,10 @@ import time
 from typing import Any
 
 import numpy as np
-import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import KVWriter
 
+from sb3_twinning.common.critic_q import MeanQMonitor
 from sb3_twinning.experiments.records import EPISODE_FIELDS
 
 #: Logger tag → record field (RTDDPG's referee and twin callbacks).
@@ -48,7 +49,7 @@ class RowCapture(KVWriter):
         """Nothing to release."""
 
 
-class EpisodeRecorder(BaseCallback):
+class EpisodeStatsCallback(BaseCallback):
     """Per learned episode: wall time and mean critic Q; reports each finished episode to ``sink``.
 
     :param sink: object with ``put(1)`` called per finished episode (progress), or None.
@@ -59,16 +60,11 @@ class EpisodeRecorder(BaseCallback):
         self.sink = sink
         self.wall_time: list[float] = []
         self.mean_q: list[float] = []
-        self._q: list[float] = []
+        self._q: MeanQMonitor | None = None
         self._mark: float | None = None
-        self._hook: Any = None
 
     def _on_training_start(self) -> None:
-        def record_q(_module: th.nn.Module, _inputs: Any, output: Any) -> None:
-            if th.is_grad_enabled():  # critic-loss passes, not the target computation
-                self._q.append(float(th.cat(output, dim=1).detach().mean()))
-
-        self._hook = self.model.critic.register_forward_hook(record_q)
+        self._q = MeanQMonitor(self.model.critic)
 
     def _on_rollout_start(self) -> None:
         self._close_episode()
@@ -76,15 +72,15 @@ class EpisodeRecorder(BaseCallback):
 
     def _on_training_end(self) -> None:
         self._close_episode()
-        if self._hook is not None:
-            self._hook.remove()
+        if self._q is not None:
+            self._q.remove()
 
     def _close_episode(self) -> None:
         if self._mark is None:
             return
+        assert self._q is not None  # attached in _on_training_start, before the first rollout
         self.wall_time.append(time.perf_counter() - self._mark)
-        self.mean_q.append(float(np.mean(self._q)) if self._q else np.nan)
-        self._q = []
+        self.mean_q.append(self._q.pop_mean())
         self._mark = None
 
     def _on_step(self) -> bool:
@@ -94,7 +90,10 @@ class EpisodeRecorder(BaseCallback):
 
 
 def episode_arrays(
-    rewards: np.ndarray, recorder: EpisodeRecorder, rows: list[dict[str, Any]], initially_model_free: bool
+    rewards: np.ndarray,
+    recorder: EpisodeStatsCallback,
+    rows: list[dict[str, Any]],
+    initially_model_free: bool,
 ) -> dict[str, np.ndarray]:
     """Assemble the :data:`EPISODE_FIELDS` arrays, aligned on the Monitor's episodes.
 

@@ -2,17 +2,25 @@
 
 A run's ``.npz`` (written by :mod:`sb3_twinning.experiments.runner`) holds one array of length
 ``episodes`` per name in :data:`EPISODE_FIELDS`, plus optional end-of-training arrays
-(:data:`FINAL_FIELDS`). Fields a method does not have (e.g. the assimilation cost of plain DDPG) are NaN.
+(:data:`FINAL_FIELDS`). Fields a method does not have (e.g. the assimilation cost of plain DDPG) are NaN,
+and so are the timings and Q of episodes no learner saw (the baseline's bootstrap episodes): only the
+reward is finite in every episode. :func:`check_record` checks exactly that, and every file is checked
+when it is loaded.
 """
 
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 from scipy import stats
+
+from sb3_twinning.experiments.runner import InvalidResult, read_result
+
+#: Method → field name → stacked array over seeds (:func:`load_method`), the results of one case.
+Results = dict[str, dict[str, np.ndarray]]
 
 #: Per-episode arrays and their meaning.
 EPISODE_FIELDS: dict[str, str] = {
@@ -40,8 +48,57 @@ FINAL_FIELDS: dict[str, str] = {
 }
 
 
+def _name_numbers(path: Path) -> tuple[int, int]:
+    """Seed and episode budget from a ``seed_<seed>_ep<episodes>.npz`` name."""
+    try:
+        seed, episodes = path.stem.removeprefix("seed_").split("_ep")
+        return int(seed), int(episodes)
+    except ValueError as exc:
+        raise InvalidResult(f"{path}: not a seed_<seed>_ep<episodes>.npz result name") from exc
+
+
 def _seed_of(path: Path) -> int:
-    return int(path.stem.split("_")[1])
+    return _name_numbers(path)[0]
+
+
+def _episodes_of(path: Path) -> int:
+    return _name_numbers(path)[1]
+
+
+def check_record(arrays: Mapping[str, np.ndarray], episodes: int, final_fields: Iterable[str] = ()) -> None:
+    """Check that ``arrays`` are the complete records of one run of ``episodes`` episodes.
+
+    :param arrays: field name → array, as a run's ``.npz`` holds them.
+    :param episodes: the run's episode budget.
+    :param final_fields: the :data:`FINAL_FIELDS` the run must have (they depend on the method).
+    :raises ValueError: saying what is missing or wrong.
+    """
+    missing = [key for key in (*EPISODE_FIELDS, *final_fields) if key not in arrays]
+    if missing:
+        raise ValueError(f"missing fields {missing}")
+    for key in EPISODE_FIELDS:
+        values = np.asarray(arrays[key])
+        if values.shape != (episodes,):
+            raise ValueError(f"{key!r} has shape {values.shape}, expected ({episodes},)")
+        if not (np.issubdtype(values.dtype, np.number) or values.dtype == bool):
+            raise ValueError(f"{key!r} is not numeric (dtype {values.dtype})")
+    bad = np.flatnonzero(~np.isfinite(np.asarray(arrays["reward"], dtype=float)))
+    if bad.size:
+        raise ValueError(f"'reward' is not finite in episodes {(bad + 1).tolist()}")
+
+
+def read_record(path: Path) -> dict[str, np.ndarray]:
+    """One run's records, checked (:func:`check_record`) against the episode budget in the file name.
+
+    :param path: ``OUT/<case>/<method>/seed_<seed>_ep<episodes>.npz``.
+    :raises InvalidResult: naming ``path``, if it cannot be read or is not a complete record.
+    """
+    arrays = read_result(path)
+    try:
+        check_record(arrays, _episodes_of(Path(path)))
+    except ValueError as exc:
+        raise InvalidResult(f"{path}: {exc}") from exc
+    return arrays
 
 
 def load_method(
@@ -50,26 +107,28 @@ def load_method(
     """Stack the seed files of one method: per-episode fields as (n_seeds, episodes), finals stacked.
 
     :param folder: ``OUT/<case>/<method>``.
-    :param episodes: only runs with this episode budget (default: any).
+    :param episodes: only runs with this episode budget (default: any, but all files must share one).
     :param seeds: only these seeds (default: all found).
     :return: field name → array; ``"seeds"`` holds the seeds loaded.
+    :raises InvalidResult: naming the file, if a file is unreadable or incomplete (:func:`read_record`),
+        or naming the folder and budgets, if the files found have different episode budgets.
     """
-    pattern = f"seed_*_ep{episodes}.npz" if episodes is not None else "seed_*.npz"
+    pattern = f"seed_*_ep{episodes}.npz" if episodes is not None else "seed_*_ep*.npz"
     files = sorted(Path(folder).glob(pattern))
     if seeds is not None:
         wanted = set(seeds)
         files = [p for p in files if _seed_of(p) in wanted]
     if not files:
         raise FileNotFoundError(f"no {pattern} results in {folder} for seeds {seeds}")
-    runs = []
-    for path in files:
-        with np.load(path) as data:
-            runs.append({key: data[key] for key in data.files})
+    budgets = sorted({_episodes_of(p) for p in files})
+    if len(budgets) > 1:
+        raise InvalidResult(
+            f"{folder}: seed files of different episode budgets {budgets} cannot be stacked; choose one"
+        )
+    runs = [read_record(path) for path in files]
     out: dict[str, np.ndarray] = {"seeds": np.array([_seed_of(p) for p in files])}
-    n_episodes = min(len(run["reward"]) for run in runs)
     for key in EPISODE_FIELDS:
-        if all(key in run for run in runs):
-            out[key] = np.stack([np.asarray(run[key], dtype=float)[:n_episodes] for run in runs])
+        out[key] = np.stack([np.asarray(run[key], dtype=float) for run in runs])
     for key in FINAL_FIELDS:
         if all(key in run for run in runs):
             out[key] = np.stack([run[key] for run in runs])
@@ -78,7 +137,7 @@ def load_method(
 
 def load_case(
     out: Path, case: str, episodes: int | None = None, seeds: Sequence[int] | None = None
-) -> dict[str, dict[str, np.ndarray]]:
+) -> Results:
     """All methods of one case.
 
     :param out: experiment output folder.

@@ -1,29 +1,23 @@
-"""``report.md``: our headline numbers per case and method beside the paper's claims (DESIGN §5)."""
+"""``report.md``: our headline numbers per case and method beside the paper's claims (paper §5,
+``docs/experiments.md``), the checks of those claims, and the summary printed by ``sb3-twinning reproduce``."""
 
 from __future__ import annotations
 
+import csv
+from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from sb3_twinning.experiments.records import episode_reaching, final_reward
+from sb3_twinning.common.atomic import atomic_write_text
+from sb3_twinning.experiments.case import Case
+from sb3_twinning.experiments.records import Results, episode_reaching, final_reward
 
-Results = dict[str, dict[str, np.ndarray]]
-
-#: Suffix of a case-3 reference method: the same biased drone, twin calibrated offline on it.
-MATCHED_SUFFIX = "_matched_twin"
-
-#: What the paper reports, per case (DESIGN §5), quoted in the report.
-PAPER: dict[str, str] = {
-    "model-selection": "Pearson ρ (x, z, θ): M1 0.970/0.967/0.857, M2 0.978/0.985/0.931, M3 0.999/0.996/0.991, "
-    "M4 0.999/0.995/0.983, M5 0.999/0.996/0.991.",
-    "case1": "RT converges within a few tens of episodes with negligible variance; switch to model-based "
-    "after C_π episodes, first MB→MF clone near episode 9; DDPG converges slower, lower and wider.",
-    "case2": "Model-based alone is worst; model-free beats it; both RT variants beat both and overtake "
-    "model-free near episode 30; J_p falls by ~3 orders of magnitude in the first 50 episodes.",
-    "case3": "RT recovers from the biased twin and converges with low variance; the drone climbs to "
-    "z ≈ 1 m with θ ≈ 0.",
-}
+#: What the paper reports for the model selection (§5.1), quoted in the report.
+PAPER_MODEL_SELECTION = (
+    "Pearson ρ (x, z, θ): M1 0.970/0.967/0.857, M2 0.978/0.985/0.931, M3 0.999/0.996/0.991, "
+    "M4 0.999/0.995/0.983, M5 0.999/0.996/0.991."
+)
 
 
 def summary_rows(results: Results, groups: dict[str, str] | None = None) -> list[dict[str, object]]:
@@ -80,93 +74,126 @@ def overtaking_episode(leader: np.ndarray, other: np.ndarray, window: int = 5) -
     return None
 
 
-def claim_checks(case: str, results: Results, reference_final: float | None = None) -> list[str]:
-    """Check the paper's claims for one case against our results.
+def _verdict(ok: bool, text: str) -> str:
+    return f"- **{'HOLDS' if ok else 'DOES NOT HOLD'}**: {text}"
 
-    :param case: ``case1``, ``case2`` or ``case3``.
+
+def _rows(results: Results) -> dict[str, dict[str, object]]:
+    return {r["method"]: r for r in summary_rows(results)}
+
+
+def offline_twin_claims(case: Case, results: Results, reference: float | None) -> list[str]:
+    """Case 1 (§5.2): RT from the offline twin converges faster than the baseline, higher and tighter.
+
+    :param case: the case (its :attr:`~Case.rt_methods` and :attr:`~Case.baseline`).
     :param results: method → stacked records.
-    :param reference_final: unbiased RT final reward (for case 3).
+    :param reference: unused (the case is its own reference).
     :return: Markdown bullet lines, each starting with HOLDS / DOES NOT HOLD.
     """
-    rows = {r["method"]: r for r in summary_rows(results)}
-
-    def verdict(ok: bool, text: str) -> str:
-        return f"- **{'HOLDS' if ok else 'DOES NOT HOLD'}**: {text}"
-
+    rows = _rows(results)
+    if case.baseline not in rows:
+        return []
+    dd = rows[case.baseline]
     lines = []
-    if case == "case1" and {"rt", "ddpg"} <= rows.keys():
-        rt, dd = rows["rt"], rows["ddpg"]
-        ref = dd["final_mean"]
-        first = np.mean(results["rt"]["reward"][:, 0])
-        e_rt = episode_reaching(np.mean(results["rt"]["reward"], axis=0), first, ref)
-        e_dd = episode_reaching(np.mean(results["ddpg"]["reward"], axis=0), first, ref)
+    for name in (m for m in rows if m in case.rt_methods):
+        rt = rows[name]
+        first = np.mean(results[name]["reward"][:, 0])
+        e_rt = episode_reaching(np.mean(results[name]["reward"], axis=0), first, dd["final_mean"])
+        e_dd = episode_reaching(np.mean(results[case.baseline]["reward"], axis=0), first, dd["final_mean"])
         lines.append(
-            verdict(
+            _verdict(
                 e_rt is not None and (e_dd is None or e_rt < e_dd),
                 f"RT closes 90 % of the gap to DDPG's final reward faster (RT: episode {e_rt}, DDPG: {e_dd}).",
             )
         )
         lines.append(
-            verdict(
+            _verdict(
                 rt["final_mean"] >= dd["final_mean"] and rt["final_std"] <= dd["final_std"],
                 f"RT ends higher with less spread (RT {rt['final_mean']:.2f} ± {rt['final_std']:.2f}, "
                 f"DDPG {dd['final_mean']:.2f} ± {dd['final_std']:.2f}).",
             )
         )
-    if case == "case2" and {"model_free", "model_based"} <= rows.keys():
-        mf, mb = rows["model_free"], rows["model_based"]
+    return lines
+
+
+def online_twin_claims(case: Case, results: Results, reference: float | None) -> list[str]:
+    """Case 2 (§5.3): model-free beats model-based only; the RT methods beat model-free, overtake it by
+    episode ~30–60 and their assimilation cost J_p falls by orders of magnitude in 50 episodes.
+
+    :param case: the case (its :attr:`~Case.baseline`, :attr:`~Case.model_based`, :attr:`~Case.rt_methods`).
+    :param results: method → stacked records.
+    :param reference: unused (the case is its own reference).
+    :return: Markdown bullet lines, each starting with HOLDS / DOES NOT HOLD.
+    """
+    rows = _rows(results)
+    if case.baseline not in rows or case.model_based not in rows:
+        return []
+    mf, mb = rows[case.baseline], rows[case.model_based]
+    lines = []
+    for key, label in (("final_mean", "final"), ("mean_reward", "mean")):
+        lines.append(
+            _verdict(
+                mf[key] > mb[key],
+                f"model-free > model-based on the {label} reward ({mf[key]:.2f} vs {mb[key]:.2f}).",
+            )
+        )
+    for name in (m for m in rows if m in case.rt_methods):
+        rt = rows[name]
         for key, label in (("final_mean", "final"), ("mean_reward", "mean")):
             lines.append(
-                verdict(
-                    mf[key] > mb[key],
-                    f"model-free > model-based on the {label} reward ({mf[key]:.2f} vs {mb[key]:.2f}).",
+                _verdict(
+                    rt[key] > mf[key],
+                    f"{name} > model-free on the {label} reward ({rt[key]:.2f} vs {mf[key]:.2f}).",
                 )
             )
-        for rt_name in ("rt_max_variance", "rt_min_error"):
-            if rt_name not in rows:
-                continue
-            rt = rows[rt_name]
-            for key, label in (("final_mean", "final"), ("mean_reward", "mean")):
-                lines.append(
-                    verdict(
-                        rt[key] > mf[key],
-                        f"{rt_name} > model-free on the {label} reward ({rt[key]:.2f} vs {mf[key]:.2f}).",
-                    )
-                )
-            ep = overtaking_episode(results[rt_name]["reward"], results["model_free"]["reward"])
+        ep = overtaking_episode(results[name]["reward"], results[case.baseline]["reward"])
+        lines.append(
+            _verdict(
+                ep is not None and ep <= 60, f"{name} overtakes model-free by episode ~30–60 (ours: {ep})."
+            )
+        )
+        cost = results[name].get("assimilation_cost")
+        if cost is not None and cost.shape[1] >= 50 and np.all(np.isfinite(cost[:, [0, 49]])):
+            drop = np.log10(np.median(cost[:, 0]) / np.median(cost[:, 49]))
             lines.append(
-                verdict(
-                    ep is not None and ep <= 60,
-                    f"{rt_name} overtakes model-free by episode ~30–60 (ours: {ep}).",
+                _verdict(
+                    drop >= 2.0,
+                    f"{name}: J_p falls by ≥ 2 orders of magnitude in 50 episodes (paper: ~3; ours: {drop:.1f}).",
                 )
             )
-            cost = results[rt_name].get("assimilation_cost")
-            if cost is not None and cost.shape[1] >= 50 and np.all(np.isfinite(cost[:, [0, 49]])):
-                drop = np.log10(np.median(cost[:, 0]) / np.median(cost[:, 49]))
-                lines.append(
-                    verdict(
-                        drop >= 2.0,
-                        f"{rt_name}: J_p falls by ≥ 2 orders of magnitude in 50 episodes (paper: ~3; ours: {drop:.1f}).",
-                    )
-                )
-    if case == "case3":
-        for method, row in rows.items():
-            if method.endswith(MATCHED_SUFFIX):
+    return lines
+
+
+def biased_drone_claims(case: Case, results: Results, reference: float | None) -> list[str]:
+    """Case 3 (§5.4): RT on a biased drone ends within 20 % of the unbiased RT final reward and of RT with
+    a twin matched to the biased drone.
+
+    :param case: the case (its :attr:`~Case.rt_methods` and :attr:`~Case.matched_twins`).
+    :param results: method → stacked records.
+    :param reference: the unbiased RT final reward (case 1), if it was run.
+    :return: Markdown bullet lines, each starting with HOLDS / DOES NOT HOLD.
+    """
+    rows = _rows(results)
+    lines = []
+    for name in (m for m in rows if m in case.rt_methods):
+        final = rows[name]["final_mean"]
+        matched = case.matched_twins.get(name)
+        for ref, label in (
+            (reference, "the unbiased RT final"),
+            (
+                rows[matched]["final_mean"] if matched in rows else None,
+                "RT with a twin matched to this drone",
+            ),
+        ):
+            if ref is None:
                 continue
-            matched = rows.get(method + MATCHED_SUFFIX)
-            for ref, label in (
-                (reference_final, "the unbiased RT final"),
-                (matched and matched["final_mean"], "RT with a twin matched to this drone"),
-            ):
-                if ref is None:
-                    continue
-                gap = abs(row["final_mean"] - ref) / abs(ref)
-                lines.append(
-                    verdict(
-                        gap <= 0.2,
-                        f"{method} final reward {row['final_mean']:.2f} within 20 % of {label} {ref:.2f} ({100 * gap:.0f} %).",
-                    )
+            gap = abs(final - ref) / abs(ref)
+            lines.append(
+                _verdict(
+                    gap <= 0.2,
+                    f"{name} final reward {final:.2f} within 20 % of {label} {ref:.2f} ({100 * gap:.0f} %).",
                 )
+            )
     return lines
 
 
@@ -181,52 +208,125 @@ def _table(rows: list[dict[str, object]]) -> str:
     return head
 
 
+def model_selection_markdown(folder: Path) -> str | None:
+    """The model-selection table (§5.1) as Markdown, from ``folder/table.csv``.
+
+    :param folder: the model-selection output folder.
+    :return: the table, or None if the study was not run.
+    """
+    table = folder / "table.csv"
+    if not table.exists():
+        return None
+    with table.open() as handle:
+        rows = list(csv.DictReader(handle))
+    lines = ["| model | weights | ρ_x | ρ_z | ρ_θ | test error |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        rho = [float(r[k]) for k in ("rho_x", "rho_z", "rho_theta")]
+        lines.append(
+            f"| {r['model']} | {r['n_weights']} | {rho[0]:.4f} | {rho[1]:.4f} | {rho[2]:.4f} | {float(r['test_error']):.3f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def print_summary(case: Case, results: Results) -> None:
+    """Print the headline table of one case (methods compared within the drone they fly).
+
+    :param case: the case.
+    :param results: method → stacked records.
+    """
+    print(
+        f"\n{case.name}: {'method':<16} {'seeds':>5} {'final (last 10)':>18} {'mean':>8} {'ep→90%':>7} {'s/ep':>6}"
+    )
+    for r in summary_rows(results, case.comparable_groups()):
+        final = f"{r['final_mean']:.2f} ± {r['final_std']:.2f}"
+        print(
+            f"       {r['method']:<16} {r['seeds']:>5} {final:>18} {r['mean_reward']:>8.2f} {r['episode_90']!s:>7} {r['wall_time_per_episode']:>6.3f}"
+        )
+
+
+def reference_final(results: Mapping[str, Results], cases: Mapping[str, Case]) -> float | None:
+    """Seed-mean final reward of the first case's :attr:`~Case.reference_method` found in ``results``.
+
+    :param results: case name → results.
+    :param cases: case name → case.
+    :return: the reference the other cases' claims compare with, or None if no such method was run.
+    """
+    for name, res in results.items():
+        method = cases[name].reference_method
+        if method in res:
+            return float(np.mean(final_reward(res[method]["reward"])))
+    return None
+
+
+def compute_time(results: Mapping[str, Results], shared: Collection[tuple[str, str, int]] = ()) -> float:
+    """Training time of the results: the per-episode wall times of every seed run, summed [s].
+
+    This counts the runs of earlier invocations that a resumed run reused, which its own wall time does not.
+
+    :param results: case name → results.
+    :param shared: (case, method, seed) whose record is a copy of another's (trained once, counted once).
+    """
+    return sum(
+        float(np.nansum(rec["wall_time"][i]))
+        for case, res in results.items()
+        for method, rec in res.items()
+        for i, seed in enumerate(rec["seeds"])
+        if "wall_time" in rec and (case, method, int(seed)) not in shared
+    )
+
+
 def write_report(
     path: Path,
-    cases: dict[str, Results],
-    figures: dict[str, list[Path]],
+    results: Mapping[str, Results],
+    figures: Mapping[str, Sequence[Path]],
+    cases: Mapping[str, Case],
     model_selection: str | None = None,
     wall_time: float | None = None,
-    notes: dict[str, list[str]] | None = None,
-    groups: dict[str, dict[str, str]] | None = None,
+    notes: Mapping[str, list[str]] | None = None,
+    training_time: float | None = None,
 ) -> Path:
-    """Write ``report.md``.
+    """Write ``report.md`` atomically: per case, the paper's claim, our table (methods compared within the
+    drone they fly, :meth:`~Case.comparable_groups`), the claim checks, the notes and the figures.
 
     :param path: output file.
-    :param cases: case name → results.
+    :param results: case name → results, in report order.
     :param figures: case name → figure paths (linked relative to the report).
+    :param cases: case name → case (e.g. :data:`~sb3_twinning.experiments.cases.CASES`).
     :param model_selection: Markdown of the model-selection table, if it was run.
-    :param wall_time: total wall time of the reproduction [s].
+    :param wall_time: wall time of the invocation that wrote the report [s].
     :param notes: case name → extra Markdown lines (findings that explain a claim).
-    :param groups: case name → method → comparison group (see :func:`summary_rows`).
+    :param training_time: training time of all the results, resumed ones included [s] (:func:`compute_time`).
     """
     path = Path(path)
     parts = ["# sb3-twinning: reproduction report\n"]
+    if training_time is not None:
+        parts.append(
+            f"Training time of these results: {training_time / 60:.1f} min (the seed runs' wall times summed, "
+            "those reused from earlier runs included).\n"
+        )
     if wall_time is not None:
-        parts.append(f"Total wall time: {wall_time / 60:.1f} min.\n")
+        parts.append(f"Wall time of the run that wrote this report: {wall_time / 60:.1f} min.\n")
     if model_selection is not None:
         parts += [
             "## Model selection (paper §5.1)\n",
-            f"Paper: {PAPER['model-selection']}\n",
+            f"Paper: {PAPER_MODEL_SELECTION}\n",
             model_selection,
             "",
         ]
-    reference = None
-    if "case1" in cases and "rt" in cases["case1"]:
-        reference = float(np.mean(final_reward(cases["case1"]["rt"]["reward"])))
-    for case, results in cases.items():
+    reference = reference_final(results, cases)
+    for name, res in results.items():
+        case = cases[name]
         parts += [
-            f"## {case}\n",
-            f"Paper: {PAPER.get(case, '')}\n",
-            _table(summary_rows(results, (groups or {}).get(case))),
+            f"## {name}\n",
+            f"Paper: {case.paper}\n",
+            _table(summary_rows(res, case.comparable_groups())),
         ]
-        checks = claim_checks(case, results, reference)
+        checks = case.claims(res, reference)
         if checks:
             parts += ["Claims:\n", *checks, ""]
-        if notes and notes.get(case):
-            parts += ["Notes:\n", *notes[case], ""]
-        for fig in figures.get(case, []):
+        if notes and notes.get(name):
+            parts += ["Notes:\n", *notes[name], ""]
+        for fig in figures.get(name, []):
             parts.append(f"![{fig.stem}]({Path(fig).relative_to(path.parent)})")
         parts.append("")
-    path.write_text("\n".join(parts), encoding="utf-8")
-    return path
+    return atomic_write_text(path, "\n".join(parts))

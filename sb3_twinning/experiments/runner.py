@@ -1,28 +1,55 @@
 """Run many (case, method, seed) jobs in parallel, resumably: Ray if installed, else a process pool.
 
-Each finished job's arrays are written atomically (temporary file + ``os.replace``) to
+Each finished job's arrays are written atomically (:mod:`sb3_twinning.common.atomic`) to
 ``OUT/<case>/<method>/seed_<seed>_ep<episodes>.npz`` by the driver, so an interrupted run resumes by
-skipping the files that exist (a different episode budget is a different file), and a worker on a remote
-Ray cluster needs no shared file system. A job that fails does not stop the others: their results are
-still written, and the failures are raised together at the end. Workers report finished episodes through
-a queue; the driver shows two progress bars (seeds, episodes).
+skipping the valid files that exist (a different episode budget is a different file), and a worker on a
+remote Ray cluster needs no shared file system. A file that cannot be read, or that the caller's ``check``
+rejects, is moved aside to ``<name>.invalid`` (said on stderr) and its job runs again.
+
+A job that fails does not stop the others: a job that raises, returns records that ``check`` rejects, or
+whose result cannot be written is a failure; the others' results are still written, and the failures are
+raised together at the end (:class:`JobsFailed`, which says how many results exist). In the process
+backend a job whose worker process dies (killed, out of memory, a crash in native code) is not a failure:
+it is resubmitted to a fresh worker, at most ``retries`` times. Ctrl-C (SIGINT) stops within seconds: the
+workers ignore SIGINT, the driver writes the results already finished, terminates the workers, cancels
+the rest and re-raises :class:`KeyboardInterrupt`.
+
+Workers run with one torch and one numba thread (the parallelism is across seeds); the serial backend
+does the same for the duration of the run and restores the caller's settings afterwards. Worker processes
+are started with ``spawn`` (never ``fork``, which is unsafe once OpenMP threads exist in the driver).
+
+A local Ray instance (no ``address``) is started for this machine only: its node is bound to the loopback
+interface 127.0.0.1 (Ray would otherwise listen on all interfaces), and Ray's token authentication is
+enabled (``RAY_AUTH_MODE=token`` while it starts, unless the user set ``RAY_AUTH_MODE``; Ray then creates
+a token in ``~/.ray/auth_token`` if none exists). Workers report finished episodes through a queue; the
+driver shows two progress bars (seeds, episodes).
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import queue as queue_module
-import tempfile
+import signal
+import sys
+import threading
 import time
-from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+import warnings
+from collections import Counter, deque
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
-from multiprocessing import Manager
+from multiprocessing.connection import Connection
+from multiprocessing.connection import wait as wait_for
+from multiprocessing.context import SpawnContext, SpawnProcess
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
+from numpy.lib.npyio import NpzFile
 from tqdm.auto import tqdm
+
+from sb3_twinning.common.atomic import atomic_write
 
 
 class ProgressSink(Protocol):
@@ -55,50 +82,128 @@ class Job:
 
 
 JobFunction = Callable[[Job, ProgressSink | None], dict[str, np.ndarray]]
+#: ``check(job, arrays)`` raises ``ValueError`` (saying what is wrong) if ``arrays`` are not a valid result
+#: of ``job``; it judges both the results read back on resume and those a job returns.
+ResultCheck = Callable[[Job, Mapping[str, np.ndarray]], None]
 
 
 class JobsFailed(RuntimeError):
-    """Some jobs raised; the results of all the others were written.
+    """Some jobs failed; the results of all the others were written.
 
-    :param failures: job → the exception it raised.
+    :param failures: job → the exception it raised (or why its result could not be written).
+    :param written: how many of the run's jobs have a result file now.
+    :param total: how many jobs the run was given.
     """
 
-    def __init__(self, failures: dict[Job, BaseException]) -> None:
+    def __init__(self, failures: dict[Job, BaseException], written: int, total: int) -> None:
         self.failures = failures
+        self.written = written
+        self.total = total
         lines = [
             f"{job.case}/{job.method}/seed {job.seed}: {type(exc).__name__}: {exc}"
             for job, exc in failures.items()
         ]
-        super().__init__(f"{len(failures)} job(s) failed (the others were written):\n" + "\n".join(lines))
+        super().__init__(
+            f"{written} of {total} results written; {len(failures)} failed:\n" + "\n".join(lines)
+        )
 
 
-def write_npz_atomic(path: Path, arrays: dict[str, np.ndarray]) -> None:
+class WorkerDied(RuntimeError):
+    """The worker process running a job died every time it was run (it never raised).
+
+    :param attempts: how many times the job was run.
+    :param exitcode: the last worker's exit code (negative: killed by that signal).
+    """
+
+    def __init__(self, attempts: int, exitcode: int | None) -> None:
+        how = (
+            f"killed by signal {-exitcode}"
+            if exitcode is not None and exitcode < 0
+            else f"exit code {exitcode}"
+        )
+        super().__init__(f"its worker process died on each of {attempts} attempts (last: {how})")
+
+
+class InvalidResult(ValueError):
+    """A result file cannot be read or does not hold a valid result; the message names the file."""
+
+
+def write_npz_atomic(path: Path, arrays: dict[str, np.ndarray]) -> Path:
     """Write ``arrays`` to ``path`` so that readers see either nothing or the whole file.
 
-    :param path: destination ``.npz``.
+    :param path: destination ``.npz`` (its folder is created).
     :param arrays: named arrays.
+    :return: the destination path.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp.npz")
+    return atomic_write(path, lambda handle: np.savez(handle, **arrays))
+
+
+def read_result(path: Path) -> dict[str, np.ndarray]:
+    """All arrays of a result file.
+
+    :param path: a file written by :func:`write_npz_atomic`.
+    :raises InvalidResult: naming ``path``, if it is not a readable ``.npz`` archive (e.g. truncated).
+    """
     try:
-        with os.fdopen(fd, "wb") as handle:
-            np.savez(handle, **arrays)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        data = np.load(path, allow_pickle=False)
+        if not isinstance(data, NpzFile):  # an .npy file loads as one plain array
+            raise ValueError("not an .npz archive")
+        with data:
+            return {key: data[key] for key in data.files}
+    except Exception as exc:  # whatever the bytes make the parser raise, the file holds no result
+        raise InvalidResult(f"{path}: cannot be read ({type(exc).__name__}: {exc})") from exc
 
 
-def pending_jobs(jobs: Sequence[Job], out: Path) -> list[Job]:
-    """The jobs whose result file does not exist yet.
+def _why_invalid(job: Job, path: Path, check: ResultCheck | None) -> str | None:
+    """What is wrong with ``job``'s existing result file ``path`` (naming it), or None if it is valid."""
+    try:
+        arrays = read_result(path)
+        if check is not None:
+            check(job, arrays)
+    except InvalidResult as exc:
+        return str(exc)
+    except ValueError as exc:
+        return f"{path}: {exc}"
+    return None
+
+
+def pending_jobs(jobs: Sequence[Job], out: Path, check: ResultCheck | None = None) -> list[Job]:
+    """The jobs without a valid result file: none yet, an unreadable one, or one ``check`` rejects.
 
     :param jobs: all jobs.
     :param out: experiment output folder.
+    :param check: validates a readable result (default: any readable ``.npz`` is valid).
     """
-    return [job for job in jobs if not job.path(out).exists()]
+    return [
+        job
+        for job in jobs
+        if not job.path(out).exists() or _why_invalid(job, job.path(out), check) is not None
+    ]
+
+
+def resume_jobs(jobs: Sequence[Job], out: Path, check: ResultCheck | None = None) -> list[Job]:
+    """The jobs to (re)run, as :func:`pending_jobs`; an invalid result file is moved aside to
+    ``<name>.invalid`` (replacing an older one) and reported on stderr.
+
+    :param jobs: all jobs.
+    :param out: experiment output folder.
+    :param check: validates a readable result.
+    """
+    todo = []
+    for job in jobs:
+        path = job.path(out)
+        problem = _why_invalid(job, path, check) if path.exists() else None
+        if problem is not None:
+            aside = path.with_name(path.name + ".invalid")
+            try:
+                os.replace(path, aside)
+                done = f"moved it to {aside.name}"
+            except OSError as exc:  # then writing the new result fails too: that job's failure
+                done = f"cannot move it aside ({exc.strerror})"
+            print(f"sb3-twinning: invalid result {problem}; {done}; rerunning", file=sys.stderr)
+        if problem is not None or not path.exists():
+            todo.append(job)
+    return todo
 
 
 def _resolve_backend(backend: str, workers: int) -> str:
@@ -123,8 +228,10 @@ def run_jobs(
     backend: str = "auto",
     address: str | None = None,
     progress: bool = True,
+    check: ResultCheck | None = None,
+    retries: int = 2,
 ) -> list[Path]:
-    """Run the jobs that have no result yet and write each result atomically as it finishes.
+    """Run the jobs that have no valid result yet and write each result atomically as it finishes.
 
     :param jobs: the jobs.
     :param fn: picklable top-level function ``fn(job, sink) -> arrays``; it calls ``sink.put(1)`` per
@@ -135,14 +242,22 @@ def run_jobs(
         ``"process"`` or ``"serial"``.
     :param address: address of an existing Ray cluster (implies the Ray backend).
     :param progress: show progress bars.
+    :param check: validates results, those found on resume and those the jobs return (default: any
+        readable ``.npz`` is valid).
+    :param retries: how many times a job whose worker process died is run again (process and Ray
+        backends); a job that raises is never retried.
     :return: the result paths of all ``jobs``.
+    :raises JobsFailed: after all the other jobs' results were written, if some jobs failed.
+    :raises KeyboardInterrupt: on Ctrl-C, after writing the results that had finished.
     """
     out = Path(out)
     workers = (os.cpu_count() or 1) if workers is None else workers
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
-    todo = pending_jobs(jobs, out)
+    if retries < 0:
+        raise ValueError(f"retries must be >= 0, got {retries}")
     resolved = "ray" if address else _resolve_backend(backend, workers)
+    todo = resume_jobs(jobs, out, check)
     hide = not progress
     seeds_bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc="seeds", disable=hide, position=0)
     episodes_bar = tqdm(total=sum(j.episodes for j in todo), desc="episodes", disable=hide, position=1)
@@ -152,26 +267,29 @@ def run_jobs(
     def finished(job: Job, result: Callable[[], dict[str, np.ndarray]]) -> None:
         try:
             arrays = result()
+            if check is not None:
+                check(job, arrays)
+            write_npz_atomic(job.path(out), arrays)
         except Exception as exc:  # keep going: the other seeds' results must not be lost
             failures[job] = exc
             return
-        write_npz_atomic(job.path(out), arrays)
         seeds_bar.update(1)
 
     try:
         if resolved == "serial":
             sink = _BarSink(episodes_bar)
-            for job in todo:
-                finished(job, lambda job=job: fn(job, sink))
+            with _single_threaded():
+                for job in todo:
+                    finished(job, lambda job=job: fn(job, sink))
         elif resolved == "process":
-            _run_process_pool(todo, fn, workers, finished, episodes_bar)
+            _run_process_pool(todo, fn, workers, retries, finished, episodes_bar)
         else:
-            _run_ray(todo, fn, workers, address, finished, episodes_bar)
+            _run_ray(todo, fn, workers, address, retries, finished, episodes_bar)
     finally:
         seeds_bar.close()
         episodes_bar.close()
     if failures:
-        raise JobsFailed(failures)
+        raise JobsFailed(failures, sum(job.path(out).exists() for job in jobs), len(jobs))
     return [job.path(out) for job in jobs]
 
 
@@ -181,6 +299,199 @@ class _BarSink:
 
     def put(self, item: Any) -> None:
         self.bar.update(int(item))
+
+
+def _set_threads(numba_threads: int, torch_threads: int) -> None:
+    """Numba first: with a shared OpenMP runtime, setting numba's threads can reset torch's."""
+    import numba
+    import torch
+
+    numba.set_num_threads(numba_threads)
+    torch.set_num_threads(torch_threads)
+
+
+@contextmanager
+def _single_threaded() -> Iterator[None]:
+    """One torch and one numba thread inside, the caller's thread settings restored afterwards."""
+    import numba
+    import torch
+
+    before = numba.get_num_threads(), torch.get_num_threads()
+    _set_threads(1, 1)
+    try:
+        yield
+    finally:
+        _set_threads(*before)
+
+
+def _worker_init() -> None:
+    """One torch and one numba thread per worker process: the parallelism is across seeds."""
+    _set_threads(1, 1)
+
+
+# --- process backend: one spawned process per worker, each with its own pipe -------------------------
+# A private pipe per worker (no shared queue or manager) means a worker that dies loses only its own job,
+# never a lock or a message of another worker, and the driver knows exactly which job it was running.
+
+
+class _PipeSink:
+    """The worker's progress sink: episodes go to the driver through the worker's pipe."""
+
+    def __init__(self, conn: Connection) -> None:
+        self.conn = conn
+
+    def put(self, item: Any) -> None:
+        self.conn.send(("progress", int(item)))
+
+
+def _worker_main(conn: Connection, fn: JobFunction) -> None:
+    """Worker process: run the jobs the driver sends until it sends None."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group: the driver decides
+    _worker_init()
+    conn.send(("ready", None))
+    sink = _PipeSink(conn)
+    while (job := conn.recv()) is not None:
+        try:
+            reply: tuple[str, Any] = ("done", fn(job, sink))
+        except Exception as exc:  # the job failed on its own: report it, stay available
+            reply = ("raised", exc)
+        try:
+            conn.send(reply)
+        except Exception as exc:  # e.g. an exception or result that cannot be pickled
+            conn.send(("raised", RuntimeError(f"cannot send the job's outcome to the driver: {exc!r}")))
+
+
+@dataclass
+class _Worker:
+    process: SpawnProcess
+    conn: Connection
+    job: Job | None = None
+    ready: bool = False  # it started up (unpickled the job function, set its threads)
+
+
+def _start_worker(ctx: SpawnContext, fn: JobFunction) -> _Worker:
+    driver_end, worker_end = ctx.Pipe()
+    process = ctx.Process(target=_worker_main, args=(worker_end, fn), name="sb3-twinning-worker")
+    # An ignored SIGINT is inherited, so the worker ignores Ctrl-C from its start (while it imports);
+    # off the main thread (or under a handler set outside Python) it does so from _worker_main on.
+    previous = signal.getsignal(signal.SIGINT)
+    swap = previous is not None and threading.current_thread() is threading.main_thread()
+    if swap:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        process.start()
+    finally:
+        if swap:
+            signal.signal(signal.SIGINT, previous)
+    worker_end.close()
+    return _Worker(process, driver_end)
+
+
+def _stop_workers(pool: list[_Worker]) -> None:
+    """Ask idle workers to exit, terminate busy ones, and reap all of them."""
+    for worker in pool:
+        try:
+            if worker.job is None and worker.process.is_alive():
+                worker.conn.send(None)
+            else:
+                worker.process.terminate()
+        except OSError:  # its pipe is already closed
+            worker.process.terminate()
+    for worker in pool:
+        worker.process.join(timeout=5)
+        if worker.process.is_alive():
+            worker.process.kill()
+            worker.process.join()
+        worker.conn.close()
+
+
+def _run_process_pool(
+    jobs: Sequence[Job], fn: JobFunction, workers: int, retries: int, finished: Callable, bar: tqdm
+) -> None:
+    ctx = multiprocessing.get_context("spawn")
+    todo = deque(jobs)
+    attempts: Counter[Job] = Counter()
+    failed_starts = 0
+    pool: list[_Worker] = []
+
+    def handle(worker: _Worker, message: tuple[str, Any]) -> None:
+        kind, payload = message
+        if kind == "ready":
+            worker.ready = True
+            return
+        if kind == "progress":
+            bar.update(payload)
+            return
+        job, worker.job = worker.job, None
+        if kind == "done":
+            finished(job, lambda: payload)
+        else:
+            finished(job, lambda: _raise(payload))
+
+    def receive(worker: _Worker, block: bool) -> bool:
+        """Handle the worker's messages; False if its pipe is closed (the worker died)."""
+        try:
+            while worker.conn.poll(0.05 if block else 0):
+                handle(worker, worker.conn.recv())
+                block = False
+        except (EOFError, OSError):
+            return False
+        return True
+
+    try:
+        while todo or any(w.job is not None for w in pool):
+            while todo and len(pool) < workers:
+                pool.append(_start_worker(ctx, fn))
+            for worker in pool:
+                if worker.job is None and todo:
+                    worker.job = todo.popleft()
+                    attempts[worker.job] += 1
+                    try:
+                        worker.conn.send(worker.job)
+                    except OSError:  # died before it got the job: noticed below
+                        pass
+            wait_for([w.conn for w in pool] + [w.process.sentinel for w in pool], timeout=0.5)
+            for worker in list(pool):
+                alive = receive(worker, block=False) and worker.process.is_alive()
+                if alive:
+                    continue
+                receive(worker, block=True)  # what it sent before it died
+                worker.process.join()
+                worker.conn.close()
+                pool.remove(worker)
+                job = worker.job
+                if not worker.ready:  # died starting up: no job's fault
+                    failed_starts += 1
+                    if failed_starts > retries:
+                        raise RuntimeError(
+                            f"worker processes exit while starting (exit code {worker.process.exitcode}; "
+                            "their error is on stderr): can a new Python process import the job function, "
+                            "and does the main script guard its code with if __name__ == '__main__'?"
+                        )
+                    if job is not None:
+                        attempts[job] -= 1
+                        todo.appendleft(job)
+                    continue
+                if job is None:
+                    continue
+                if attempts[job] > retries:
+                    code = worker.process.exitcode
+                    finished(job, lambda n=attempts[job], code=code: _raise(WorkerDied(n, code)))
+                else:
+                    todo.appendleft(job)  # lost, not failed: run it again on a fresh worker
+    except KeyboardInterrupt:
+        for worker in pool:  # keep the results that had already arrived
+            receive(worker, block=False)
+        raise
+    finally:
+        _stop_workers(pool)
+
+
+def _raise(exc: BaseException) -> dict[str, np.ndarray]:
+    raise exc
+
+
+# --- Ray backend --------------------------------------------------------------------------------------
 
 
 def _drain(q: Any, bar: tqdm) -> None:
@@ -195,31 +506,41 @@ def _drain(q: Any, bar: tqdm) -> None:
             raise
 
 
-def _run_process_pool(
-    jobs: Sequence[Job], fn: JobFunction, workers: int, finished: Callable, bar: tqdm
-) -> None:
-    with Manager() as manager, ProcessPoolExecutor(max_workers=workers, initializer=_worker_init) as pool:
-        q = manager.Queue()
-        futures = {pool.submit(fn, job, q): job for job in jobs}
-        while futures:
-            done, _ = wait(futures, timeout=0.5, return_when=FIRST_COMPLETED)
-            _drain(q, bar)
-            for future in done:
-                finished(futures.pop(future), future.result)
-        _drain(q, bar)
+@contextmanager
+def _local_ray_settings() -> Iterator[None]:
+    """While a local Ray instance starts: its node on 127.0.0.1 and token authentication.
 
-
-def _worker_init() -> None:
-    """One torch and one numba thread per worker process: the parallelism is across seeds."""
-    import numba
-    import torch
-
-    torch.set_num_threads(1)
-    numba.set_num_threads(1)
+    Ray replaces a loopback ``_node_ip_address`` by the machine's routable address unless Ray clusters
+    are disabled (``ray_constants.ENABLE_RAY_CLUSTER``, read from ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER``
+    when ray is imported); a local instance is a single-node cluster, so it is disabled while it starts.
+    """
+    try:
+        from ray._private import ray_constants
+    except ImportError:  # another Ray layout: _node_ip_address alone, checked after ray.init
+        ray_constants = None
+    set_auth = "RAY_AUTH_MODE" not in os.environ
+    if set_auth:
+        os.environ["RAY_AUTH_MODE"] = "token"
+    clusters = getattr(ray_constants, "ENABLE_RAY_CLUSTER", None)
+    if clusters is not None:
+        ray_constants.ENABLE_RAY_CLUSTER = False
+    try:
+        yield
+    finally:
+        if clusters is not None:
+            ray_constants.ENABLE_RAY_CLUSTER = clusters
+        if set_auth:
+            os.environ.pop("RAY_AUTH_MODE", None)
 
 
 def _run_ray(
-    jobs: Sequence[Job], fn: JobFunction, workers: int, address: str | None, finished: Callable, bar: tqdm
+    jobs: Sequence[Job],
+    fn: JobFunction,
+    workers: int,
+    address: str | None,
+    retries: int,
+    finished: Callable,
+    bar: tqdm,
 ) -> None:
     try:
         import ray
@@ -230,14 +551,20 @@ def _run_ray(
     if started_here:
         kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
         if address:
-            kwargs["address"] = address
+            ray.init(address=address, **kwargs)
         else:
-            kwargs["num_cpus"] = workers
-        ray.init(**kwargs)
+            with _local_ray_settings():
+                ray.init(num_cpus=workers, _node_ip_address="127.0.0.1", **kwargs)
+            node_ip = ray.util.get_node_ip_address()
+            if node_ip != "127.0.0.1":
+                warnings.warn(
+                    f"the local Ray instance could not be bound to 127.0.0.1; it uses {node_ip}", stacklevel=3
+                )
+    refs: dict[Any, Job] = {}
     try:
         q = Queue()
 
-        @ray.remote(num_cpus=1)
+        @ray.remote(num_cpus=1, max_retries=retries)
         def remote(job: Job) -> dict[str, np.ndarray]:
             _worker_init()
             return fn(job, q)
@@ -250,6 +577,13 @@ def _run_ray(
                 finished(refs.pop(ref), lambda ref=ref: ray.get(ref))
             time.sleep(0.01)
         _drain(q, bar)
+    except KeyboardInterrupt:
+        done, _ = ray.wait(list(refs), num_returns=len(refs), timeout=0) if refs else ([], [])
+        for ref in done:  # keep the results that had already finished
+            finished(refs.pop(ref), lambda ref=ref: ray.get(ref))
+        for ref in refs:
+            ray.cancel(ref, force=True)
+        raise
     finally:
         if started_here:
             ray.shutdown()

@@ -10,10 +10,19 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from sb3_twinning.common.atomic import atomic_write  # noqa: E402
 from sb3_twinning.common.trajectories import Trajectories  # noqa: E402
 from sb3_twinning.envs.fwmav.config import FWMAVConfig  # noqa: E402
 
 _LABELS = (("x", 3, "m"), ("z", 4, "m"), ("θ", 5, "rad"))
+
+
+def _save(fig: plt.Figure, path: Path) -> None:
+    try:
+        fig.tight_layout()
+        atomic_write(path, lambda handle: fig.savefig(handle, format="png", dpi=110))
+    finally:
+        plt.close(fig)
 
 
 def trajectory_figure(
@@ -60,9 +69,7 @@ def trajectory_figure(
         ax.set_ylabel(f"{name} [{unit}]")
     axes_t[0].set_title("(b) states against t' = t f_c")
     axes_t[-1].set_xlabel("t'")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def scatter_figure(
@@ -91,6 +98,4 @@ def scatter_figure(
         axes[0, c].text(
             0.02, 0.92, f"test error {row['test_error']:.3g}", transform=axes[0, c].transAxes, fontsize=8
         )
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)

@@ -1,0 +1,182 @@
+"""rl-zoo3-style hyperparameter YAML files for ``sb3-twinning train``: read, checked, and turned into
+constructor arguments.
+
+A ``policy_kwargs`` string such as ``"dict(net_arch=dict(pi=[], qf=[256, 256]), n_critics=1)"`` (rl-zoo3's
+format) is evaluated by :func:`parse_policy_kwargs`, which accepts literals, ``dict(...)`` with keyword
+arguments and the activation classes of :data:`ALLOWED_NAMES` only: the file is data, never code.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from stable_baselines3.common.noise import NormalActionNoise
+from torch import nn
+
+_ACTIVATIONS: dict[str, type[nn.Module]] = {
+    "ReLU": nn.ReLU,
+    "Tanh": nn.Tanh,
+    "ELU": nn.ELU,
+    "LeakyReLU": nn.LeakyReLU,
+}
+
+#: The names a ``policy_kwargs`` string may use (``nn.ReLU``, ``th.nn.ReLU``, ``torch.nn.ReLU``, ...).
+ALLOWED_NAMES: dict[str, type[nn.Module]] = {
+    f"{prefix}{name}": cls for prefix in ("nn.", "th.nn.", "torch.nn.") for name, cls in _ACTIVATIONS.items()
+}
+
+_ALLOWED = (
+    "only literals (numbers, strings, True/False/None, lists, tuples, dicts, sets, unary minus), "
+    f"dict(key=value, ...) calls and the names {', '.join(sorted(ALLOWED_NAMES))}"
+)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _is_count(value: Any) -> bool:
+    return _is_number(value) and float(value).is_integer()
+
+
+#: Hyperparameter → (what it must be, the check), for the values that can be checked without the model.
+RULES: dict[str, tuple[str, Callable[[Any], bool]]] = {
+    "gamma": ("a number in (0, 1]", lambda v: _is_number(v) and 0 < v <= 1),
+    "tau": ("a number in (0, 1]", lambda v: _is_number(v) and 0 < v <= 1),
+    "learning_rate": ("a number > 0", lambda v: _is_number(v) and v > 0),
+    "batch_size": ("an integer >= 1", lambda v: _is_count(v) and v >= 1),
+    "buffer_size": ("an integer >= 1", lambda v: _is_count(v) and v >= 1),
+    "n_timesteps": ("an integer >= 1", lambda v: _is_count(v) and v >= 1),
+    "learning_starts": ("an integer >= 0", lambda v: _is_count(v) and v >= 0),
+    "noise_std": ("a number >= 0", lambda v: _is_number(v) and v >= 0),
+}
+
+
+def _dotted_name(node: ast.expr) -> str | None:
+    if isinstance(node, ast.Name):
+        return node.id
+    if isinstance(node, ast.Attribute):
+        base = _dotted_name(node.value)
+        return None if base is None else f"{base}.{node.attr}"
+    return None
+
+
+def _literal(node: ast.expr) -> Any:
+    if isinstance(node, ast.Constant):
+        return node.value
+    if isinstance(node, ast.List):
+        return [_literal(e) for e in node.elts]
+    if isinstance(node, ast.Tuple):
+        return tuple(_literal(e) for e in node.elts)
+    if isinstance(node, ast.Set):
+        return {_literal(e) for e in node.elts}
+    if isinstance(node, ast.Dict) and all(k is not None for k in node.keys):  # a None key is ``**mapping``
+        return {_literal(k): _literal(v) for k, v in zip(node.keys, node.values, strict=True)}
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        operand = _literal(node.operand)
+        if _is_number(operand):
+            return -operand
+    if (
+        isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Name)
+        and node.func.id == "dict"
+        and not node.args
+        and all(k.arg is not None for k in node.keywords)
+    ):
+        return {k.arg: _literal(k.value) for k in node.keywords}
+    name = _dotted_name(node)
+    if name in ALLOWED_NAMES:
+        return ALLOWED_NAMES[name]
+    raise ValueError(f"policy_kwargs: {ast.unparse(node)!r} is not allowed; {_ALLOWED}")
+
+
+def parse_policy_kwargs(text: str) -> dict[str, Any]:
+    """Evaluate an rl-zoo3 ``policy_kwargs`` string without running code.
+
+    :param text: e.g. ``"dict(net_arch=dict(pi=[], qf=[256, 256]), activation_fn=nn.ReLU)"``.
+    :return: the keyword arguments.
+    :raises ValueError: if the string is not an expression, uses anything but literals, ``dict(...)`` and
+        :data:`ALLOWED_NAMES`, or is not a dict.
+    """
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError as exc:
+        raise ValueError(f"policy_kwargs {text!r} is not a Python expression: {exc.msg}") from exc
+    try:
+        value = _literal(tree.body)
+    except TypeError as exc:  # an unhashable set element or dict key
+        raise ValueError(f"policy_kwargs {text!r}: {exc}") from exc
+    if not isinstance(value, dict):
+        raise ValueError(f"policy_kwargs {text!r} must be a dict, got {type(value).__name__}")
+    return value
+
+
+def check_values(params: dict[str, Any], source: str) -> None:
+    """Check the hyperparameters of :data:`RULES` that are present.
+
+    :param params: hyperparameter → value.
+    :param source: where they come from, for the error message.
+    :raises ValueError: naming the first key whose value is out of range, the value and the allowed range.
+    """
+    for key, (allowed, ok) in RULES.items():
+        if key in params and not ok(params[key]):
+            raise ValueError(f"{source}: {key} = {params[key]!r} is not allowed; {key} must be {allowed}")
+
+
+def _read_yaml(path: Path) -> Any:
+    try:
+        return yaml.safe_load(Path(path).read_text())
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        raise ValueError(f"{path} is not valid YAML: {exc.problem or exc.context}{where}") from exc
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path} is not valid YAML: {' '.join(str(exc).split())}") from exc
+
+
+def load_hyperparams(path: Path, env_id: str, action_dim: int) -> dict[str, Any]:
+    """Constructor arguments from an rl-zoo3-style YAML file (``n_timesteps`` and ``policy`` included).
+
+    ``policy_kwargs`` may be a ``"dict(...)"`` string as in rl-zoo3 (:func:`parse_policy_kwargs`);
+    ``noise_type: normal`` with ``noise_std`` becomes SB3's ``NormalActionNoise``; a ``train_freq`` list
+    becomes a tuple.
+
+    :param path: YAML file keyed by env id.
+    :param env_id: the env id to read.
+    :param action_dim: dimension of the env's actions (for the action noise).
+    :raises OSError: if the file cannot be read.
+    :raises ValueError: naming the file, if it is not YAML, has no mapping for ``env_id`` or a value is
+        invalid.
+    """
+    data = _read_yaml(path)
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} must map env ids to hyperparameters, got {type(data).__name__}")
+    if env_id not in data:
+        raise ValueError(f"{path} has no entry for {env_id!r}; it has {sorted(data)}")
+    if not isinstance(data[env_id], dict):
+        raise ValueError(f"{path}: the entry of {env_id!r} must map names to values, got {data[env_id]!r}")
+    params = dict(data[env_id])
+    check_values(params, f"{path} [{env_id}]")
+    if isinstance(params.get("policy_kwargs"), str):
+        try:
+            params["policy_kwargs"] = parse_policy_kwargs(params["policy_kwargs"])
+        except ValueError as exc:
+            raise ValueError(f"{path} [{env_id}]: {exc}") from exc
+    noise_type, noise_std = params.pop("noise_type", None), params.pop("noise_std", None)
+    if noise_type not in (None, "normal"):
+        raise ValueError(f"{path}: noise_type {noise_type!r} is not supported here; use 'normal'")
+    if noise_type == "normal":
+        if noise_std is None:
+            raise ValueError(f"{path}: noise_type 'normal' needs noise_std")
+        params["action_noise"] = NormalActionNoise(
+            np.zeros(action_dim), float(noise_std) * np.ones(action_dim)
+        )
+    if "train_freq" in params and isinstance(params["train_freq"], list):
+        params["train_freq"] = tuple(params["train_freq"])
+    return params

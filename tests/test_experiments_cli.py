@@ -1,0 +1,98 @@
+"""``sb3-twinning``: bad paths, ids and values end with one line on stderr and exit status 2."""
+
+from __future__ import annotations
+
+import pytest
+
+from sb3_twinning.experiments.cli import main
+
+
+def exit_message(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
+    """Run ``main(argv)``, check it exits with status 2, and return its one-line stderr message."""
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as caught:
+        main(argv)
+    assert caught.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("sb3-twinning: error: "), err
+    return err
+
+
+def test_missing_conf_file(capsys, tmp_path):
+    missing = tmp_path / "nope.yml"
+    assert str(missing) in exit_message(["train", "--conf", str(missing)], capsys)
+
+
+def test_unknown_env_id(capsys):
+    assert "--env Foo-v0" in exit_message(["train", "--env", "Foo-v0"], capsys)
+
+
+def test_conf_without_the_env_key(capsys, tmp_path):
+    conf = tmp_path / "other.yml"
+    conf.write_text("CartPole-v1:\n  gamma: 0.9\n")
+    err = exit_message(["train", "--conf", str(conf)], capsys)
+    assert str(conf) in err and "'FWMAV-v0'" in err and "CartPole-v1" in err
+
+
+def test_conf_that_does_not_parse(capsys, tmp_path):
+    conf = tmp_path / "broken.yml"
+    conf.write_text("FWMAV-v0:\n  gamma: [0.9\n  tau: 0.01\n")
+    err = exit_message(["train", "--conf", str(conf)], capsys)
+    assert str(conf) in err and "not valid YAML" in err
+
+
+def test_conf_with_a_bad_value(capsys, tmp_path):
+    conf = tmp_path / "bad.yml"
+    conf.write_text("FWMAV-v0:\n  gamma: 1.5\n")
+    err = exit_message(["train", "--conf", str(conf)], capsys)
+    assert "gamma = 1.5" in err and "(0, 1]" in err
+
+
+def test_conf_with_code_in_policy_kwargs(capsys, tmp_path):
+    conf = tmp_path / "evil.yml"
+    conf.write_text("FWMAV-v0:\n  policy_kwargs: \"__import__('os').system('x')\"\n")
+    err = exit_message(["train", "--conf", str(conf)], capsys)
+    assert "__import__('os').system('x')" in err and "is not allowed" in err
+
+
+def test_default_conf_is_the_packaged_file_of_the_algo(capsys, monkeypatch, tmp_path):
+    asked = []
+
+    def fake_default_path(algo):
+        asked.append(algo)
+        return tmp_path / f"packaged_{algo}.yml"
+
+    monkeypatch.setattr("sb3_twinning.hyperparams.default_path", fake_default_path)
+    err = exit_message(["train", "--algo", "ddpg"], capsys)
+    assert asked == ["ddpg"] and "packaged_ddpg.yml" in err
+
+
+@pytest.mark.parametrize(
+    ("argv", "named"),
+    [
+        (["reproduce", "case1", "--seeds", "0"], "--seeds 0"),
+        (["reproduce", "case1", "--episodes", "5"], "--episodes 5"),
+        (["reproduce", "case1", "--episodes", "0"], "--episodes 0"),
+        (["train", "--episodes", "3"], "--episodes 3"),
+    ],
+)
+def test_bad_budgets(capsys, argv, named):
+    assert named in exit_message(argv, capsys)
+
+
+def test_out_that_is_a_file(capsys, tmp_path):
+    taken = tmp_path / "results.txt"
+    taken.write_text("not a folder")
+    err = exit_message(["reproduce", "case1", "--out", str(taken)], capsys)
+    assert f"--out {taken}: exists and is not a folder" in err
+
+
+def test_out_below_a_file(capsys, tmp_path):
+    taken = tmp_path / "results.txt"
+    taken.write_text("not a folder")
+    err = exit_message(["reproduce", "case1", "--out", str(taken / "run")], capsys)
+    assert f"--out {taken / 'run'}: cannot write there (Not a directory)" in err
+
+
+def test_bad_worker_count(capsys):
+    assert "--workers 0" in exit_message(["reproduce", "case1", "--workers", "0"], capsys)
