@@ -6,6 +6,7 @@ Examples::
     sb3-twinning train --algo ddpg --conf my_ddpg.yml --episodes 50
     sb3-twinning reproduce case1 --seeds 3 --episodes 50 --out out/
     sb3-twinning reproduce all --seeds 25 --episodes 250 --out out/paper   # the paper's scale
+    sb3-twinning reproduce pendulum --seeds 10 --out out/               # RT on Pendulum-v1 vs tuned peers
 """
 
 from __future__ import annotations
@@ -129,6 +130,9 @@ def reproduce(args: argparse.Namespace) -> None:
 
     start = time.perf_counter()
     out = output_folder(args.out)
+    if args.study == "pendulum":
+        reproduce_pendulum(args, out)
+        return
     if (out / "report.md").exists():
         os.replace(out / "report.md", out / "report.previous.md")
     cases = [case for name, case in CASES.items() if args.study in (name, "all")]
@@ -147,6 +151,33 @@ def reproduce(args: argparse.Namespace) -> None:
     except (JobsFailed, InvalidResult) as exc:
         print(f"sb3-twinning: {exc}\nrerun the same command to redo the failed seeds", file=sys.stderr)
         raise SystemExit(1) from None
+
+
+def reproduce_pendulum(args: argparse.Namespace, out: Path) -> None:
+    """``reproduce pendulum``: RTDDPG and RTTD3 against rl-zoo3's tuned DDPG, TD3 and SAC on Pendulum-v1
+    (:mod:`sb3_twinning.experiments.pendulum`), through the same runner; ``OUT/pendulum/report.md``.
+
+    :param args: the ``reproduce`` arguments (``--steps`` is the budget; ``--episodes`` is not used).
+    :param out: experiment output folder.
+    """
+    from sb3_twinning.experiments import pendulum
+    from sb3_twinning.experiments.runner import InvalidResult, JobsFailed
+
+    report = out / "pendulum" / "report.md"
+    if report.exists():
+        os.replace(report, report.with_name("report.previous.md"))
+    try:
+        path = pendulum.run_study(out, args.seeds, args.steps, args.workers, args.backend, args.address)
+    except KeyboardInterrupt:
+        jobs = pendulum.jobs(args.seeds, args.steps or pendulum.budget())
+        written = sum(job.path(out).exists() for job in jobs)
+        print(f"interrupted: {written} of {len(jobs)} seeds written; rerun the same command to resume",
+              file=sys.stderr)  # fmt: skip
+        raise SystemExit(130) from None
+    except (JobsFailed, InvalidResult, ImportError) as exc:
+        print(f"sb3-twinning: {exc}", file=sys.stderr)
+        raise SystemExit(1) from None
+    print(f"\nwrote {path}")
 
 
 def run_study(args: argparse.Namespace, out: Path, unique: list[Job], alias: dict[Job, Job]) -> None:
@@ -240,9 +271,12 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--verbose", type=int, default=0)
     tr.set_defaults(func=train)
     rp = sub.add_parser("reproduce", help="the paper's studies: per-seed records, figures, report.md")
-    rp.add_argument("study", choices=("model-selection", *CASES, "all"))
+    rp.add_argument("study", choices=("model-selection", *CASES, "all", "pendulum"))
     rp.add_argument("--seeds", type=int, default=3, help="seeds per method (paper: 25)")
     rp.add_argument("--episodes", type=int, default=50, help="episodes per run (paper: 250)")
+    rp.add_argument(
+        "--steps", type=int, default=None, help="pendulum only: env steps per run (default: rl-zoo3's 20000)"
+    )
     rp.add_argument("--out", type=Path, default=Path("out/reproduce"))
     rp.add_argument("--workers", type=int, default=None, help="parallel seeds (default: all cores)")
     rp.add_argument("--backend", choices=("auto", "ray", "process", "serial"), default="auto")
