@@ -9,26 +9,14 @@ pass written in torch, their ratio, and the largest relative difference of the t
 
 from __future__ import annotations
 
-import time
-
 import gymnasium as gym
 import numpy as np
 import torch as th
+from bench_twin import median_seconds
 
 from sb3_twinning.common.mlp_policy import MLPPolicy
 from sb3_twinning.twins.box import box_twin
 from sb3_twinning.twins.reward import pendulum_reward, user_reward
-
-
-def median_seconds(fn, repeats: int) -> float:
-    """Median wall time of ``fn()`` over ``repeats`` calls (after one warm-up call)."""
-    fn()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
 
 
 def torch_cost(twin, policy: MLPPolicy, params: th.Tensor, starts: np.ndarray) -> th.Tensor:

@@ -2,13 +2,12 @@
 
 import numpy as np
 import pytest
-import torch as th
 from gymnasium.wrappers import TimeLimit
 from rt_toy import N_STEPS, ToyLinearEnv, ToyTwin, make_toy_rt, toy_bootstrap
 from stable_baselines3 import TD3
 from stable_baselines3.td3.policies import TD3Policy
 from test_rtddpg import rt_rows, with_rows
-from test_save_load import assert_same_state
+from test_save_load import assert_same_state, continue_after_load_equals_not_stopping
 from torch import nn
 
 from sb3_twinning import RTDDPG, RTTD3, RTPolicy
@@ -109,20 +108,7 @@ def test_save_load_round_trip(tmp_path):
 
 
 def test_continuing_after_load_equals_not_stopping(tmp_path):
-    straight = make_toy_td3(seed=2)
-    straight.learn(9 * N_STEPS)
-
-    first = make_toy_td3(seed=2)
-    first.learn(4 * N_STEPS)
-    first.save(tmp_path / "rt.zip")
-    first.save_replay_buffer(tmp_path / "rb.pkl")
-    del first
-    th.manual_seed(123)  # whatever happens in between must not matter
-    np.random.seed(123)  # noqa: NPY002
-    resumed = RTTD3.load(tmp_path / "rt.zip", env=ToyLinearEnv(), device="cpu")
-    resumed.load_replay_buffer(tmp_path / "rb.pkl")
-    resumed.learn(5 * N_STEPS, reset_num_timesteps=False)
-    assert_same_state(straight, resumed)
+    continue_after_load_equals_not_stopping(make_toy_td3, RTTD3, tmp_path)
 
 
 def test_messages_and_log_names_name_the_algorithm(tmp_path):

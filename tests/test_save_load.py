@@ -43,21 +43,31 @@ def test_round_trip(tmp_path, twin):
     assert loaded.twin is not model.twin
 
 
-def test_continuing_after_load_equals_not_stopping(tmp_path):
-    straight = make_toy_rt(seed=2)
+def continue_after_load_equals_not_stopping(make, cls, tmp_path) -> None:
+    """Training 4 episodes, saving, loading and training 5 more equals training 9 straight.
+
+    :param make: ``make(seed=...)`` of a toy RT model.
+    :param cls: its class (``RTDDPG``, ``RTTD3``).
+    :param tmp_path: a folder for the files.
+    """
+    straight = make(seed=2)
     straight.learn(9 * N_STEPS)
 
-    first = make_toy_rt(seed=2)
+    first = make(seed=2)
     first.learn(4 * N_STEPS)
     first.save(tmp_path / "rt.zip")
     first.save_replay_buffer(tmp_path / "rb.pkl")
     del first
     th.manual_seed(123)  # whatever happens in between must not matter
     np.random.seed(123)  # noqa: NPY002
-    resumed = RTDDPG.load(tmp_path / "rt.zip", env=ToyLinearEnv(), device="cpu")
+    resumed = cls.load(tmp_path / "rt.zip", env=ToyLinearEnv(), device="cpu")
     resumed.load_replay_buffer(tmp_path / "rb.pkl")
     resumed.learn(5 * N_STEPS, reset_num_timesteps=False)
     assert_same_state(straight, resumed)
+
+
+def test_continuing_after_load_equals_not_stopping(tmp_path):
+    continue_after_load_equals_not_stopping(make_toy_rt, RTDDPG, tmp_path)
 
 
 def test_load_with_a_replacement_twin_gets_the_saved_state(tmp_path):
