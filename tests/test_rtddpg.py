@@ -295,3 +295,12 @@ def test_tensorboard_has_one_point_per_episode(tmp_path):
     for tag in ("rt/live_model_based", "rt/switch", "twin/j_live", "twin/assimilation_cost", "rt/real_cost"):
         assert tag in tags
         assert [e.step for e in events.Scalars(tag)] == [N_STEPS * k for k in range(1, 5)]
+
+
+def test_baseline_infers_the_episode_length_of_a_time_limited_env():
+    import gymnasium as gym
+
+    from sb3_twinning.common.baseline import episode_length
+
+    baseline = make_ddpg_baseline(gym.make("Pendulum-v1"), n_bootstrap_episodes=1, seed=0)
+    assert episode_length(baseline) == 200 and baseline.replay_buffer.size() == 200  # one whole episode

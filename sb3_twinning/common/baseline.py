@@ -21,13 +21,13 @@ from sb3_twinning.common.defaults import BootstrapFn, bootstrap_rng
 
 
 def episode_length(model: DDPG) -> int:
-    """N_c of the model's env: ``spec.max_episode_steps`` or the env config's ``n_cycles``.
+    """N_c of the model's env: its ``spec.max_episode_steps`` (TimeLimit) or the env config's ``n_cycles``.
 
     :param model: a model with an env.
     """
     assert model.env is not None
     unwrapped = model.env.get_attr("unwrapped")[0]
-    spec = getattr(unwrapped, "spec", None)
+    spec = model.env.get_attr("spec")[0]  # the wrapped env's: the unwrapped one has no TimeLimit
     if spec is not None and spec.max_episode_steps:
         return int(spec.max_episode_steps)
     config = getattr(unwrapped, "config", None)
