@@ -18,6 +18,7 @@ from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_twinning.common import defaults
 from sb3_twinning.common.defaults import BootstrapFn, bootstrap_rng
+from sb3_twinning.common.rt_env import time_limit
 
 
 def episode_length(model: DDPG) -> int:
@@ -26,10 +27,10 @@ def episode_length(model: DDPG) -> int:
     :param model: a model with an env.
     """
     assert model.env is not None
+    steps = time_limit(model.env)
+    if steps:
+        return steps
     unwrapped = model.env.get_attr("unwrapped")[0]
-    spec = model.env.get_attr("spec")[0]  # the wrapped env's: the unwrapped one has no TimeLimit
-    if spec is not None and spec.max_episode_steps:
-        return int(spec.max_episode_steps)
     config = getattr(unwrapped, "config", None)
     if config is not None and hasattr(config, "n_cycles"):
         return int(config.n_cycles)

@@ -16,6 +16,16 @@ from stable_baselines3.common.vec_env import VecCheckNan, VecEnv, VecEnvWrapper,
 TRANSPARENT_WRAPPERS: tuple[type[VecEnvWrapper], ...] = (VecMonitor, VecCheckNan, VecVideoRecorder)
 
 
+def time_limit(env: VecEnv) -> int | None:
+    """``max_episode_steps`` of the (first) env's spec — the wrapped env's, since the unwrapped env's spec
+    carries no TimeLimit — or None if it has none.
+
+    :param env: a VecEnv.
+    """
+    spec = env.get_attr("spec")[0]
+    return int(spec.max_episode_steps) if spec is not None and spec.max_episode_steps else None
+
+
 def check_rt_env(env: VecEnv) -> None:
     """Raise ValueError if RT cannot train on ``env`` (see the module docstring).
 

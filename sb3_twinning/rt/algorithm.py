@@ -39,7 +39,6 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
-from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_twinning.callbacks import ModelBasedUpdateCallback, RefereeCallback, TwinAssimilationCallback
 from sb3_twinning.common import defaults
@@ -49,7 +48,7 @@ from sb3_twinning.common.defaults import BootstrapFn, rt_rngs
 from sb3_twinning.common.episode import EpisodeRecorder, PendingEpisode
 from sb3_twinning.common.policy_types import MODEL_BASED, POLICY_TYPES
 from sb3_twinning.common.referee import Referee, RefereeConfig
-from sb3_twinning.common.rt_env import check_rt_env
+from sb3_twinning.common.rt_env import check_rt_env, time_limit
 from sb3_twinning.common.twin import DigitalTwin
 from sb3_twinning.common.twin_start import DefaultTwinProvider, resolve_twin
 from sb3_twinning.rt.policies import MlpPolicy, RTPolicy
@@ -70,12 +69,6 @@ def _box_fallback(
 ) -> Callable[[], DigitalTwin]:
     """The generic polynomial twin of an env without a twin of its own (``twin_kwargs`` configure it)."""
     return box_twin_factory(env, seed, episode_length, **twin_kwargs)
-
-
-def _episode_length(env: VecEnv) -> int | None:
-    """``max_episode_steps`` of the (first) env's spec, or None if it has none."""
-    spec = env.get_attr("spec")[0]
-    return int(spec.max_episode_steps) if spec is not None and spec.max_episode_steps else None
 
 
 def _is_policy_spec(policy: Any, aliases: dict[str, type[BasePolicy]]) -> bool:
@@ -260,7 +253,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
                 "twin_kwargs configure the generic polynomial twin of an env without a twin of its own; "
                 f"this env provides its own twin or twin= was given (got twin_kwargs={self.twin_kwargs})"
             )
-        steps = _episode_length(self.env)
+        steps = time_limit(self.env)
         fallback = functools.partial(_box_fallback, self.twin_kwargs, steps)
         self.twin, self.twin_factory = resolve_twin(self.env, twin, twin_start, self.seed, rng_twin, fallback)
         if self.twin.action_dim != action_dim:

@@ -28,6 +28,7 @@ from sb3_twinning.twins.polynomial import PolynomialTwin
 from sb3_twinning.twins.reward import (
     PolynomialReward,
     SymbolicReward,
+    monomial_features,
     monomials,
     pendulum_reward,
     user_reward,
@@ -229,8 +230,7 @@ def least_squares_weights(twin: PolynomialTwin, data: Trajectories, ridge: float
     rates = (y1 - y0) / twin.dt
     mid = 0.5 * (y0 + y1)
     z = np.concatenate([mid * c[:d], a * c[d : d + m]], axis=1)
-    exps = np.array(twin.model.monomials, dtype=np.int64)
-    phi = np.prod(z[:, None, :] ** exps[None, :, :], axis=2)
+    phi = monomial_features(z, np.array(twin.model.monomials, dtype=np.int64))
     gram = phi.T @ phi
     lam = ridge * max(float(np.trace(gram)) / len(gram), 1e-12)
     coef = np.linalg.solve(gram + lam * np.eye(len(gram)), phi.T @ (rates / c[d + m :]))

@@ -152,6 +152,15 @@ def monomials(n_vars: int, degree: int, constant: bool = False) -> tuple[tuple[i
     return tuple(sorted(set(out), key=lambda m: (sum(m), [-p for p in m])))
 
 
+def monomial_features(z: np.ndarray, exponents: np.ndarray) -> np.ndarray:
+    """ψ_j(z) = Π_v z_v^{p_jv} for rows of samples: (n, n_vars) and (n_features, n_vars) → (n, n_features).
+
+    :param z: the (scaled) variables, one row per sample.
+    :param exponents: one row of powers per monomial.
+    """
+    return np.prod(z[:, None, :] ** np.asarray(exponents)[None, :, :], axis=2)
+
+
 class PolynomialReward:
     """r ≈ Σ_j p_j ψ_j(ŷ_k, â_k, ŷ_{k+1}): a least-squares model of the observed rewards.
 
@@ -204,7 +213,7 @@ class PolynomialReward:
         :param y_next: states after the steps (n, n_s).
         """
         z = np.concatenate([y / self.state_scale, a / self.action_scale, y_next / self.state_scale], axis=1)
-        return np.prod(z[:, None, :] ** self.exponents[None, :, :], axis=2)
+        return monomial_features(z, self.exponents)
 
     def fit(self, y: np.ndarray, a: np.ndarray, y_next: np.ndarray, rewards: np.ndarray) -> SymbolicReward:
         """Least-squares fit to observed rewards; returns the reward with the fitted parameters.
