@@ -3,9 +3,10 @@
 Pendulum-v1's dynamics in y = (cos θ, sin θ, θ̇) are exactly a degree-2 polynomial in continuous time,
 d cos θ/dt = −sin θ θ̇, d sin θ/dt = cos θ θ̇, dθ̇/dt = 3g/(2l) sin θ + 3/(m l²) u = 15 sin θ + 3 u, up to
 the env's clip of θ̇ to ±8 and its semi-implicit Euler step. This script records random-action (GP)
-episodes, fits the degree-2 Box twin with the RT fit (least-squares start, then ADAM on J_p over 10-step
-windows), and prints the recovered coefficients, one-step and whole-episode errors on fresh episodes, and
-the same errors of the true ODE integrated by the twin's RK4 (the floor the env's own integrator sets).
+episodes, fits the degree-2 Box twin with the RT fit (least-squares start, then ADAM on J_p over the 10-step
+windows in which θ̇ is not at its clip), and prints the recovered coefficients, one-step and whole-episode
+errors on fresh episodes, and the same errors of the true ODE integrated by the twin's RK4 (the floor the
+env's own integrator sets).
 
 Run: ``python examples/pendulum_twin.py --train 5 --test 20 --iterations 2000``.
 """
@@ -96,7 +97,7 @@ def main() -> None:
     args = parser.parse_args()
     env = gym.make("Pendulum-v1")
     train, test = record(env, args.train, args.steps, seed=0), record(env, args.test, args.steps, seed=1)
-    twin = box_twin(env.observation_space, env.action_space, dt=env.unwrapped.dt, fit_window=10)
+    twin = box_twin(env.observation_space, env.action_space, dt=env.unwrapped.dt, fit_window=10, clipped=(2,))
     twin.set_weights(least_squares_weights(twin, train))
     regression = physical_coefficients(twin)
     report = calibrate(twin, train, n_iter=args.iterations, lr=0.01, lr_final=1e-3)

@@ -112,6 +112,74 @@ def test_a_known_polynomial_system_is_recovered():
     assert error < 0.25 * np.max(np.abs(start - truth.get_weights())) and error < 0.03
 
 
+def test_the_prediction_of_a_real_episode_flies_from_its_start_for_its_length():
+    """RVET's pair: the twin with Pendulum-v1's exact ODE predicts real 200-step episodes from their own
+    random starts (free swinging, so the env's clip of θ̇ at 8 never acts; the residue is the env's
+    semi-implicit Euler step against the twin's RK4), which the horizon-H cost from other starts does not."""
+    env = gym.make("Pendulum-v1")
+    twin = box_twin(
+        env.observation_space, env.action_space, dt=0.05, horizon=50,
+        reward=user_reward("pendulum", pendulum_reward),
+    )  # fmt: skip
+    twin.set_weights(_true_pendulum_weights(twin))
+    twin.fit(_pendulum_like_data(twin, n=2), 0)  # J_a's start states: two other episodes'
+    policy = MLPPolicy((3, 4, 1), "Tanh", np.zeros(MLPPolicy.n_params((3, 4, 1))), ACT.low, ACT.high)
+    for seed in range(4):
+        obs, _ = env.reset(seed=seed)
+        states, actions, real_cost = [obs], [], 0.0
+        for _ in range(200):
+            action = policy(obs.astype(float))
+            obs, reward, *_ = env.step(action.astype(np.float32))
+            states.append(obs), actions.append(action)
+            real_cost -= reward
+        episode = Trajectories(np.array(states, dtype=float)[None], np.array(actions)[None])
+        assert twin.predict_episode_cost(policy, episode) == pytest.approx(real_cost, rel=0.03)
+        assert twin.policy_cost(policy) != pytest.approx(real_cost, rel=0.3)
+    with pytest.raises(ValueError, match="state"):
+        twin.predict_episode_cost(policy, Trajectories(np.zeros((1, 3, 2)), np.zeros((1, 2, 1))))
+
+
+def test_a_fixed_start_twin_predicts_a_real_episode_by_its_policy_cost():
+    twin = _drone_twin()
+    policy = _random_mlp((6, 4, 3), "Tanh", seed=1)
+    episode = Trajectories(np.ones((1, twin.n_steps + 1, 6)), np.zeros((1, twin.n_steps, 3)))
+    assert twin.predict_episode_cost(policy, episode) == twin.policy_cost(policy)
+
+
+def test_windows_where_the_env_clips_are_left_out_of_the_fit():
+    """Pendulum-v1 clips θ̇ at its bound: a clipped trajectory is not the ODE's and must not bias J_p."""
+    truth = box_twin(OBS, ACT, dt=0.05)
+    truth.set_weights(_true_pendulum_weights(truth))
+    data = _pendulum_like_data(truth, n=4, steps=60)
+    assert np.abs(data.states[..., 2]).max() > 3.5
+    rate = np.clip(data.states[..., 2:], -3.0, 3.0)  # the env's clip, here at |θ̇| = 3
+    clipped = Trajectories(np.concatenate([data.states[..., :2], rate], axis=-1), data.actions)
+    obs = spaces.Box(-np.array([1, 1, 3], np.float32), np.array([1, 1, 3], np.float32), dtype=np.float32)
+    options = {"dt": 0.05, "fit_window": 10, "state_scale": [1, 1, 8], "alpha_p": 0.0, "warm_start": False}
+    aware, naive = box_twin(obs, ACT, clipped=(2,), **options), box_twin(obs, ACT, **options)
+    np.testing.assert_array_equal(aware.clip_bounds, [np.inf, np.inf, 3.0])
+    for twin in (aware, naive):
+        twin.set_weights(truth.get_weights())
+    kept = ~np.any(aware.clipped(clipped.windows(10).states), axis=(1, 2))
+    assert 0 < kept.sum() < kept.size
+    assert aware.assimilation_cost(clipped) < 1e-12 < 1e-3 < naive.assimilation_cost(clipped)
+    error = {t: np.max(np.abs(least_squares_weights(t, clipped) - truth.get_weights())) for t in (aware, naive)}
+    assert error[aware] < 0.1 < error[naive]
+
+
+@pytest.mark.parametrize(
+    ("clipped", "match"), [((3,), "observation indices"), ((1.5,), "observation indices")]
+)
+def test_clipped_entries_must_be_bounded_observation_indices(clipped, match):
+    with pytest.raises(ValueError, match=match):
+        box_twin(OBS, ACT, dt=0.05, clipped=clipped)
+    unbounded = spaces.Box(-np.inf, np.inf, (3,), dtype=np.float32)
+    with pytest.raises(ValueError, match="unbounded"):
+        box_twin(unbounded, ACT, dt=0.05, clipped=(0,))
+    with pytest.raises(ValueError, match="clip_bounds"):
+        FWMAVTwin("M3", CFG, clip_bounds=np.array([1.0, -1.0, 1.0, 1.0, 1.0, 1.0]))
+
+
 def test_pendulum_reward_kernel_equals_the_envs_reward():
     env = gym.make("Pendulum-v1")
     twin = box_twin(

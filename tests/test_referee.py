@@ -10,10 +10,10 @@ MF, MB = "model_free", "model_based"
 
 
 def feed(referee, live, steps):
-    """Feed (real, j_live, j_idle, dw) tuples, following the referee's live decisions."""
+    """Feed (real, j_live, j_idle, dw) tuples (no twin predictions), following the referee's live decisions."""
     decisions = []
     for real, j_live, j_idle, dw in steps:
-        decision = referee.step(live, real, j_live, j_idle, dw)
+        decision = referee.step(live, real, j_live, j_idle, dw, predicted_cost=None)
         live = decision.live
         decisions.append(decision)
     return decisions
@@ -71,42 +71,45 @@ def test_clone_goes_from_the_lower_twin_cost_to_the_higher():
     decisions = feed(referee, MF, [(None, 11.0, 10.0, 0.01)] * 5)
     assert [d.cloned_into for d in decisions] == [None] * 4 + [MF]
     assert decisions[-1].live == MF and not decisions[-1].switched
-    assert referee.predicted_cost == 10.0  # the live policy now flies the idle one's weights
     # with the model-based policy live the same situation clones into the model-based one
     decisions = feed(Referee(RefereeConfig(t_j=1.2)), MB, [(None, 11.0, 10.0, 0.01)] * 5)
     assert decisions[-1].cloned_into == MB
     # ties go live -> idle
     referee = Referee()
     decisions = feed(referee, MB, [(None, 10.0, 10.0, 0.01)] * 5)
-    assert decisions[-1].cloned_into == MF and referee.predicted_cost == 10.0
+    assert decisions[-1].cloned_into == MF
 
 
-def test_rvet_pairs_real_cost_with_previous_prediction():
+def test_rvet_pairs_real_cost_with_its_prediction():
     referee = Referee(RefereeConfig(window=1))
-    referee.step(MF, None, 10.0, 10.0, 1.0)  # bootstrap: prediction only
-    assert referee.step(MF, 12.0, 8.0, 10.0, 1.0).rvet is None  # first pair, no difference yet
-    decision = referee.step(MF, 11.0, 7.0, 10.0, 1.0)
-    # Δreal = 11 - 12 = -1, Δvirtual = prediction 8 - prediction 10 = -2
+    assert referee.step(MF, None, 10.0, 10.0, 1.0, predicted_cost=None).rvet is None  # bootstrap
+    assert referee.step(MF, 12.0, 8.0, 10.0, 1.0, predicted_cost=10.0).rvet is None  # first pair
+    decision = referee.step(MF, 11.0, 7.0, 10.0, 1.0, predicted_cost=8.0)
+    # Δreal = 11 - 12 = -1, Δvirtual = 8 - 10 = -2; the twin costs after the updates play no part
     assert decision.rvet == pytest.approx(0.5)
+    # an episode the twin could not predict is left out of the averages
+    assert referee.step(MF, 50.0, 7.0, 10.0, 1.0, predicted_cost=math.inf).rvet is None
+    assert list(referee.real_costs) == [11.0]
+    assert referee.step(MF, 10.0, 7.0, 10.0, 1.0, predicted_cost=6.0).rvet == pytest.approx(0.5)
 
 
 def test_rvet_fail_after_more_than_c_m_violations_and_recovery():
     referee = Referee(RefereeConfig(window=1, rvet_rel_tol=1e-3))
     live = MB
-    referee.step(live, None, 10.0, 12.0, 1.0)
-    referee.step(live, 10.0, 10.0, 12.0, 1.0)
+    referee.step(live, None, 10.0, 12.0, 1.0, predicted_cost=None)
+    referee.step(live, 10.0, 10.0, 12.0, 1.0, predicted_cost=10.0)
     # twin predicts improvement (10 -> 9 -> 8 ...) while the real cost gets worse: RVET < 0
-    decisions = [referee.step(MB, 10.0 + i, 9.0 - i, 12.0, 1.0) for i in range(1, 4)]
+    decisions = [referee.step(MB, 10.0 + i, 9.0 - i, 12.0, 1.0, predicted_cost=10.0 - i) for i in range(1, 4)]
     assert [d.rvet_fail for d in decisions] == [False, False, True]
     assert all(not 0.0 <= d.rvet <= 40.0 for d in decisions)
     assert decisions[-1].live == MF and decisions[-1].switched
     # while failing, switch and clone are suspended even if the idle policy looks better
     # (pair: real 10 with the forced model-free policy's prediction 12: Δreal = -3, Δvirtual = +5)
-    fail = referee.step(MF, 10.0, 20.0, 1.0, 0.0)
+    fail = referee.step(MF, 10.0, 20.0, 1.0, 0.0, predicted_cost=12.0)
     assert fail.rvet < 0 and fail.rvet_fail and fail.live == MF and fail.cloned_into is None
     assert fail.switch_count == 0 and fail.clone_count == 0
     # the twin's prediction and reality agree again (Δreal = +2, Δvirtual = +8): the fail clears
-    ok = referee.step(MF, 12.0, 19.0, 25.0, 1.0)
+    ok = referee.step(MF, 12.0, 19.0, 25.0, 1.0, predicted_cost=20.0)
     assert 0.0 <= ok.rvet <= 40.0 and not ok.rvet_fail
 
 
@@ -122,28 +125,26 @@ def test_rvet_guard_near_zero_denominator():
     assert math.isfinite(rvet_ratio(1.0, 0.0, 0.0, 1e-3))
     # a twin that predicts no change: unchanged reality passes, a real change is a violation
     referee = Referee(RefereeConfig(window=1, rvet_rel_tol=1e-3))
-    referee.step(MF, None, 5.0, 5.0, 1.0)
-    decisions = [referee.step(MF, 3.0, 5.0, 5.0, 1.0) for _ in range(3)]
+    decisions = [referee.step(MF, 3.0, 5.0, 5.0, 1.0, predicted_cost=5.0) for _ in range(3)]
     assert decisions[-1].rvet == 0.0 and referee.rvet_violations == 0
-    decisions = [referee.step(MF, 3.0 + i, 5.0, 5.0, 1.0) for i in range(1, 4)]
+    decisions = [referee.step(MF, 3.0 + i, 5.0, 5.0, 1.0, predicted_cost=5.0) for i in range(1, 4)]
     assert all(d.rvet > 40.0 for d in decisions) and decisions[-1].rvet_fail
 
 
 def test_rvet_uses_moving_averages():
     referee = Referee(RefereeConfig(window=2))
-    referee.step(MF, None, 10.0, 10.0, 1.0)
-    referee.step(MF, 10.0, 8.0, 10.0, 1.0)  # pair (10, 10)
-    decision = referee.step(MF, 6.0, 8.0, 10.0, 1.0)  # pair (6, 8): averages (8, 9) vs (10, 10)
+    referee.step(MF, 10.0, 8.0, 10.0, 1.0, predicted_cost=10.0)  # pair (10, 10)
+    decision = referee.step(MF, 6.0, 8.0, 10.0, 1.0, predicted_cost=8.0)  # averages (8, 9) vs (10, 10)
     assert decision.rvet == pytest.approx((8.0 - 10.0) / (9.0 - 10.0))
 
 
 def test_model_failure_forces_model_free():
     referee = Referee()
-    decision = referee.step(MB, 5.0, math.inf, 3.0, 1.0)
+    decision = referee.step(MB, 5.0, math.inf, 3.0, 1.0, predicted_cost=5.0)
     assert decision.model_failure and decision.rvet_fail and decision.live == MF and decision.switched
-    decision = referee.step(MF, 5.0, 4.0, 3.0, 1.0, twin_failed=True)
+    decision = referee.step(MF, 5.0, 4.0, 3.0, 1.0, twin_failed=True, predicted_cost=4.0)
     assert decision.model_failure and decision.live == MF and not decision.reset_model_based
-    assert referee.predicted_cost is None  # a failed twin predicts nothing
+    assert decision.rvet is None and not referee.real_costs  # model failures enter no RVET pair
 
 
 @pytest.mark.parametrize(
@@ -157,27 +158,24 @@ def test_model_failure_forces_model_free():
 )
 def test_model_based_reset_when_only_its_twin_cost_is_non_finite(live, j_live, j_idle, reset):
     referee = Referee()
-    decision = referee.step(live, 5.0, j_live, j_idle, 1.0)
+    decision = referee.step(live, 5.0, j_live, j_idle, 1.0, predicted_cost=5.0)
     assert decision.model_failure and decision.rvet_fail and decision.live == MF
     assert decision.reset_model_based is reset
-    # after a reset the model-free policy flies next with a finite prediction, so RVET can run again
-    assert referee.predicted_cost == (3.0 if reset else None)
 
 
 def test_rvet_fail_after_a_model_based_reset_clears():
     referee = Referee(RefereeConfig(window=1))
-    referee.step(MF, None, 10.0, 10.0, 1.0)
-    referee.step(MF, 10.0, 9.0, 10.0, 1.0)
-    reset = referee.step(MF, 9.0, 8.0, math.inf, 1.0)  # the model-based policy diverges in the twin
+    referee.step(MF, 10.0, 9.0, 10.0, 1.0, predicted_cost=10.0)
+    reset = referee.step(MF, 9.0, 8.0, math.inf, 1.0, predicted_cost=9.0)  # the MB policy diverges in the twin
     assert reset.reset_model_based and reset.rvet_fail
     # the reset model-based policy (= model-free weights) is finite again; reality follows the twin
-    decisions = [referee.step(MF, 8.0 - i, 7.0 - i, 7.5 - i, 1.0) for i in range(2)]
+    decisions = [referee.step(MF, 8.0 - i, 7.0 - i, 7.5 - i, 1.0, predicted_cost=8.0 - i) for i in range(2)]
     assert decisions[0].rvet == pytest.approx(1.0) and not decisions[0].rvet_fail
     assert not any(d.reset_model_based for d in decisions)
 
 
 def test_rejects_bad_inputs():
     with pytest.raises(ValueError, match="live"):
-        Referee().step("both", None, 1.0, 1.0, 1.0)
+        Referee().step("both", None, 1.0, 1.0, 1.0, predicted_cost=None)
     with pytest.raises(ValueError, match="real episode cost"):
-        Referee().step(MF, math.nan, 1.0, 1.0, 1.0)
+        Referee().step(MF, math.nan, 1.0, 1.0, 1.0, predicted_cost=1.0)

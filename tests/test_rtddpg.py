@@ -119,10 +119,12 @@ def test_event_order():
 
     model.train = traced_train
     model.learn(3 * N_STEPS, callback=Order(events))
-    episode = ["user.step", "fit", "optimize_policy", "user.rollout_end", "ddpg.train"]
+    bootstrap = ["user.step", "fit", "optimize_policy", "user.rollout_end", "ddpg.train"]
+    # a policy episode ends with the twin's prediction of it (RVET's pair), before the twin learns from it
+    episode = ["user.step", "policy_cost", "fit", "optimize_policy", "user.rollout_end", "ddpg.train"]
     referee = ["policy_cost", "policy_cost"]
     expected = (
-        ["user.rollout_start", *episode]
+        ["user.rollout_start", *bootstrap]
         + [*referee, "user.rollout_start", *episode]
         + [*referee, "user.rollout_start", *episode]
         + [*referee, "user.training_end"]
@@ -304,3 +306,21 @@ def test_baseline_infers_the_episode_length_of_a_time_limited_env():
 
     baseline = make_ddpg_baseline(gym.make("Pendulum-v1"), n_bootstrap_episodes=1, seed=0)
     assert episode_length(baseline) == 200 and baseline.replay_buffer.size() == 200  # one whole episode
+
+
+def test_rvet_pairs_each_real_episode_with_the_twins_prediction_of_it():
+    """For a fixed start the prediction is the twin cost of the weights that flew: the live policy's J_a at
+    the previous referee step (the paper's pairing), unless a switch, clone or reset changed them."""
+    model = make_toy_rt(n_bootstrap_episodes=1)
+    rows = with_rows(model)
+    model.learn(8 * N_STEPS)
+    episodes = rt_rows(rows)
+    assert "twin/predicted_cost" not in episodes[0]  # a bootstrap episode has no policy to predict
+    compared = 0
+    for before, row in zip(episodes[:-1], episodes[1:], strict=True):
+        assert row["rt/real_cost"] > 0 and np.isfinite(row["twin/predicted_cost"])
+        unchanged = not (before.get("rt/switch") or before.get("rt/clone") or before.get("rt/mb_reset"))
+        if unchanged:
+            assert row["twin/predicted_cost"] == before["twin/j_live"]
+            compared += 1
+    assert compared >= 4

@@ -11,7 +11,8 @@ In ``mode="model_based"`` it only evaluates and logs (the model-based actor stay
 
 Tags: ``rt/live_model_based``, ``rt/switch``, ``rt/clone``, ``rt/clone_into_model_based``, ``rt/mb_reset``,
 ``rt/rvet`` (only when defined), ``rt/rvet_fail``, ``rt/model_failure``, ``rt/real_cost``, ``rt/bootstrap``,
-``rt/dw_idle``, ``rt/switch_count``, ``rt/clone_count``, ``rt/real_episode_invalid``, ``twin/j_live``,
+``rt/dw_idle``, ``rt/switch_count``, ``rt/clone_count``, ``rt/real_episode_invalid``,
+``twin/predicted_cost`` (the twin's prediction of the real episode, RVET's pair of ``rt/real_cost``), ``twin/j_live``,
 ``twin/j_idle``, ``twin/j_model_free``, ``twin/j_model_based``.
 """
 
@@ -63,13 +64,18 @@ class RefereeCallback(BaseCallback):
         log("rt/real_episode_invalid", float(record is None))  # non-finite data: not used anywhere
         if record is not None:
             log("rt/real_cost", record.cost)
+        if pending.predicted_cost is not None:
+            log("twin/predicted_cost", pending.predicted_cost)
         log("twin/j_model_free", costs[MODEL_FREE])
         log("twin/j_model_based", costs[MODEL_BASED])
         log("twin/j_live", costs[live])
         log("twin/j_idle", costs[idle])
         if model.mode == "rt":
             dw_idle = normalised_update(pending.weights_before[idle], policy.flat_weights(idle))
-            decision = model.referee.step(live, real, costs[live], costs[idle], dw_idle, pending.twin_failed)
+            decision = model.referee.step(
+                live, real, costs[live], costs[idle], dw_idle, pending.twin_failed,
+                predicted_cost=pending.predicted_cost,
+            )  # fmt: skip
             if decision.reset_model_based:
                 policy.clone(source=MODEL_FREE)
             if decision.live != live:

@@ -80,9 +80,13 @@ class PendingEpisode:
 
     :param record: the episode (None if its data were not finite).
     :param weights_before: w_a of both actors at the end of the episode, before any update.
+    :param predicted_cost: the twin's prediction of this episode's cost, made before the twin learned from
+        it (:meth:`~sb3_twinning.common.twin.DigitalTwin.predict_episode_cost`; RVET's pair of the real
+        cost); None for a bootstrap or invalid episode, inf if the twin diverged.
     :param twin_failed: the twin fit diverged (set by the assimilation step).
     """
 
     record: EpisodeRecord | None
     weights_before: dict[str, np.ndarray]
+    predicted_cost: float | None = None
     twin_failed: bool = False

@@ -9,8 +9,11 @@ normalised weight update dw_a. Costs are ≥ 0, lower is better. Mechanisms, in 
    **reset** by cloning model-free → model-based: nothing else could change its weights while the fail
    pauses its training, so without the reset the fail would never clear. The prediction for the next
    (model-free) episode is then J_mf, so RVET can be computed again and clear the fail.
-1. **RVET** (eq. 15) on moving averages (window ``window``) of the live policy's real costs J̌ and of its
-   twin costs J predicted for the very weights that then flew:
+1. **RVET** (eq. 15) on moving averages (window ``window``) of the live policy's real costs J̌ and of the
+   twin's predictions J of the same episodes: the very weights that flew, from the episode's start state,
+   for its length, by the twin before it learned from the episode
+   (:meth:`~sb3_twinning.common.twin.DigitalTwin.predict_episode_cost`; for the paper's fixed start this
+   is the twin cost J_a of the policy that flew):
    RVET_i = (J̌̄_i − J̌̄_{i−1}) / (J̄_i − J̄_{i−1}). The denominator is guarded: if the twin predicts no
    significant change, |ΔJ̄| < δ = ``rvet_rel_tol`` · max(|J̄_i|, |J̄_{i−1}|, 1e-12), the sign of the predicted
    improvement is noise and cannot be checked, so RVET = |ΔJ̌̄| / δ — finite, ≈ 0 (a pass) when reality does
@@ -128,7 +131,7 @@ def rvet_ratio(delta_real: float, delta_virtual: float, scale: float, rel_tol: f
 
 
 class Referee:
-    """State of the referee: counters, RVET moving averages and the pending twin prediction.
+    """State of the referee: counters and the RVET moving averages.
 
     :param config: the hyperparameters.
     """
@@ -142,8 +145,6 @@ class Referee:
         self.real_costs: deque[float] = deque(maxlen=self.config.window)
         self.virtual_costs: deque[float] = deque(maxlen=self.config.window)
         self.previous_averages: tuple[float, float] | None = None
-        #: J_a predicted by the twin for the policy that flies the next real episode.
-        self.predicted_cost: float | None = None
 
     def state_dict(self) -> dict:
         """Everything that defines the referee (for tests and inspection)."""
@@ -156,7 +157,6 @@ class Referee:
             "real_costs": list(self.real_costs),
             "virtual_costs": list(self.virtual_costs),
             "previous_averages": self.previous_averages,
-            "predicted_cost": self.predicted_cost,
         }
 
     def step(
@@ -167,6 +167,8 @@ class Referee:
         j_idle: float,
         dw_idle: float,
         twin_failed: bool = False,
+        *,
+        predicted_cost: float | None,
     ) -> RefereeDecision:
         """Run mechanisms 0–3 for one episode (Algorithm 1 step 7).
 
@@ -176,6 +178,8 @@ class Referee:
         :param j_idle: twin cost of the idle policy after this episode's updates.
         :param dw_idle: normalised weight update ‖Δw_idle‖ / ‖w_idle‖ of the idle policy in this episode.
         :param twin_failed: the twin fit diverged this episode.
+        :param predicted_cost: the twin's prediction J of the real episode (RVET's pair of ``real_cost``);
+            None or non-finite when the twin could not predict it (RVET is then skipped this episode).
         """
         if live not in POLICY_TYPES:
             raise ValueError(f"live must be one of {POLICY_TYPES}, got {live!r}")
@@ -185,7 +189,7 @@ class Referee:
         costs = {live: j_live, counterpart(live): j_idle}
         model_failure = twin_failed or not (math.isfinite(j_live) and math.isfinite(j_idle))
         reset_mb = math.isfinite(costs[MODEL_FREE]) and not math.isfinite(costs[MODEL_BASED])
-        rvet = None if model_failure else self._update_rvet(real_cost)
+        rvet = None if model_failure else self._update_rvet(real_cost, predicted_cost)
         if model_failure:
             self.rvet_fail = True
         elif rvet is not None:
@@ -198,15 +202,11 @@ class Referee:
 
         if self.rvet_fail:
             self.switch_count = self.clone_count = 0
-            # the model-free policy flies next; its prediction is usable unless the twin itself failed
-            usable = not twin_failed and math.isfinite(costs[MODEL_FREE])
-            self.predicted_cost = costs[MODEL_FREE] if usable else None
             return self._decision(MODEL_FREE, live != MODEL_FREE, None, rvet, model_failure, reset_mb)
 
         self.switch_count = self.switch_count + 1 if j_live > cfg.t_j * j_idle else 0
         if self.switch_count >= cfg.c_pi:
             self.switch_count = self.clone_count = 0
-            self.predicted_cost = j_idle
             return self._decision(counterpart(live), True, None, rvet, False)
 
         if not math.isfinite(dw_idle):
@@ -216,16 +216,14 @@ class Referee:
         if self.clone_count >= cfg.c_w:
             self.clone_count = 0
             cloned_into = live if j_idle < j_live else counterpart(live)  # from the lower twin cost
-        # the weights flying next are the live policy's, or the idle one's if they were cloned into it
-        self.predicted_cost = min(j_live, j_idle) if cloned_into == live else j_live
         return self._decision(live, False, cloned_into, rvet, False)
 
-    def _update_rvet(self, real_cost: float | None) -> float | None:
+    def _update_rvet(self, real_cost: float | None, predicted_cost: float | None) -> float | None:
         """Push the paired (real, predicted) costs and return eq. (15), or None if not computable yet."""
-        if real_cost is None or self.predicted_cost is None:
+        if real_cost is None or predicted_cost is None or not math.isfinite(predicted_cost):
             return None
         self.real_costs.append(float(real_cost))
-        self.virtual_costs.append(float(self.predicted_cost))
+        self.virtual_costs.append(float(predicted_cost))
         averages = (float(np.mean(self.real_costs)), float(np.mean(self.virtual_costs)))
         previous, self.previous_averages = self.previous_averages, averages
         if previous is None:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -130,6 +131,20 @@ class DigitalTwin(ABC):
         :param policy: the policy to evaluate.
         """
 
+    def predict_episode_cost(self, policy: Any, episode: Trajectories) -> float:
+        """J_a the twin predicts for a real episode that ``policy`` flew: the paired cost of RVET (eq. 15).
+
+        The referee compares the change of the real costs J̌ with the change of these predictions, so both
+        must describe the same episodes. The default is :meth:`policy_cost`, which is that prediction for a
+        twin whose policy episodes start where the real ones do and last as long (the paper's fixed start:
+        the drone, the toy). A twin of an env with random start states, or with a horizon shorter than the
+        real episode, overrides it to fly ``policy`` from ``episode``'s start state(s) for its length.
+
+        :param policy: the policy that flew the episode (its weights during the episode).
+        :param episode: the recorded real episode(s).
+        """
+        return self.policy_cost(policy)
+
     @abstractmethod
     def optimize_policy(
         self, policy: LinearTanhPolicy, n_iter: int
@@ -170,8 +185,22 @@ def safe_policy_cost(twin: DigitalTwin, policy: Any) -> float:
     :param twin: the digital twin.
     :param policy: a policy the twin accepts (a :class:`LinearTanhPolicy`).
     """
+    return _finite_or_inf(lambda: twin.policy_cost(policy))
+
+
+def safe_predicted_cost(twin: DigitalTwin, policy: Any, episode: Trajectories) -> float:
+    """:meth:`DigitalTwin.predict_episode_cost`; inf on any arithmetic failure.
+
+    :param twin: the digital twin.
+    :param policy: the policy that flew ``episode``.
+    :param episode: the recorded real episode.
+    """
+    return _finite_or_inf(lambda: twin.predict_episode_cost(policy, episode))
+
+
+def _finite_or_inf(cost: Callable[[], float]) -> float:
     try:
-        cost = float(twin.policy_cost(policy))
+        value = float(cost())
     except ArithmeticError:
         return math.inf
-    return cost if math.isfinite(cost) else math.inf
+    return value if math.isfinite(value) else math.inf

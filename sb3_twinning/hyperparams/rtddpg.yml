@@ -63,5 +63,6 @@ Pendulum-v1:
   n_mb_iterations: 100
   twin_kwargs:
     reward: 'pendulum'              # sb3_twinning.twins.box.KNOWN_REWARDS; omit to fit a polynomial reward
+    clipped: [2]                    # Pendulum-v1 clips θ̇ at ±8: those windows are not the ODE's
     horizon: 50
     policy_lr: 0.01

@@ -49,7 +49,7 @@ from sb3_twinning.common.episode import EpisodeRecorder, PendingEpisode
 from sb3_twinning.common.policy_types import MODEL_BASED, POLICY_TYPES
 from sb3_twinning.common.referee import Referee, RefereeConfig
 from sb3_twinning.common.rt_env import check_rt_env, time_limit
-from sb3_twinning.common.twin import DigitalTwin
+from sb3_twinning.common.twin import DigitalTwin, safe_predicted_cost
 from sb3_twinning.common.twin_start import DefaultTwinProvider, resolve_twin
 from sb3_twinning.rt.policies import MlpPolicy, RTPolicy
 from sb3_twinning.rt.save_file import capture_rng, check_save_file, restore_rng
@@ -311,11 +311,17 @@ class RTAlgorithm(OffPolicyAlgorithm):
             self._finish_episode(new_obs)
 
     def _finish_episode(self, reset_obs: np.ndarray) -> None:
-        """Close the real episode: snapshot both actors (weights before the updates) and queue steps 3–7."""
+        """Close the real episode: snapshot both actors (weights before the updates), let the twin predict
+        the episode it has not seen yet (RVET's pair) and queue steps 3–7."""
         record = self._recorder.finish(bootstrap=self.in_bootstrap, live=self.policy.live)
         self.n_real_episodes += 1
         before = {which: self.policy.flat_weights(which) for which in POLICY_TYPES}
-        self.pending_episode = PendingEpisode(record, before)
+        predicted = None
+        if record is not None and not record.bootstrap:
+            assert self.twin is not None
+            flown = self.policy.get_twin_policy(self.policy.live)
+            predicted = safe_predicted_cost(self.twin, flown, record.trajectory)
+        self.pending_episode = PendingEpisode(record, before, predicted)
         self._episode_start_state = self._reset_state(reset_obs)
 
     def _reset_state(self, reset_obs: np.ndarray) -> np.ndarray:

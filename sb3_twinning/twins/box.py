@@ -173,6 +173,7 @@ def box_twin(
     rate_scale: Sequence[float] | None = None,
     max_abs_state: float = 1e3,
     warm_start: bool = True,
+    clipped: Sequence[int] = (),
     **kwargs: Any,
 ) -> BoxTwin:
     """A :class:`PolynomialTwin` for an env with these spaces (see the module docstring).
@@ -188,6 +189,9 @@ def box_twin(
     :param rate_scale: o, the closure's output scale per state entry (default y_ref per unit time).
     :param max_abs_state: a state entry beyond this marks a rollout as diverged.
     :param warm_start: start the first fit from the least-squares regression of its data.
+    :param clipped: observation entries the env clips at the Box bounds (Pendulum-v1: ``(2,)``, θ̇ at ±8):
+        trajectory windows in which they reach the bound are left out of the fit
+        (:class:`PolynomialTwin` ``clip_bounds``).
     :param kwargs: further :class:`PolynomialTwin` options (``substeps``, ``lr``, ``policy_lr``, ``alpha_p``,
         ``weights``, ``init_scale``, ``seed``, ``state_weights``).
     """
@@ -200,6 +204,13 @@ def box_twin(
     )
     a_ref = space_scale(action_space)
     rate = y_ref if rate_scale is None else np.asarray(rate_scale, dtype=np.float64)
+    bounds = np.full(d, np.inf)
+    for j in clipped:
+        if int(j) != j or not 0 <= j < d:
+            raise ValueError(f"clipped entries must be observation indices in [0, {d}), got {j!r}")
+        bounds[int(j)] = max(abs(float(observation_space.low[j])), abs(float(observation_space.high[j])))
+        if not np.isfinite(bounds[int(j)]):
+            raise ValueError(f"observation entry {j} is unbounded, so the env cannot clip it at a bound")
     if y_ref.shape != (d,) or rate.shape != (d,) or np.any(y_ref <= 0) or np.any(rate <= 0):
         raise ValueError(f"state_scale and rate_scale must be {d} positive numbers")
     constants = np.concatenate([1.0 / y_ref, 1.0 / a_ref, rate])
@@ -208,7 +219,7 @@ def box_twin(
     return BoxTwin(
         box_system(d, m, known_terms), box_model(d, m, degree), constants, dt=dt, n_steps=horizon,
         target=np.zeros(d), reward=twin_reward, max_abs_state=max_abs_state, reported="end",
-        start_states="recorded", warm_start=warm_start, **kwargs,
+        start_states="recorded", warm_start=warm_start, clip_bounds=bounds, **kwargs,
     )  # fmt: skip
 
 
@@ -217,7 +228,8 @@ def least_squares_weights(twin: PolynomialTwin, data: Trajectories, ridge: float
     (y_{k+1} − y_k)/Δt − known(ȳ) ≈ o ∘ W φ(ȳ, a_k) at the step midpoints ȳ = (y_k + y_{k+1})/2.
 
     A start for the adjoint fit (``twin.set_weights``), not a replacement of it: the finite difference is
-    first-order accurate, J_p then fits the integrated trajectories.
+    first-order accurate, J_p then fits the integrated trajectories. Steps in which a clipped entry
+    (``twin.clip_bounds``) is at its bound are left out, unless all are.
 
     :param twin: a twin from :func:`box_twin` (its system's known terms must be zero).
     :param data: recorded trajectories.
@@ -227,6 +239,9 @@ def least_squares_weights(twin: PolynomialTwin, data: Trajectories, ridge: float
     c = twin._constants
     y0, y1 = data.states[:, :-1].reshape(-1, d), data.states[:, 1:].reshape(-1, d)
     a = data.actions.reshape(-1, m)
+    free = ~np.any(twin.clipped(y0) | twin.clipped(y1), axis=1)  # clipped steps are not the ODE's
+    if np.any(free):
+        y0, y1, a = y0[free], y1[free], a[free]
     rates = (y1 - y0) / twin.dt
     mid = 0.5 * (y0 + y1)
     z = np.concatenate([mid * c[:d], a * c[d : d + m]], axis=1)

@@ -102,6 +102,10 @@ class PolynomialTwin(DigitalTwin):
     :param fit_window: if set, J_p replays the recorded episodes in windows of this many steps, each from
         its recorded start (:meth:`Trajectories.windows`; multiple shooting, for long or chaotic episodes);
         None replays whole episodes (the paper's eq. 10).
+    :param clip_bounds: per reported state entry, the magnitude at which the real env clips it (inf: never;
+        Pendulum-v1 clips θ̇ at 8). A clipped trajectory is not the ODE's, so J_p leaves out every window
+        (or episode) in which a clipped entry reaches its bound; if all of them do, it keeps them all.
+        None: no entry is clipped.
     """
 
     def __init__(
@@ -127,9 +131,14 @@ class PolynomialTwin(DigitalTwin):
         reported: str = "average",
         start_states: str = "initial",
         fit_window: int | None = None,
+        clip_bounds: np.ndarray | None = None,
     ) -> None:
         self.system, self.model = system, model
         d = system.state_dim
+        clip = np.full(d, np.inf) if clip_bounds is None else np.asarray(clip_bounds, dtype=np.float64)
+        if clip.shape != (d,) or np.any(np.isnan(clip)) or np.any(clip <= 0):
+            raise ValueError(f"clip_bounds must be {d} numbers > 0 (inf: not clipped), got {clip_bounds!r}")
+        self.clip_bounds = clip
         self.state_dim, self.action_dim = d, system.action_dim
         if not (math.isfinite(alpha_p) and alpha_p >= 0):
             raise ValueError(f"alpha_p must be finite and >= 0, got {alpha_p!r}")
@@ -203,6 +212,7 @@ class PolynomialTwin(DigitalTwin):
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
+        self.__dict__.setdefault("clip_bounds", np.full(self.state_dim, np.inf))  # pickled before 0.2
         self._kernels = compiled(self.system, self.model, self._reward)
 
     @property
@@ -279,8 +289,20 @@ class PolynomialTwin(DigitalTwin):
             )
 
     def _fit_data(self, data: Trajectories) -> Trajectories:
-        """The data J_p replays: the episodes, or their windows (``fit_window``)."""
-        return data if self.fit_window is None else data.windows(self.fit_window)
+        """The data J_p replays: the episodes, or their windows (``fit_window``), without the clipped ones."""
+        data = data if self.fit_window is None else data.windows(self.fit_window)
+        keep = ~np.any(self.clipped(data.states), axis=(1, 2))
+        if np.all(keep) or not np.any(keep):
+            return data
+        rewards = None if data.rewards is None else data.rewards[keep]
+        return Trajectories(data.states[keep], data.actions[keep], rewards)
+
+    def clipped(self, states: np.ndarray) -> np.ndarray:
+        """Where a clipped entry sits at its bound (within 1e-6 relative), elementwise over ``states``.
+
+        :param states: reported states, last axis the state entries.
+        """
+        return np.abs(states) >= self.clip_bounds * (1.0 - 1e-6)
 
     def _forward_open(self, data: Trajectories, weights: np.ndarray) -> tuple:
         self._check_data(data)
@@ -457,12 +479,17 @@ class PolynomialTwin(DigitalTwin):
         sizes = (policy.weight.shape[1], policy.weight.shape[0])
         return MLPPolicy(sizes, "Identity", policy.params, policy.low, policy.high)
 
-    def _forward_mlp(self, policy: TwinPolicy, store: bool) -> tuple:
+    def _forward_mlp(
+        self, policy: TwinPolicy, store: bool, starts: np.ndarray | None = None, n_steps: int | None = None
+    ) -> tuple:
+        """The general closed loop from ``starts`` (default :meth:`_starts`) for ``n_steps`` (default H)."""
         mlp = self._as_mlp(policy)
+        starts = self._starts() if starts is None else starts
+        n_steps = self.n_steps if n_steps is None else n_steps
         return mlp, self._kernels.forward_closed_mlp(
-            self._starts(), mlp.flat_params, np.array(mlp.sizes, dtype=np.int64), mlp.activation_code, mlp.low,
-            mlp.high, self._target, self.n_steps, self._weights, self._constants, self.substeps, self._substep,
-            self._quadrature, self.max_abs_state, self._reward.params, store,
+            starts, mlp.flat_params, np.array(mlp.sizes, dtype=np.int64), mlp.activation_code, mlp.low, mlp.high,
+            self._target, n_steps, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
+            self.max_abs_state, self._reward.params, store,
         )  # fmt: skip
 
     def _policy_gradient_mlp(self, policy: TwinPolicy) -> tuple:
@@ -528,6 +555,25 @@ class PolynomialTwin(DigitalTwin):
             self.n_steps, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
             self.max_abs_state, self._tracking.eta, self._tracking.inv_sigma2,
         )  # fmt: skip
+        return cost if math.isfinite(cost) else math.inf
+
+    def predict_episode_cost(self, policy: TwinPolicy, episode: Trajectories) -> float:
+        """The twin's J_a of the real episode(s) ``policy`` flew, the paired cost of RVET (eq. 15).
+
+        With ``start_states="initial"`` the twin's episodes are the real ones (:meth:`policy_cost`). With
+        ``"recorded"`` the real episodes start at random states and may be longer than H: ``policy`` flies
+        the twin from ``episode``'s start state(s) for ``episode``'s length, J_a = −Σ_k r_k (mean over the
+        episodes); inf if one diverges.
+
+        :param policy: the policy of eq. (6) or an MLP actor.
+        :param episode: the recorded real episode(s), states in the reported order.
+        """
+        if self.start_states == "initial":
+            return self.policy_cost(policy)
+        self._check_policy(policy)
+        self._check_data(episode)
+        starts = np.ascontiguousarray(self.system.internal_state(episode.states[:, 0].copy()))
+        cost = self._forward_mlp(policy, False, starts, episode.actions.shape[1])[1][6]
         return cost if math.isfinite(cost) else math.inf
 
     def optimize_policy(self, policy: TwinPolicy, n_iter: int) -> tuple[TwinPolicy, OptimizationReport]:
