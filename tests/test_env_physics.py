@@ -14,6 +14,7 @@ from sb3_twinning.envs.fwmav.analysis import (
     hover_amplitude,
     mean_loads_at_rest,
     pitch_authority,
+    pitch_trim_offset,
 )
 from sb3_twinning.envs.fwmav.config import DEG, FWMAVConfig
 from sb3_twinning.envs.fwmav.database import generate_database
@@ -128,14 +129,81 @@ def test_stroke_plane_tilt_gives_forward_force():
     assert abs(mean_loads_at_rest(CFG, [70 * DEG, 0.0, 0.0])[0]) < 1e-12
 
 
-def test_cop_shift_gives_nose_up_moment():
-    base = mean_loads_at_rest(CFG, [63 * DEG, 0.0, 0.0])
-    shifted = mean_loads_at_rest(CFG.replace(cop_shift=0.003), [63 * DEG, 0.0, 0.0])
-    assert abs(base[2]) < 1e-12
-    # Lift (≈ weight) applied 3 mm ahead of the body centre: T_y ≈ +0.003 m × W.
-    assert shifted[2] == pytest.approx(0.003 * CFG.mass * CFG.gravity, rel=0.02)
-    _, ends = open_loop(CFG.replace(cop_shift=0.003), [63 * DEG, 0.0, 0.0], n_cycles=10)
-    assert ends[-1, 5] > 5 * DEG
+def rot_y(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def test_cop_shift_is_a_wing_frame_point():
+    """Each wing's force acts at x_c^b = R^b_y(−β) R^p_z(−φ) R^w_y(−α) [δ, R₂, 0] (§4.1 after eq. 22).
+
+    Written with active rotation matrices and the signs of kinematics.py (φ > 0 forward; α signed so
+    that n = cos α e_φ − sin α z_s) this is Ry(−β) Rz(−φ) Ry(α); all angles zero give x^w = x_b. The
+    mirrored left wing has the same x and z, so T_y = x_c,z F_x − x_c,x F_z with both wings' forces.
+    """
+    p = PhysicsParams(CFG)
+    delta = 0.003
+    rng = np.random.default_rng(1)
+    scale = np.array([2, 2, 20, 1.5, 100, 0.8, 0.5])  # u, w [m/s], q [rad/s], φ [rad], φ̇ [rad/s], α, β [rad]
+    for u, w, q, phi, phi_dot, alpha, beta in rng.uniform(-1, 1, size=(50, 7)) * scale:
+        args = (u, w, q, phi, phi_dot, alpha, beta, p.radii, p.weights, 0.5 * CFG.air_density,
+                CFG.lift_slope, CFG.drag_base, CFG.drag_slope, CFG.r2)  # fmt: skip
+        fx, fz, moment = wing_loads(*args, 0.0)
+        shifted = wing_loads(*args, delta)
+        point = rot_y(-beta) @ rot_z(-phi) @ rot_y(alpha) @ np.array([delta, CFG.r2, 0.0])
+        assert shifted[:2] == (fx, fz)
+        assert shifted[2] == pytest.approx(point[2] * fx - point[0] * fz, rel=1e-9, abs=1e-15)
+        # The body-x option adds the plain lever arm along x_b.
+        assert wing_loads(*args, 0.0, delta)[2] == pytest.approx(moment - delta * fz, rel=1e-9, abs=1e-15)
+
+
+def test_cop_shift_gives_small_nose_up_moment():
+    """δ = 3 mm along the chord normal: +1.9e-6 N m at the hover trim (docs/env.md), not δ × weight.
+
+    Only the chordwise force acts on the δ arm, (δ n × F)_y = δ f_c cos φ, and it is small because the
+    force is mostly normal to the wing; a body-x shift of 3 mm gives the full δ × weight (8.8e-5 N m).
+    """
+    assert abs(mean_loads_at_rest(CFG, [63 * DEG, 0.0, 0.0])[2]) < 1e-12
+    weight = CFG.mass * CFG.gravity
+    bias = cop_moment_at_hover(CFG.replace(cop_shift=0.003))
+    assert bias > 0
+    assert bias == pytest.approx(1.9e-6, rel=0.2)
+    assert bias < 0.05 * 0.003 * weight
+    assert cop_moment_at_hover(CFG.replace(cop_shift=-0.003)) == pytest.approx(-bias, rel=1e-9)
+    assert cop_moment_at_hover(CFG.replace(cop_shift_body=0.003)) == pytest.approx(0.003 * weight, rel=0.02)
+
+
+def test_cop_bias_is_trimmed_by_a_small_negative_offset():
+    """The cop-bias drone is trimmed at θ = 0 by A_off ≈ −0.09° (the nominal one by A_off = 0); flown with
+    that trim it follows the nominal drone, the body-x shift cannot be trimmed within |A_off| ≤ 0.5°."""
+    assert abs(pitch_trim_offset(CFG)) < 1e-9
+    cfg = CFG.replace(cop_shift=0.003)
+    offset = pitch_trim_offset(cfg)
+    assert offset < 0
+    assert offset / DEG == pytest.approx(-0.09, rel=0.2)
+    amp = hover_amplitude(cfg)
+    assert abs(mean_loads_at_rest(cfg, [amp, 0.0, offset])[2]) < 1e-12
+    nominal, _ = open_loop(CFG, [amp, 0.0, 0.0])
+    trimmed, _ = open_loop(cfg, [amp, 0.0, offset])
+    assert np.max(np.abs(trimmed[:, 5] - nominal[:, 5])) < 0.1 * DEG
+    with pytest.raises(ValueError, match="cannot be trimmed"):
+        pitch_trim_offset(CFG.replace(cop_shift_body=0.003))
+
+
+def test_cop_bias_drifts_nose_up_and_backwards_open_loop():
+    """30 cycles at the nominal hover action: relative to the nominal drone the cop-bias one pitches
+    ≈ +10° (θ ≈ T t²/(2 I)) and, its lift tilted back, drifts ≈ −0.15 m in x (cycle averages, eq. 1)."""
+    action = [hover_amplitude(CFG), 0.0, 0.0]
+    nominal, _ = open_loop(CFG, action, n_cycles=30)
+    biased, _ = open_loop(CFG.replace(cop_shift=0.003), action, n_cycles=30)
+    pitch, x = biased[-1, 5] - nominal[-1, 5], biased[-1, 3] - nominal[-1, 3]
+    assert pitch > 0 and pitch / DEG == pytest.approx(10.0, rel=0.2)
+    assert x < 0 and x == pytest.approx(-0.15, rel=0.2)
 
 
 def test_positive_offset_gives_nose_up_moment():
@@ -197,22 +265,21 @@ def test_single_cycle_kernel_records_trace():
     assert np.all(np.isfinite(avg))
 
 
-def test_pitch_authority_is_smaller_than_the_paper_cop_bias():
-    """The actions' mean pitch moment (A_off ≤ 0.5° moves the stroke ≤ R₂ sin 0.5° ≈ 0.4 mm) is about a
-    fifth of what a 3 mm body-x shift of the centre of pressure produces at hover (≈ 3 mm × weight):
-    the paper's "cop bias" drone cannot be trimmed in pitch within the action bounds of this model."""
-    cfg = CFG.replace(cop_shift=0.003)
-    authority = pitch_authority(cfg)
-    bias = cop_moment_at_hover(cfg)
+def test_pitch_authority_trims_the_chord_normal_cop_bias_only():
+    """The actions' mean pitch moment (A_off ≤ 0.5° moves the stroke ≤ R₂ sin 0.5° ≈ 0.4 mm) is about five
+    times the 3 mm chord-normal cop bias, so the paper's case 3 can be trimmed, and about a fifth of a 3 mm
+    body-x shift (≈ 3 mm × weight), which could not."""
     weight = CFG.mass * CFG.gravity
-    assert bias == pytest.approx(0.003 * weight, rel=0.02)
+    authority = pitch_authority(CFG.replace(cop_shift=0.003))
+    assert authority == pitch_authority(CFG)
     # Upper bound: maximal lift (∝ A_φ², weight at 63°) at the arm R₂ sin(A_off) (the arm is R₂ sin φ cos-weighted).
     assert (
         0.5 * weight * CFG.r2 * math.sin(0.5 * DEG)
         < authority
         <= weight * CFG.r2 * math.sin(0.5 * DEG) * (88 / 63) ** 2
     )
-    assert authority < 0.25 * bias
+    assert cop_moment_at_hover(CFG.replace(cop_shift=0.003)) < 0.25 * authority
+    assert authority < 0.25 * cop_moment_at_hover(CFG.replace(cop_shift_body=0.003))
 
 
 def test_hover_amplitude_outside_bounds_raises():

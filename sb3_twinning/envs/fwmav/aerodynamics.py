@@ -15,7 +15,9 @@ of the chord normal that opposes the motion, the element force is the sign-free 
 which reduces to a pure normal force −ρ c dr c v_n U n when a = c and b = 0 (a flat plate). The
 span integral (eq. 18) uses Gauss–Legendre nodes in ψ with r' = R sin ψ, which removes the square
 root of the semi-elliptical chord c(r') = (4c̄/π)√(1 − (r'/R)²). Each wing's pitch moment is its
-total force applied at its centre of pressure R₂ e_r, shifted by ``cop_shift`` along x_b.
+total force applied at its centre of pressure x_c^w = [δ, R₂, 0] of the wing frame (§4.1, after eq. 22),
+i.e. R₂ e_r + δ n in body axes: δ = ``cop_shift`` moves it along the chord normal n = x^w and turns with
+φ and α (paper case 3); ``cop_shift_body`` optionally adds a fixed shift along x_b.
 """
 
 from __future__ import annotations
@@ -88,6 +90,7 @@ def wing_loads(
     drag_slope: float,
     r2: float,
     cop_shift: float,
+    cop_shift_body: float = 0.0,
 ) -> tuple[float, float, float]:
     """Longitudinal aerodynamic loads (F_x^b, F_z^b, T_y^b) of both wings (eqs. 18–22 and the moment).
 
@@ -105,7 +108,8 @@ def wing_loads(
     :param drag_base: b.
     :param drag_slope: c.
     :param r2: R₂, spanwise position of the centre of pressure [m].
-    :param cop_shift: centre-of-pressure shift along x_b [m].
+    :param cop_shift: δ, centre-of-pressure shift along the chord normal x^w (wing frame) [m].
+    :param cop_shift_body: extra centre-of-pressure shift along x_b (body frame) [m].
     :return: forces [N] and pitch moment [N m] on the body, both wings together.
     """
     rx, ry, rz, sweep_x, sweep_y, sweep_z, nx, ny, nz, cx, cy, cz = wing_axes(phi, alpha, beta)
@@ -122,6 +126,7 @@ def wing_loads(
         scale = half_rho * weights[i]
         force_x += scale * (f_n * nx + f_c * cx)
         force_z += scale * (f_n * nz + f_c * cz)
-    # Centre of pressure r_cop = R₂ e_r + cop_shift x_b; T_y = (r_cop × F)_y = r_z F_x − r_x F_z.
-    moment = r2 * rz * force_x - (r2 * rx + cop_shift) * force_z
+    # x_c^b = R^b_y(−β) R^p_z(−φ) R^w_y(−α) [δ, R₂, 0] = R₂ e_r + δ n, plus the body shift along x_b;
+    # T_y = (x_c × F)_y = x_c,z F_x − x_c,x F_z. The mirrored left wing (y → −y) gives the same T_y.
+    moment = (r2 * rz + cop_shift * nz) * force_x - (r2 * rx + cop_shift * nx + cop_shift_body) * force_z
     return 2.0 * force_x, 2.0 * force_z, 2.0 * moment

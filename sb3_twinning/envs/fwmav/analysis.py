@@ -6,6 +6,7 @@ import itertools
 import math
 
 import numpy as np
+from scipy.optimize import brentq
 
 from sb3_twinning.envs.fwmav.aerodynamics import wing_loads
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
@@ -29,6 +30,7 @@ def mean_loads_at_rest(config: FWMAVConfig, action: np.ndarray, n: int = 400) ->
         total += wing_loads(
             0.0, 0.0, 0.0, phi, phi_dot, alpha, beta, p.radii, p.weights, 0.5 * config.air_density,
             config.lift_slope, config.drag_base, config.drag_slope, config.r2, config.cop_shift,
+            config.cop_shift_body,
         )  # fmt: skip
     return total / n
 
@@ -62,22 +64,46 @@ def pitch_authority(config: FWMAVConfig, n: int = 200) -> float:
     """Largest |cycle-mean pitch moment T_y^b| (eqs. 18–22) the actions produce at rest (over the corners
     of the action box, and β = A_off = 0), for a drone without centre-of-pressure shift [N m].
 
-    :param config: drone constants (``cop_shift`` is ignored).
+    :param config: drone constants (``cop_shift`` and ``cop_shift_body`` are ignored).
     :param n: time samples per cycle.
     """
-    base = config.replace(cop_shift=0.0)
+    base = config.replace(cop_shift=0.0, cop_shift_body=0.0)
     corners = itertools.product(*zip(base.action_low, base.action_high, strict=True))
     return max(abs(mean_loads_at_rest(base, np.array(c), n)[2]) for c in corners)
 
 
 def cop_moment_at_hover(config: FWMAVConfig) -> float:
-    """Cycle-mean pitch moment T_y^b (eqs. 18–22) of the ``cop_shift`` at the hover amplitude
-    (≈ cop_shift × weight) [N m].
+    """Cycle-mean pitch moment T_y^b (eqs. 18–22) of the centre-of-pressure shifts at the hover amplitude
+    (β = A_off = 0, body at rest) [N m].
+
+    The chord-normal shift δ = ``cop_shift`` (x_c^w = [δ, R₂, 0]) only adds δ (n × F)_y, whose cycle mean
+    is small (≈ +1.9e-6 N m at δ = 3 mm); a body-x shift ``cop_shift_body`` adds ≈ its length × weight.
 
     :param config: drone constants.
     """
     amp = hover_amplitude(config)
     action = np.array([amp, 0.0, 0.0])
-    return float(
-        mean_loads_at_rest(config, action)[2] - mean_loads_at_rest(config.replace(cop_shift=0.0), action)[2]
-    )
+    base = config.replace(cop_shift=0.0, cop_shift_body=0.0)
+    return float(mean_loads_at_rest(config, action)[2] - mean_loads_at_rest(base, action)[2])
+
+
+def pitch_trim_offset(config: FWMAVConfig, tol: float = 1e-10) -> float:
+    """A_off (eq. 4) that zeroes the cycle-mean pitch moment T_y^b (eqs. 18–22) at rest, at β = 0 and the
+    A_φ of :func:`hover_amplitude`: the trim of the q̇ row of eq. (16) at θ = 0 (Brent's method).
+
+    :param config: drone constants.
+    :param tol: absolute tolerance on A_off [rad].
+    :raises ValueError: if no A_off within the bounds trims the moment.
+    """
+    amp = hover_amplitude(config)
+    lo, hi = config.action_low[2], config.action_high[2]
+
+    def moment(offset: float) -> float:
+        return float(mean_loads_at_rest(config, np.array([amp, 0.0, offset]))[2])
+
+    if moment(lo) * moment(hi) > 0:
+        raise ValueError(
+            f"the pitch moment cannot be trimmed with A_off in [{lo:.4f}, {hi:.4f}] rad "
+            f"(T_y = {moment(lo):.3g} / {moment(hi):.3g} N m at the bounds)"
+        )
+    return float(brentq(moment, lo, hi, xtol=tol))

@@ -37,8 +37,10 @@ class FWMAVConfig:
     :param mean_chord: c̄, mean chord of one wing [m].
     :param wing_span: R, span of one wing [m].
     :param root_offset: ΔR, distance from the body centre to the wing root along the span [m].
-    :param cop_shift: shift of each wing's centre of pressure along the body x axis [m]
-        (paper case 3 "cop bias": 0.003). Positive is forward (towards the nose).
+    :param cop_shift: δ, shift of each wing's centre of pressure along its chord normal x^w, in the wing
+        frame: x_c^w = [δ, R₂, 0] (§4.1 after eq. 22; paper case 3 "cop bias": 0.003) [m].
+    :param cop_shift_body: shift of each wing's centre of pressure along the body x axis [m]; positive is
+        forward (towards the nose). Not a paper case (a body-x shift of 3 mm cannot be trimmed).
     :param lift_slope: a in C_L = a sin(2 α_e) (eq. 20).
     :param drag_base: b in C_D = b + c (1 - cos 2 α_e) (eq. 21).
     :param drag_slope: c in C_D (eq. 21).
@@ -65,6 +67,7 @@ class FWMAVConfig:
     wing_span: float = 5.0e-2
     root_offset: float = 2.25e-2
     cop_shift: float = 0.0
+    cop_shift_body: float = 0.0
     lift_slope: float = 2.570
     drag_base: float = 0.071
     drag_slope: float = 2.425
@@ -97,7 +100,7 @@ class FWMAVConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"FWMAVConfig.{name} must be finite and >= 0, got {value!r}")
-        for name in ("cop_shift", "reward_eta"):
+        for name in ("cop_shift", "cop_shift_body", "reward_eta"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"FWMAVConfig.{name} must be finite, got {getattr(self, name)!r}")
         if not (math.isfinite(self.pitch_amplitude) and abs(self.pitch_amplitude) < math.pi / 2):

@@ -27,11 +27,12 @@ from sb3_twinning.envs.fwmav.kinematics import flapping_angles
     P_DRAG_BASE,  # b of C_D (eq. 21)
     P_DRAG_SLOPE,  # c of C_D (eq. 21)
     P_R2,  # R₂, spanwise centre of pressure [m]
-    P_COP_SHIFT,  # centre-of-pressure shift along x_b [m]
+    P_COP_SHIFT,  # δ, centre-of-pressure shift along the chord normal x^w [m]
+    P_COP_SHIFT_BODY,  # centre-of-pressure shift along x_b [m]
     P_OMEGA,  # ω = 2π f_c [rad/s] (eqs. 4–5)
     P_PITCH_AMPLITUDE,  # A_α [rad] (eq. 5)
     P_DT,  # Δt = 1 / f_c [s]
-) = range(12)
+) = range(13)
 
 
 class PhysicsParams:
@@ -53,6 +54,7 @@ class PhysicsParams:
                 config.drag_slope,
                 config.r2,
                 config.cop_shift,
+                config.cop_shift_body,
                 2.0 * math.pi * config.flap_frequency,
                 config.pitch_amplitude,
                 config.dt,
@@ -83,6 +85,7 @@ def body_rhs(
     fx, fz, ty = wing_loads(
         u, w, q, phi, phi_dot, alpha, action[1], radii, weights, p[P_HALF_AIR_DENSITY],
         p[P_LIFT_SLOPE], p[P_DRAG_BASE], p[P_DRAG_SLOPE], p[P_R2], p[P_COP_SHIFT],
+        p[P_COP_SHIFT_BODY],
     )  # fmt: skip
     sin_th, cos_th = math.sin(th), math.cos(th)
     du, dw, dq, dx, dz, dth = g2(u, w, q, sin_th, cos_th, p[P_GRAVITY])
