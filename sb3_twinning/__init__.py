@@ -14,8 +14,8 @@ __version__ = "0.2.0.dev0"
 if "FWMAV-v0" not in registry:
     register(id="FWMAV-v0", entry_point="sb3_twinning.envs.fwmav.env:FWMAVEnv")
 
-from sb3_twinning.common.baseline import make_ddpg_baseline  # noqa: E402
+from sb3_twinning.common.baseline import make_baseline, make_ddpg_baseline  # noqa: E402
 from sb3_twinning.rtddpg import RTDDPG, RTPolicy  # noqa: E402
 from sb3_twinning.rttd3 import RTTD3  # noqa: E402
 
-__all__ = ["RTDDPG", "RTTD3", "RTPolicy", "__version__", "make_ddpg_baseline"]
+__all__ = ["RTDDPG", "RTTD3", "RTPolicy", "__version__", "make_baseline", "make_ddpg_baseline"]

@@ -5,10 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from sb3_twinning.common.defaults import N_BOOTSTRAP
 from sb3_twinning.experiments import figures
 from sb3_twinning.experiments.cases import CASES
-from sb3_twinning.experiments.records import EPISODE_FIELDS, episode_reaching, load_case, mean_ci
-from sb3_twinning.experiments.report import overtaking_episode, summary_rows, write_report
+from sb3_twinning.experiments.records import (
+    EPISODE_FIELDS,
+    episode_reaching,
+    final_reward,
+    load_case,
+    mean_ci,
+)
+from sb3_twinning.experiments.report import case_rows, overtaking_episode, summary_rows, write_report
 from sb3_twinning.experiments.runner import Job, write_npz_atomic
 
 EPISODES, N_CYCLES = 60, 30
@@ -80,6 +87,89 @@ def test_figures_and_report(case2):
     report = write_report(out / "report.md", {"case2": results}, {"case2": paths}, CASES)
     text = report.read_text()
     assert "| rt_max_variance |" in text and "HOLDS" in text and "f/rewards.png" in text
+    assert "| final reward (last 10) |" in text and "Final reward: the mean" not in text  # 55 ≥ 10 after N_e
+    assert "### ablation" not in text  # no ablation method was run
+
+
+def write_case(out, case: str, runs: dict[str, dict[str, np.ndarray]], seeds: int = 4):
+    """Write ``runs`` (method → one seed's records) as ``seeds`` seed files of ``case`` and load them."""
+    for method, arrays in runs.items():
+        episodes = arrays["reward"].shape[0]
+        for seed in range(seeds):
+            noisy = dict(
+                arrays, reward=arrays["reward"] + np.random.default_rng(seed).normal(0, 0.1, episodes)
+            )
+            write_npz_atomic(Job(case, method, seed, episodes).path(out), noisy)
+    return load_case(out, case)
+
+
+def table_column(text: str, column: str) -> dict[str, str]:
+    """Method → the cell of ``column`` in the first Markdown table of ``text``."""
+    lines = [line for line in text.splitlines() if line.startswith("|")]
+    head = [cell.strip() for cell in lines[0].strip("|").split("|")]
+    index = next(i for i, name in enumerate(head) if name.startswith(column))
+    cells = [[cell.strip() for cell in line.strip("|").split("|")] for line in lines[2:]]
+    rows = {}
+    for row in cells:
+        if row[0] in rows:  # a second table starts
+            break
+        rows[row[0]] = row[index]
+    return rows
+
+
+def test_the_table_and_the_claim_use_one_episode_to_90(tmp_path):
+    # RT converges fast to −7, DDPG slowly to −12: DDPG never gets 90 % of the way to the best final (−7),
+    # but it does get 90 % of the way from RT's start to its own final, which the old claim measured.
+    results = write_case(
+        tmp_path, "case1", {"rt": synthetic_run(0, 0.3, -7.0), "ddpg": synthetic_run(1, 0.05, -12.0)}
+    )
+    rows = {r["method"]: r for r in case_rows(CASES["case1"], results)}
+    assert rows["ddpg"]["episode_90"] is None and rows["rt"]["episode_90"] is not None
+    old_claim = episode_reaching(
+        np.mean(results["ddpg"]["reward"], axis=0),
+        float(np.mean(results["rt"]["reward"][:, 0])),
+        rows["ddpg"]["final_mean"],
+    )
+    assert old_claim is not None  # the old claim line printed this number, the table None
+    text = write_report(tmp_path / "report.md", {"case1": results}, {}, CASES).read_text()
+    table = table_column(text, "episode to 90 %")
+    assert table == {"rt": str(rows["rt"]["episode_90"]), "ddpg": "None"}
+    (claim,) = [line for line in text.splitlines() if "90 %" in line and line.startswith("- **")]
+    assert f"episode to 90 %: RT {table['rt']}, DDPG {table['ddpg']}" in claim and "HOLDS" in claim
+
+
+def test_final_reward_never_counts_the_bootstrap_episodes(tmp_path, capsys):
+    episodes = N_BOOTSTRAP + 7  # the last 10 would include 3 bootstrap episodes
+    runs = {}
+    for method, final in (("model_free", -5.0), ("model_based", -4.0)):
+        arrays = synthetic_run(0, 0.1, final)
+        arrays = {k: (v[:episodes] if k in EPISODE_FIELDS else v) for k, v in arrays.items()}
+        arrays["reward"] = np.concatenate([np.full(N_BOOTSTRAP, -100.0), np.full(7, final)])
+        runs[method] = arrays
+    results = write_case(tmp_path, "case2", runs)
+    rows = {r["method"]: r for r in summary_rows(results)}
+    assert rows["model_free"]["final_mean"] == pytest.approx(-5.0, abs=0.1)  # the old last 10: −33.5
+    assert rows["model_free"]["final_episodes"] == 7
+    np.testing.assert_allclose(final_reward(results["model_based"]["reward"]), -4.0, atol=0.1)
+    text = write_report(tmp_path / "report.md", {"case2": results}, {}, CASES).read_text()
+    assert "| final reward (last 7 post-bootstrap) |" in text
+    assert f"Final reward: the mean of the last 7 episodes, all there are after the {N_BOOTSTRAP} GP" in text
+    from sb3_twinning.experiments.report import print_summary
+
+    print_summary(CASES["case2"], results)
+    assert "final (last 7 post-bootstrap)" in capsys.readouterr().out
+    with pytest.raises(ValueError, match="no episode after the 5 bootstrap episodes"):
+        final_reward(np.zeros((2, N_BOOTSTRAP)))
+
+
+def test_the_extra_baselines_do_not_move_the_goal(tmp_path):
+    runs = {"rt": synthetic_run(0, 0.3, -7.0), "ddpg": synthetic_run(1, 0.05, -12.0)}
+    paper = {r["method"]: r for r in case_rows(CASES["case1"], write_case(tmp_path / "a", "case1", runs))}
+    runs["sac"] = synthetic_run(2, 0.2, -3.0)  # ends far better than RT
+    rows = {r["method"]: r for r in case_rows(CASES["case1"], write_case(tmp_path / "b", "case1", runs))}
+    for method in ("rt", "ddpg"):
+        assert rows[method]["episode_90"] == paper[method]["episode_90"]
+    assert rows["sac"]["episode_90"] is not None  # measured against RT's final, which it passes
 
 
 def test_statistics():

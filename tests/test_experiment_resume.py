@@ -137,7 +137,10 @@ def test_a_failed_seed_exits_1_saying_what_was_written(tmp_path, fake_training, 
         main(reproduce_case2(tmp_path))
     err = capsys.readouterr().err
     assert caught.value.code == 1
-    assert "3 of 4 results written; 1 failed:\ncase2/model_based/seed 0: RuntimeError: diverged" in err
+    n = len(cases.CASES["case2"].run_methods(ablation=True))  # reproduce runs the ablation by default
+    assert (
+        f"{n - 1} of {n} results written; 1 failed:\ncase2/model_based/seed 0: RuntimeError: diverged" in err
+    )
     assert not (tmp_path / "report.md").exists()
 
 
@@ -174,7 +177,8 @@ def test_ctrl_c_in_reproduce_exits_130_with_one_line(tmp_path):
             proc.wait()
     assert proc.returncode == 130 and seconds < 5, err
     message = [line for line in err.splitlines() if "interrupted" in line or "Traceback" in line]
-    assert message == ["interrupted: 1 of 4 seeds written; rerun the same command to resume"], err
+    n = 2 * len(cases.CASES["case1"].run_methods())  # two seeds
+    assert message == [f"interrupted: 1 of {n} seeds written; rerun the same command to resume"], err
     assert [p.name for p in tmp_path.rglob("*.npz")] == [first.name]
 
 

@@ -116,14 +116,17 @@ def test_bad_cli_arguments(capsys):
 
 def test_case_notes_explain_the_cop_bias():
     (note,) = CASES["case3"].notes()
-    assert note.startswith("- rt_cop_bias") and "cannot trim" in note
+    assert note.startswith("- rt_cop_bias") and "can trim it" in note and "A_off = -0.093°" in note
     assert CASES["case1"].notes() == []
 
 
 def test_identical_trainings_run_once():
     jobs = [Job(c, m, s, EPISODES) for c in CASES for m in CASES[c].methods for s in range(2)]
     unique, alias = canonical_jobs(jobs)
+    shared = {"model_free": "ddpg", "td3": "td3", "sac": "sac"}  # case 2's baselines are case 1's
     assert alias == {
-        Job("case2", "model_free", s, EPISODES): Job("case1", "ddpg", s, EPISODES) for s in range(2)
+        Job("case2", m, s, EPISODES): Job("case1", source, s, EPISODES)
+        for m, source in shared.items()
+        for s in range(2)
     }
-    assert len(unique) == len(jobs) - 2
+    assert len(unique) == len(jobs) - 6

@@ -1,27 +1,48 @@
-"""The model-free baseline: plain SB3 ``DDPG`` with RT's policy architecture and DDPG settings.
+"""The model-free baselines: plain SB3 off-policy algorithms started from the same N_e GP bootstrap episodes.
 
 The paper's stand-alone DDPG (§5.2, Algorithm 1 steps 1–2) also starts from the N_e GP bootstrap episodes.
-:func:`make_ddpg_baseline` builds the ``DDPG`` and plays those episodes (the same sequences RTDDPG draws
-for the same ``seed``) into its replay buffer, so that ``model.learn((N_ep − N_e) · N_c)`` afterwards is
-the fair comparison with ``RTDDPG(...).learn(N_ep · N_c)``: identical first N_e episodes (they are in the
-env's ``Monitor``), identical actor/critic initialisation and DDPG updates from episode N_e + 1 on.
+:func:`make_baseline` builds the algorithm and plays those episodes (the same sequences RTDDPG draws for
+the same ``seed``) into its replay buffer, so that ``model.learn((N_ep − N_e) · N_c)`` afterwards
+(:func:`baseline_timesteps`) is the fair comparison with ``RTDDPG(...).learn(N_ep · N_c)``: identical
+first N_e episodes (they are in the env's ``Monitor``) and updates from episode N_e + 1 on.
+
+- ``DDPG`` (:func:`make_ddpg_baseline`, the paper's baseline) has RT's policy architecture and DDPG settings
+  (:data:`~sb3_twinning.common.defaults.DDPG_KWARGS`): identical actor/critic initialisation and DDPG updates.
+- Any other algorithm (the experiments use SB3's ``TD3`` and ``SAC``, not in the paper) has SB3's defaults
+  except the update schedule it shares with the DDPG baseline (:data:`SCHEDULE_KWARGS`: 30 gradient steps
+  after every episode, no warm-up of random actions — the bootstrap episodes are the warm-up) and the
+  exploration noise: the DDPG baseline's N(0, 0.1²) on the scaled action for a deterministic actor (TD3,
+  whose SB3 default is no noise: it would then explore only through the bootstrap episodes), none for the
+  algorithms of :data:`NOISE_FREE` (SAC, SB3's default: its stochastic policy explores).
 """
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import numpy as np
-from stable_baselines3 import DDPG
+from stable_baselines3 import DDPG, SAC
 from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_twinning.common import defaults
 from sb3_twinning.common.defaults import BootstrapFn, bootstrap_rng
 from sb3_twinning.common.rt_env import time_limit
 
+#: The update schedule every baseline shares with the DDPG baseline: learning from the first step of
+#: ``learn`` (SB3's ``learning_starts=100`` would fly random actions first; the bootstrap replaces that
+#: warm-up), ``gradient_steps`` = n_a = n_q = 30 updates after every episode.
+SCHEDULE_KWARGS: dict[str, Any] = {
+    key: defaults.DDPG_KWARGS[key] for key in ("learning_starts", "train_freq", "gradient_steps")
+}
+#: Algorithms whose ``action_noise="default"`` is no noise (SB3's default): SAC explores with its
+#: stochastic policy.
+NOISE_FREE: tuple[type[OffPolicyAlgorithm], ...] = (SAC,)
 
-def episode_length(model: DDPG) -> int:
+
+def episode_length(model: OffPolicyAlgorithm) -> int:
     """N_c of the model's env: its ``spec.max_episode_steps`` (TimeLimit) or the env config's ``n_cycles``.
 
     :param model: a model with an env.
@@ -40,7 +61,7 @@ def episode_length(model: DDPG) -> int:
 def baseline_timesteps(episodes: int, n_steps: int, n_bootstrap_episodes: int = defaults.N_BOOTSTRAP) -> int:
     """Steps the baseline still learns for so that, with its pre-filled bootstrap, it flies ``episodes``.
 
-    ``make_ddpg_baseline`` already played the N_e bootstrap episodes, so the comparison with an RT run of
+    :func:`make_baseline` already played the N_e bootstrap episodes, so the comparison with an RT run of
     ``episodes · N_c`` steps is ``learn((episodes − N_e) · N_c)``.
 
     :param episodes: total real episodes, bootstrap included (> N_e).
@@ -54,7 +75,26 @@ def baseline_timesteps(episodes: int, n_steps: int, n_bootstrap_episodes: int = 
     return (int(episodes) - int(n_bootstrap_episodes)) * int(n_steps)
 
 
-def make_ddpg_baseline(
+def baseline_settings(algorithm: type[OffPolicyAlgorithm]) -> dict[str, Any]:
+    """The constructor settings of a baseline, before the caller's overrides.
+
+    :param algorithm: ``DDPG`` (or a subclass): RT's DDPG settings and policy architecture; any other SB3
+        off-policy algorithm: its own defaults with the shared update schedule :data:`SCHEDULE_KWARGS`.
+    """
+    if issubclass(algorithm, DDPG):
+        return {**defaults.DDPG_KWARGS, "policy_kwargs": defaults.policy_kwargs()}
+    return dict(SCHEDULE_KWARGS)
+
+
+def _checked_value(algorithm: type[OffPolicyAlgorithm], settings: dict[str, Any], name: str) -> Any:
+    """A setting as the algorithm will use it: given, or the algorithm's constructor default."""
+    if name in settings:
+        return settings[name]
+    return inspect.signature(algorithm.__init__).parameters[name].default
+
+
+def make_baseline(
+    algorithm: type[OffPolicyAlgorithm],
     env: GymEnv | str,
     seed: int | None = None,
     n_bootstrap_episodes: int = defaults.N_BOOTSTRAP,
@@ -62,21 +102,25 @@ def make_ddpg_baseline(
     action_noise: ActionNoise | str | None = "default",
     episode_steps: int | None = None,
     **kwargs: Any,
-) -> DDPG:
-    """Plain ``DDPG`` with RT's settings whose replay buffer holds the N_e GP bootstrap episodes.
+) -> OffPolicyAlgorithm:
+    """A plain SB3 off-policy algorithm whose replay buffer holds the N_e GP bootstrap episodes.
 
+    :param algorithm: the SB3 class (``DDPG``, ``TD3``, ``SAC``, ...); its settings: :func:`baseline_settings`.
     :param env: env id or instance (as for SB3).
     :param seed: seed (the bootstrap sequences are the ones ``RTDDPG(seed=seed)`` uses).
     :param n_bootstrap_episodes: N_e.
     :param bootstrap_actions: as in RTDDPG; default GP sequences.
-    :param action_noise: ``"default"`` (N(0, 0.1²) on the scaled action, as RTDDPG), None or an ActionNoise.
+    :param action_noise: ``"default"`` (N(0, 0.1²) on the scaled action, as RTDDPG; no noise for the
+        algorithms of :data:`NOISE_FREE`), None or an ActionNoise.
     :param episode_steps: N_c; inferred from the env when None.
-    :param kwargs: overrides of the shared DDPG settings or further ``DDPG`` arguments.
+    :param kwargs: overrides of the settings or further arguments of ``algorithm``.
     """
-    settings = {**defaults.DDPG_KWARGS, "policy_kwargs": defaults.policy_kwargs(), **kwargs}
-    defaults.check_ddpg_settings(*(settings[k] for k in ("learning_rate", "buffer_size", "batch_size", "tau",
-                                                         "gamma", "gradient_steps")))  # fmt: skip
-    model = DDPG("MlpPolicy", env, seed=seed, **settings)
+    settings = {**baseline_settings(algorithm), **kwargs}
+    keys = ("learning_rate", "buffer_size", "batch_size", "tau", "gamma", "gradient_steps")
+    defaults.check_ddpg_settings(*(_checked_value(algorithm, settings, k) for k in keys))
+    model = algorithm("MlpPolicy", env, seed=seed, **settings)
+    if isinstance(action_noise, str) and action_noise == "default" and issubclass(algorithm, NOISE_FREE):
+        action_noise = None
     model.action_noise = defaults.resolve_action_noise(action_noise, int(model.action_space.shape[0]))
     if n_bootstrap_episodes > 0:
         n_steps = episode_length(model) if episode_steps is None else int(episode_steps)
@@ -87,10 +131,24 @@ def make_ddpg_baseline(
     return model
 
 
-def prefill_replay_buffer(model: DDPG, sequences: np.ndarray) -> None:
+def make_ddpg_baseline(env: GymEnv | str, seed: int | None = None, **kwargs: Any) -> DDPG:
+    """Plain ``DDPG`` with RT's settings whose replay buffer holds the N_e GP bootstrap episodes: the paper's
+    baseline, :func:`make_baseline` with ``DDPG``.
+
+    :param env: env id or instance (as for SB3).
+    :param seed: seed (the bootstrap sequences are the ones ``RTDDPG(seed=seed)`` uses).
+    :param kwargs: the other arguments of :func:`make_baseline` (``n_bootstrap_episodes``, ``action_noise``,
+        ..., overrides of the DDPG settings).
+    """
+    model = make_baseline(DDPG, env, seed, **kwargs)
+    assert isinstance(model, DDPG)
+    return model
+
+
+def prefill_replay_buffer(model: OffPolicyAlgorithm, sequences: np.ndarray) -> None:
     """Play open-loop action sequences in ``model.env`` and store the transitions like SB3's rollout does.
 
-    :param model: the DDPG model (its env is reset first).
+    :param model: the off-policy model (its env is reset first).
     :param sequences: physical actions, shape (n_episodes, N_c, action_dim); each must last one episode.
     """
     assert model.env is not None and model.replay_buffer is not None

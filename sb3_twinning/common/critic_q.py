@@ -1,7 +1,9 @@
 """The mean critic value q(e, a; w_q) over DDPG's mini-batches, measured without changing the update.
 
-A forward hook on the critic sees every pass; only those with gradients enabled are the critic-loss passes
-over the mini-batches (the target computation runs under ``no_grad``), so their mean is the batch mean Q.
+A forward hook on the critic sees every pass; the critic-loss passes over the mini-batches are those with
+gradients enabled (the target computation runs under ``no_grad``) on the replay buffer's actions, which need
+no gradient (SAC's actor loss calls the critic on the actor's output, which does), so their mean is the
+batch mean Q. DDPG and TD3 make their actor-loss pass through ``q1_forward``, which the hook never sees.
 :class:`MeanQMonitor` is the one definition used by RTDDPG's ``rt/mean_q`` log and by the experiments'
 per-episode records.
 """
@@ -24,8 +26,10 @@ class MeanQMonitor:
         self.values: list[float] = []
         self._handle = critic.register_forward_hook(self._record)
 
-    def _record(self, _module: th.nn.Module, _inputs: Any, outputs: tuple[th.Tensor, ...]) -> None:
-        if th.is_grad_enabled():  # critic-loss passes, not the no-grad target computation
+    def _record(self, _module: th.nn.Module, inputs: Any, outputs: tuple[th.Tensor, ...]) -> None:
+        actions = inputs[1] if len(inputs) > 1 else None
+        from_actor = isinstance(actions, th.Tensor) and actions.requires_grad  # SAC's actor loss
+        if th.is_grad_enabled() and not from_actor:  # critic-loss passes, not the no-grad targets
             self.values.append(float(th.cat(outputs, dim=1).detach().mean()))
 
     def pop_mean(self) -> float:

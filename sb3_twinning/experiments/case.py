@@ -2,8 +2,9 @@
 
 The three scenarios of the paper (§5.2–5.4) are the :data:`~sb3_twinning.experiments.cases.CASES` registry;
 ``docs/experiments.md`` describes them. The roles (the baseline, the RT methods, a method's matched-twin
-reference) are named here, so that the figures (:func:`~sb3_twinning.experiments.figures.case_figures`) and
-the report (:mod:`~sb3_twinning.experiments.report`) never read meaning into method names.
+reference, the baselines the paper does not have, an ablation) are named here, so that the figures
+(:func:`~sb3_twinning.experiments.figures.case_figures`) and the report (:mod:`~sb3_twinning.experiments.report`)
+never read meaning into method names.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, get_args
 
+from sb3_twinning.common.defaults import N_BOOTSTRAP
 from sb3_twinning.experiments.records import Results
 
 #: Figures a case can draw (:data:`~sb3_twinning.experiments.figures.CASE_FIGURES`), by paper figure:
@@ -21,18 +23,28 @@ from sb3_twinning.experiments.records import Results
 FigureKind = Literal[
     "rewards", "referee", "twin_rewards", "assimilation", "q_value", "buffer", "flight", "paths"
 ]
+#: :attr:`MethodSpec.kind` of the model-free baselines (plain SB3 algorithms,
+#: :func:`~sb3_twinning.common.baseline.make_baseline`): ``"ddpg"`` is the paper's.
+BASELINE_KINDS = ("ddpg", "td3", "sac")
 
 
 @dataclass(frozen=True)
 class MethodSpec:
     """How one method of a case is trained (two jobs with equal specs and seeds train identically).
 
-    :param kind: ``"rt"`` (RTDDPG) or ``"ddpg"`` (the plain baseline).
+    :param kind: ``"rt"`` (RTDDPG) or a model-free baseline of :data:`BASELINE_KINDS`: ``"ddpg"`` (the
+        paper's plain DDPG), ``"td3"`` or ``"sac"`` (SB3's, not in the paper), all started from the same GP
+        bootstrap episodes (:func:`~sb3_twinning.common.baseline.make_baseline`).
     :param mode: RTDDPG ``mode`` (``"rt"`` or ``"model_based"``).
     :param twin_start: ``"as_given"`` (near-zero M3), ``"unbiased_offline"`` (the offline M3 twin file of the
         nominal drone) or ``"offline"`` (RTDDPG calibrates M3 offline on the method's own drone).
     :param assimilation_strategy: ``"max_variance"`` or ``"min_error"``.
     :param env_kwargs: ``FWMAV-v0`` overrides (the biases of case 3).
+    :param n_bootstrap_episodes: N_e, the GP bootstrap episodes the method starts with.
+    :param twin_init_scale: σ of the seeded near-zero start w_p ~ N(0, σ²) of the default M3 twin
+        (``twin_start="as_given"``); None: the twin's own default (1e-3).
+    :param description: what the method is, for the report's notes (not part of the training: two specs
+        that differ only here train identically).
     """
 
     kind: str
@@ -40,6 +52,9 @@ class MethodSpec:
     twin_start: str = "as_given"
     assimilation_strategy: str = "max_variance"
     env_kwargs: dict[str, float] = field(default_factory=dict)
+    n_bootstrap_episodes: int = N_BOOTSTRAP
+    twin_init_scale: float | None = None
+    description: str = field(default="", compare=False)
 
 
 #: ``check(case, results, reference) -> Markdown bullet lines``; ``reference`` is the seed-mean final
@@ -47,6 +62,24 @@ class MethodSpec:
 ClaimCheck = Callable[["Case", Results, float | None], list[str]]
 #: ``notes(case, twin_file) -> Markdown bullet lines`` explaining the case's results.
 NoteWriter = Callable[["Case", Path | None], list[str]]
+
+
+@dataclass(frozen=True)
+class Ablation:
+    """Extra methods of a case that test an explanation of its results; ``reproduce`` runs them unless
+    ``--no-ablation`` and reports them in the case's "ablation" section, next to the case's baseline and
+    model-based method (never in the case's own table, figures and claims).
+
+    :param methods: the ablation methods (each also in :attr:`Case.methods`).
+    :param question: what they test, quoted in the report.
+    :param check: checks the answer (called with the case and all its results, the ablations included).
+    :param figures: the figures drawn for them and the compared methods, in order.
+    """
+
+    methods: tuple[str, ...]
+    question: str
+    check: ClaimCheck
+    figures: tuple[FigureKind, ...] = ("rewards",)
 
 
 @dataclass(frozen=True)
@@ -60,13 +93,17 @@ class Case:
     :param note_writer: findings that explain the results (:meth:`notes`).
     :param reward_figure: the paper's figure number of the reward curves (e.g. ``"6a"``).
     :param figures: the figures drawn, in order.
-    :param baseline: the model-free DDPG baseline, if the case has one.
+    :param baseline: the model-free DDPG baseline of the paper, if the case has one.
+    :param extra_baselines: model-free baselines the paper does not have (SB3's TD3 and SAC): in the case's
+        table and figures, not in the paper's claims, and their final reward does not move the "episode to
+        90 %" goal (:func:`~sb3_twinning.experiments.report.summary_rows`).
     :param model_based: the method whose live policy is always the model-based one, if any.
     :param rt_methods: the RT methods whose claims the paper makes.
     :param matched_twins: RT method → the same method with a twin calibrated offline on its own drone
         (the reference for what that drone can reach).
     :param reference_method: the method whose seed-mean final reward the other cases' claims compare with
         (case 1's RT from the unbiased offline twin), if any.
+    :param ablation: the case's ablation study, if any.
     """
 
     name: str
@@ -81,20 +118,58 @@ class Case:
     rt_methods: tuple[str, ...] = ()
     matched_twins: dict[str, str] = field(default_factory=dict)
     reference_method: str | None = None
+    extra_baselines: tuple[str, ...] = ()
+    ablation: Ablation | None = None
 
     def __post_init__(self) -> None:
         roles = [self.baseline, self.model_based, self.reference_method, *self.rt_methods]
-        roles += [*self.matched_twins, *self.matched_twins.values()]
+        roles += [*self.matched_twins, *self.matched_twins.values(), *self.extra_baselines]
+        roles += [*self.ablations]
         unknown = sorted({r for r in roles if r is not None} - set(self.methods))
         if unknown:
             raise ValueError(
                 f"case {self.name!r}: roles name unknown methods {unknown}; methods: {list(self.methods)}"
             )
-        bad = sorted(set(self.figures) - set(get_args(FigureKind)))
+        figures = [*self.figures, *(self.ablation.figures if self.ablation else ())]
+        bad = sorted(set(figures) - set(get_args(FigureKind)))
         if bad:
             raise ValueError(
                 f"case {self.name!r}: unknown figures {bad}; known: {list(get_args(FigureKind))}"
             )
+
+    @property
+    def ablations(self) -> tuple[str, ...]:
+        """The methods of the case's :attr:`ablation` (none without one)."""
+        return self.ablation.methods if self.ablation else ()
+
+    def run_methods(self, ablation: bool = False) -> list[str]:
+        """The methods ``reproduce`` trains, in order: all, or all but the ablation ones.
+
+        :param ablation: include the :attr:`ablations`.
+        """
+        return [m for m in self.methods if ablation or m not in self.ablations]
+
+    def paper_methods(self) -> list[str]:
+        """The methods of the paper's comparison: neither :attr:`extra_baselines` nor :attr:`ablations`."""
+        return [m for m in self.methods if m not in (*self.extra_baselines, *self.ablations)]
+
+    def main_results(self, results: Results) -> Results:
+        """The results of the case's own table, figures and claims: all but the ablation methods'.
+
+        :param results: method → stacked records of this case.
+        """
+        return {m: r for m, r in results.items() if m not in self.ablations}
+
+    def ablation_results(self, results: Results) -> Results:
+        """The results of the ablation section: the baseline, the model-based method and the ablation
+        methods, in results order (empty when no ablation method was run).
+
+        :param results: method → stacked records of this case.
+        """
+        if not any(m in self.ablations for m in results):
+            return {}
+        shown = {self.baseline, self.model_based, *self.ablations}
+        return {m: r for m, r in results.items() if m in shown}
 
     def twinned(self, results: Results) -> Results:
         """The results of the methods that run a twin and a referee (RTDDPG, any mode), in results order.

@@ -3,7 +3,12 @@ job that trains one seed of one method (``docs/experiments.md``).
 
 - ``case1`` (offline twin): RT from the offline-calibrated M3 twin vs the plain-DDPG baseline.
 - ``case2`` (online twin from scratch): model-free (DDPG), model-based only, RT with the maximum-variance
-  and with the minimum-error assimilation buffer, all from the near-zero M3 twin.
+  and with the minimum-error assimilation buffer, all from the near-zero M3 twin. Its ablation (run unless
+  ``reproduce --no-ablation``): model-based only without the GP bootstrap, and from a twin start 100×
+  wider (:data:`WIDE_TWIN_INIT_SCALE`).
+- Cases 1 and 2 also have two model-free baselines the paper does not have, SB3's TD3 and SAC
+  (:data:`TD3_BASELINE`, :data:`SAC_BASELINE`): the DDPG baseline's bootstrap and update schedule, SB3's
+  defaults otherwise.
 - ``case3`` (biased drone): RT on a drone with mass +33 % or centre of pressure +3 mm, starting from the
   M3 twin calibrated offline on the *unbiased* drone (the same twin as case 1); as a reference for what
   the heavier drone can reach, RT with a twin calibrated offline on the biased drone itself.
@@ -12,6 +17,7 @@ job that trains one seed of one method (``docs/experiments.md``).
 from __future__ import annotations
 
 import functools
+import inspect
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -24,24 +30,31 @@ from stable_baselines3.common.monitor import Monitor
 import sb3_twinning  # noqa: F401  (registers FWMAV-v0)
 from sb3_twinning.common.baseline import baseline_timesteps
 from sb3_twinning.common.defaults import N_BOOTSTRAP
-from sb3_twinning.envs.fwmav.config import FWMAVConfig
-from sb3_twinning.experiments.case import Case, MethodSpec
+from sb3_twinning.envs.fwmav.config import DEG, FWMAVConfig
+from sb3_twinning.experiments.case import BASELINE_KINDS, Ablation, Case, MethodSpec
 from sb3_twinning.experiments.recorder import EpisodeStatsCallback, RowCapture, episode_arrays
 from sb3_twinning.experiments.records import check_record
-from sb3_twinning.experiments.report import biased_drone_claims, offline_twin_claims, online_twin_claims
+from sb3_twinning.experiments.report import (
+    biased_drone_claims,
+    offline_twin_claims,
+    online_twin_ablation,
+    online_twin_claims,
+)
 from sb3_twinning.experiments.runner import Job, ProgressSink
+from sb3_twinning.twins.polynomial import PolynomialTwin
 
 
 def physics_notes(case: Case, twin_file: Path | None) -> list[str]:
     """Findings about a case that explain its results: the accuracy of the offline twin it starts from,
     and for biased drones whether the actions can trim the bias in pitch at all
-    (:func:`~sb3_twinning.envs.fwmav.analysis.pitch_authority`).
+    (:func:`~sb3_twinning.envs.fwmav.analysis.pitch_authority`) and with which A_off (eq. 4;
+    :func:`~sb3_twinning.envs.fwmav.analysis.pitch_trim_offset`).
 
     :param case: the case.
     :param twin_file: the offline twin file, if the case was run with it.
     :return: Markdown bullet lines.
     """
-    from sb3_twinning.envs.fwmav.analysis import cop_moment_at_hover, pitch_authority
+    from sb3_twinning.envs.fwmav.analysis import cop_moment_at_hover, pitch_authority, pitch_trim_offset
 
     lines = []
     if twin_file is not None and any(s.twin_start == "unbiased_offline" for s in case.methods.values()):
@@ -51,17 +64,53 @@ def physics_notes(case: Case, twin_file: Path | None) -> list[str]:
             f"ρ x/z/θ = {acc['rho_x']:.4f} / {acc['rho_z']:.4f} / {acc['rho_theta']:.4f}, test error {acc['test_error']:.3f}."
         )
     for method, spec in case.methods.items():
-        if spec.env_kwargs.get("cop_shift"):
+        if spec.env_kwargs.get("cop_shift") or spec.env_kwargs.get("cop_shift_body"):
             cfg = FWMAVConfig().replace(**spec.env_kwargs)
             authority, bias = pitch_authority(cfg), cop_moment_at_hover(cfg)
-            verdict = "cannot" if authority < abs(bias) else "can"
+            shift = ", ".join(
+                f"{1000 * value:.0f} mm {axis}"
+                for value, axis in (
+                    (cfg.cop_shift, "along the chord normal"),
+                    (cfg.cop_shift_body, "along x_b"),
+                )
+                if value
+            )
+            try:
+                offset = pitch_trim_offset(cfg) / DEG
+                trim = f"can trim it within the action bounds, at θ = 0 with A_off = {offset:.3f}°"
+            except ValueError:
+                trim = "cannot trim it within the action bounds (A_off ≤ 0.5° moves the stroke by ≤ 0.4 mm)"
             lines.append(
                 f"- {method}: the actions' largest cycle-mean pitch moment is {authority:.2e} N m, the "
-                f"{1000 * cfg.cop_shift:.0f} mm centre-of-pressure shift gives {bias:.2e} N m at hover: the policy "
-                f"{verdict} trim it within the action bounds (A_off ≤ 0.5° moves the stroke by ≤ 0.4 mm)."
+                f"centre-of-pressure shift ({shift}) gives {bias:.2e} N m at hover: the policy {trim}."
             )
     return lines
 
+
+#: SB3's TD3 as a model-free baseline (not in the paper; cases 1 and 2).
+TD3_BASELINE = MethodSpec(
+    "td3",
+    description=f"SB3's TD3 (not in the paper) from the same {N_BOOTSTRAP} GP bootstrap episodes as DDPG, with "
+    "30 gradient steps after every episode and DDPG's exploration noise N(0, 0.1²) on the scaled action; SB3's "
+    "defaults otherwise: MLP actor and two critics of 400 × 300 ReLU units, learning rate 1e-3, mini-batch 256, "
+    "replay buffer 10⁶, τ = 0.005, γ = 0.99, policy delay 2, target noise 0.2 clipped at 0.5.",
+)
+#: SB3's SAC as a model-free baseline (not in the paper; cases 1 and 2).
+SAC_BASELINE = MethodSpec(
+    "sac",
+    description=f"SB3's SAC (not in the paper) from the same {N_BOOTSTRAP} GP bootstrap episodes as DDPG, with "
+    "30 gradient steps after every episode; SB3's defaults otherwise: squashed-Gaussian MLP actor and two "
+    "critics of 256 × 256 ReLU units, learning rate 3e-4, mini-batch 256, replay buffer 10⁶, τ = 0.005, "
+    "γ = 0.99, entropy coefficient tuned automatically (target −3), no action noise.",
+)
+
+#: σ of the default twin's seeded near-zero start w_p ~ N(0, σ²) (``PolynomialTwin``'s ``init_scale``).
+NEAR_ZERO_TWIN_SCALE: float = inspect.signature(PolynomialTwin.__init__).parameters["init_scale"].default
+#: σ of case 2's ablation with a worse twin start: 100 × the near-zero σ, i.e. 0.1, a quarter of the RMS
+#: (0.40) of the offline-calibrated M3 weights. 10× fits like the default within a few episodes; from
+#: 100× every open-loop replay of the GP trajectories diverges at first and J_p stays several times the
+#: default's after the bootstrap's assimilation (docs/experiments.md, "Case-2 ablation").
+WIDE_TWIN_INIT_SCALE = 100 * NEAR_ZERO_TWIN_SCALE
 
 #: The paper's scenarios by name, in report order.
 CASES: dict[str, Case] = {
@@ -72,6 +121,8 @@ CASES: dict[str, Case] = {
             methods={
                 "rt": MethodSpec("rt", twin_start="unbiased_offline"),
                 "ddpg": MethodSpec("ddpg"),
+                "td3": TD3_BASELINE,
+                "sac": SAC_BASELINE,
             },
             paper="RT converges within a few tens of episodes with negligible variance; switch to model-based "
             "after C_π episodes, first MB→MF clone near episode 9; DDPG converges slower, lower and wider.",
@@ -82,6 +133,7 @@ CASES: dict[str, Case] = {
             baseline="ddpg",
             rt_methods=("rt",),
             reference_method="rt",
+            extra_baselines=("td3", "sac"),
         ),
         Case(
             name="case2",
@@ -90,6 +142,24 @@ CASES: dict[str, Case] = {
                 "model_based": MethodSpec("rt", mode="model_based"),
                 "rt_max_variance": MethodSpec("rt", assimilation_strategy="max_variance"),
                 "rt_min_error": MethodSpec("rt", assimilation_strategy="min_error"),
+                "td3": TD3_BASELINE,
+                "sac": SAC_BASELINE,
+                "model_based_no_bootstrap": MethodSpec(
+                    "rt",
+                    mode="model_based",
+                    n_bootstrap_episodes=0,
+                    description="RTDDPG mode='model_based' with n_bootstrap_episodes=0: no GP bootstrap; it "
+                    "flies its own (noised) model-based policy from episode 1, and its assimilation buffer "
+                    "holds its own episodes.",
+                ),
+                "model_based_wide_twin": MethodSpec(
+                    "rt",
+                    mode="model_based",
+                    twin_init_scale=WIDE_TWIN_INIT_SCALE,
+                    description=f"RTDDPG mode='model_based' from the M3 twin start w_p ~ N(0, {WIDE_TWIN_INIT_SCALE:g}²), "
+                    f"100 × the near-zero σ = {NEAR_ZERO_TWIN_SCALE:g} (the same seeded draw, scaled), with the "
+                    f"{N_BOOTSTRAP} GP bootstrap episodes.",
+                ),
             },
             paper="Model-based alone is worst; model-free beats it; both RT variants beat both and overtake "
             "model-free near episode 30; J_p falls by ~3 orders of magnitude in the first 50 episodes.",
@@ -100,6 +170,18 @@ CASES: dict[str, Case] = {
             baseline="model_free",
             model_based="model_based",
             rt_methods=("rt_max_variance", "rt_min_error"),
+            extra_baselines=("td3", "sac"),
+            ablation=Ablation(
+                methods=("model_based_no_bootstrap", "model_based_wide_twin"),
+                question="Model-based only ends above model-free here, against the paper. Hypothesis: the "
+                f"{N_BOOTSTRAP} GP bootstrap episodes (n_G = 50 assimilation iterations after each) already make "
+                "the near-zero M3 twin accurate, so the model-based branch never faces the paper's poor "
+                "initial model. If so, model-based only without the bootstrap (model_based_no_bootstrap) "
+                "or from a much worse twin (model_based_wide_twin) falls behind model-free (the paper's order) "
+                "on the final reward, and on the mean reward where both fly the same bootstrap episodes.",
+                check=online_twin_ablation,
+                figures=("rewards", "assimilation"),
+            ),
         ),
         Case(
             name="case3",
@@ -214,29 +296,44 @@ def offline_twin_accuracy(twin_file: Path, n_trajectories: int = 80, seed: int =
 
 
 def build_model(spec: MethodSpec, seed: int, twin_file: Path | None, **kwargs: Any) -> Any:
-    """The RTDDPG or baseline DDPG of a method, on a Monitor-wrapped ``FWMAV-v0``.
+    """The RTDDPG or model-free baseline (DDPG, TD3, SAC) of a method, on a Monitor-wrapped ``FWMAV-v0``.
 
     :param spec: the method.
     :param seed: random seed.
     :param twin_file: the offline twin (needed by ``twin_start="unbiased_offline"``).
     :param kwargs: further constructor arguments.
     """
+    import stable_baselines3
+
     from sb3_twinning import RTDDPG
-    from sb3_twinning.common.baseline import make_ddpg_baseline
+    from sb3_twinning.common.baseline import make_baseline
+    from sb3_twinning.envs.fwmav.default_twin import DEFAULT_MODEL_SET
+    from sb3_twinning.envs.fwmav.twin import FWMAVTwin
 
     env = Monitor(gym.make("FWMAV-v0", **spec.env_kwargs))
-    if spec.kind == "ddpg":
-        return make_ddpg_baseline(env, seed=seed, device="cpu", **kwargs)
+    if spec.kind in BASELINE_KINDS:
+        algorithm = getattr(stable_baselines3, spec.kind.upper())
+        return make_baseline(
+            algorithm, env, seed=seed, n_bootstrap_episodes=spec.n_bootstrap_episodes, device="cpu", **kwargs
+        )
     if spec.kind != "rt":
-        raise ValueError(f"MethodSpec.kind must be 'rt' or 'ddpg', got {spec.kind!r}")
+        raise ValueError(f"MethodSpec.kind must be 'rt' or one of {BASELINE_KINDS}, got {spec.kind!r}")
     start: str | Path = spec.twin_start
     if start == "unbiased_offline":
         if twin_file is None:
             raise ValueError("twin_start='unbiased_offline' needs the offline twin file (write_offline_twin)")
         start = twin_file
+    twin = None
+    if spec.twin_init_scale is not None:  # the default twin (its seeded draw), with another σ
+        if start != "as_given":
+            raise ValueError(f"twin_init_scale needs twin_start='as_given', got {spec.twin_start!r}")
+        config = env.unwrapped.config
+        twin = functools.partial(
+            FWMAVTwin, DEFAULT_MODEL_SET, config, seed=seed, init_scale=spec.twin_init_scale
+        )
     return RTDDPG(
-        env, twin_start=start, mode=spec.mode, assimilation_strategy=spec.assimilation_strategy,
-        seed=seed, device="cpu", **kwargs,
+        env, twin=twin, twin_start=start, mode=spec.mode, assimilation_strategy=spec.assimilation_strategy,
+        n_bootstrap_episodes=spec.n_bootstrap_episodes, seed=seed, device="cpu", **kwargs,
     )  # fmt: skip
 
 
@@ -300,10 +397,10 @@ def run_job(job: Job, sink: ProgressSink | None, twin_file: Path | None = None) 
     model.set_logger(Logger(folder=None, output_formats=[capture]))
     recorder = EpisodeStatsCallback(sink)
     n_cycles = model.env.get_attr("config")[0].n_cycles
-    if spec.kind == "ddpg":
-        timesteps = baseline_timesteps(job.episodes, n_cycles)
+    if spec.kind in BASELINE_KINDS:
+        timesteps = baseline_timesteps(job.episodes, n_cycles, spec.n_bootstrap_episodes)
         if sink is not None:
-            sink.put(N_BOOTSTRAP)  # the baseline's bootstrap episodes ran while building it
+            sink.put(spec.n_bootstrap_episodes)  # the baseline's bootstrap episodes ran while building it
     else:
         timesteps = job.episodes * n_cycles
     model.learn(timesteps, callback=recorder)

@@ -3,6 +3,7 @@ the choice of figures per case (:func:`case_figures`, driven by :attr:`~sb3_twin
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 
@@ -14,7 +15,7 @@ import numpy as np  # noqa: E402
 
 from sb3_twinning.common.atomic import atomic_write  # noqa: E402
 from sb3_twinning.experiments.case import Case, FigureKind  # noqa: E402
-from sb3_twinning.experiments.records import Results, mean_ci  # noqa: E402
+from sb3_twinning.experiments.records import Results, final_reward, mean_ci  # noqa: E402
 
 
 def _band(
@@ -263,7 +264,7 @@ def _buffer(case: Case, results: Results, folder: Path) -> list[Path]:
 
 
 def _flight(case: Case, results: Results, folder: Path) -> list[Path]:
-    best = max(results, key=lambda m: float(np.mean(results[m]["reward"][:, -10:])))
+    best = max(results, key=lambda m: float(np.mean(final_reward(results[m]["reward"]))))
     title = f"{case.name} {best}: trained flight (Fig. 7)"
     return [plot_flight(results[best], folder / f"flight_{best}.png", title)]
 
@@ -289,7 +290,9 @@ CASE_FIGURES: dict[FigureKind, Callable[[Case, Results, Path], list[Path]]] = {
 def case_figures(case: Case, results: Results, folder: Path) -> list[Path]:
     """The paper's figures of one case, in the order of :attr:`~sb3_twinning.experiments.case.Case.figures`.
 
-    The twin-related figures show the twinned methods (:meth:`~sb3_twinning.experiments.case.Case.twinned`),
+    Every method of the case but its ablation ones (:meth:`~sb3_twinning.experiments.case.Case.main_results`)
+    is in the figures that show all methods (rewards, Q, paths: the extra baselines next to the paper's);
+    the twin-related figures show the twinned methods (:meth:`~sb3_twinning.experiments.case.Case.twinned`),
     the buffer scatter the case's RT methods, the flight the method with the best final reward.
 
     :param case: the case.
@@ -297,4 +300,26 @@ def case_figures(case: Case, results: Results, folder: Path) -> list[Path]:
     :param folder: output folder.
     :return: the written figure files.
     """
-    return [path for kind in case.figures for path in CASE_FIGURES[kind](case, results, folder)]
+    shown = case.main_results(results)
+    return [path for kind in case.figures for path in CASE_FIGURES[kind](case, shown, folder)]
+
+
+def ablation_figures(case: Case, results: Results, folder: Path) -> list[Path]:
+    """The figures of a case's ablation section (:attr:`~sb3_twinning.experiments.case.Ablation.figures`),
+    in ``folder/ablation``: the ablation methods with the case's baseline and model-based method
+    (:meth:`~sb3_twinning.experiments.case.Case.ablation_results`), titled "<case> ablation".
+
+    :param case: the case.
+    :param results: method → stacked records of the case's methods, the ablation ones included.
+    :param folder: the case's figure folder.
+    :return: the written figure files (none when no ablation method was run).
+    """
+    shown = case.ablation_results(results)
+    if case.ablation is None or not shown:
+        return []
+    view = dataclasses.replace(case, name=f"{case.name} ablation")
+    return [
+        path
+        for kind in case.ablation.figures
+        for path in CASE_FIGURES[kind](view, shown, folder / "ablation")
+    ]

@@ -1,9 +1,9 @@
 """Collect the per-episode records of :mod:`sb3_twinning.experiments.records` during ``learn``.
 
 Works for ``RTDDPG`` (its referee writes one logger row per episode, captured by :class:`RowCapture`)
-and for the plain-DDPG baseline alike; the mean critic Q is measured the same way for both, and the same
-way as RTDDPG's ``rt/mean_q`` log (:class:`~sb3_twinning.common.critic_q.MeanQMonitor`: the critic-loss
-forward passes over the mini-batches).
+and for the plain baselines (DDPG, TD3, SAC) alike; the mean critic Q is measured the same way for all, and
+the same way as RTDDPG's ``rt/mean_q`` log (:class:`~sb3_twinning.common.critic_q.MeanQMonitor`: the
+critic-loss forward passes over the mini-batches).
 """
 
 from __future__ import annotations

@@ -17,10 +17,14 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from sb3_twinning.common.defaults import N_BOOTSTRAP
 from sb3_twinning.experiments.runner import InvalidResult, read_result
 
 #: Method → field name → stacked array over seeds (:func:`load_method`), the results of one case.
 Results = dict[str, dict[str, np.ndarray]]
+
+#: Episodes at the end of a run whose mean is its final reward (:func:`final_reward`).
+FINAL_EPISODES = 10
 
 #: Per-episode arrays and their meaning.
 EPISODE_FIELDS: dict[str, str] = {
@@ -171,13 +175,35 @@ def mean_ci(values: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.nda
     return mean, mean - half, mean + half
 
 
-def final_reward(reward: np.ndarray, last: int = 10) -> np.ndarray:
-    """Per-seed mean reward of the last ``last`` episodes.
+def final_episodes(episodes: int, last: int = FINAL_EPISODES, n_bootstrap: int = N_BOOTSTRAP) -> int:
+    """How many episodes the final reward averages: the last ``last``, never a bootstrap one.
+
+    :param episodes: episodes of the run.
+    :param last: the final episodes wanted.
+    :param n_bootstrap: N_e, the GP bootstrap episodes at the start of every run.
+    :return: ``min(last, episodes − n_bootstrap)``.
+    :raises ValueError: if no episode follows the bootstrap.
+    """
+    if episodes <= n_bootstrap:
+        raise ValueError(f"no episode after the {n_bootstrap} bootstrap episodes ({episodes} episodes)")
+    return min(last, episodes - n_bootstrap)
+
+
+def final_reward(
+    reward: np.ndarray, last: int = FINAL_EPISODES, n_bootstrap: int = N_BOOTSTRAP
+) -> np.ndarray:
+    """Per-seed mean reward of the last ``last`` post-bootstrap episodes (:func:`final_episodes`: fewer
+    when the run has fewer than ``last`` episodes after the N_e bootstrap ones).
+
+    The same window for every method of a case: the first N_e episodes of every method but an ablation
+    without bootstrap are GP bootstrap episodes, which say nothing about what the method learned.
 
     :param reward: (n_seeds, episodes).
     :param last: number of final episodes.
+    :param n_bootstrap: N_e, the episodes never counted.
     """
-    return np.mean(reward[:, -last:], axis=1)
+    n = final_episodes(reward.shape[1], last, n_bootstrap)
+    return np.mean(reward[:, -n:], axis=1)
 
 
 def episode_reaching(curve: np.ndarray, start: float, goal: float, fraction: float = 0.9) -> int | None:

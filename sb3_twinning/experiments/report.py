@@ -10,8 +10,15 @@ from pathlib import Path
 import numpy as np
 
 from sb3_twinning.common.atomic import atomic_write_text
+from sb3_twinning.common.defaults import N_BOOTSTRAP
 from sb3_twinning.experiments.case import Case
-from sb3_twinning.experiments.records import Results, episode_reaching, final_reward
+from sb3_twinning.experiments.records import (
+    FINAL_EPISODES,
+    Results,
+    episode_reaching,
+    final_episodes,
+    final_reward,
+)
 
 #: What the paper reports for the model selection (§5.1), quoted in the report.
 PAPER_MODEL_SELECTION = (
@@ -20,23 +27,47 @@ PAPER_MODEL_SELECTION = (
 )
 
 
-def summary_rows(results: Results, groups: dict[str, str] | None = None) -> list[dict[str, object]]:
-    """Final reward (last 10 episodes, mean ± sample std over seeds), mean reward over all episodes, and
-    the episode where the seed-mean first reaches 90 % of the way from its start to the best final value
-    among the comparable methods (those flying the same drone).
+def episode_to_90(reward: np.ndarray, goal: float) -> int | None:
+    """The report's "episode to 90 %", the one definition of the tables, the printed summary and every claim.
+
+    The first episode (1-based, counted from the first of the N_e GP bootstrap episodes) at which the
+    seed-mean reward has closed 90 % of the gap from its own first-episode value to ``goal``: the best
+    seed-mean final reward (:func:`~sb3_twinning.experiments.records.final_reward`) among the paper's methods
+    of the case that fly the same drone (:func:`summary_rows`). None: never within the run.
+
+    :param reward: (n_seeds, episodes) rewards of one method.
+    :param goal: the case's goal for this method's drone.
+    """
+    curve = np.mean(reward, axis=0)
+    return episode_reaching(curve, float(curve[0]), goal)
+
+
+def summary_rows(
+    results: Results, groups: dict[str, str] | None = None, goal_methods: Collection[str] | None = None
+) -> list[dict[str, object]]:
+    """Per method: the final reward (mean of the last 10 post-bootstrap episodes, fewer if the runs have fewer:
+    :func:`~sb3_twinning.experiments.records.final_reward`; mean ± sample std over seeds), the mean reward
+    over all episodes, and the :func:`episode_to_90`, whose goal is the best seed-mean final reward among
+    the ``goal_methods`` of the method's comparison group (those flying the same drone).
 
     :param results: method → stacked records.
     :param groups: method → comparison group (default: all methods are comparable).
+    :param goal_methods: the methods whose final rewards set the goal (default: all; a group without any
+        of them takes the best of its own methods). :func:`case_rows` passes the case's paper methods.
+    :return: one row per method, in results order; ``final_episodes`` is the number of episodes averaged.
     """
     groups = groups or {}
     finals = {m: final_reward(r["reward"]) for m, r in results.items()}
     best: dict[str, float] = {}
+    fallback: dict[str, float] = {}
     for m, f in finals.items():
         key = groups.get(m, "")
-        best[key] = max(best.get(key, -np.inf), float(np.mean(f)))
+        fallback[key] = max(fallback.get(key, -np.inf), float(np.mean(f)))
+        if goal_methods is None or m in goal_methods:
+            best[key] = max(best.get(key, -np.inf), float(np.mean(f)))
     rows = []
     for method, rec in results.items():
-        curve = np.mean(rec["reward"], axis=0)
+        key = groups.get(method, "")
         spread = float(np.std(finals[method], ddof=1)) if len(finals[method]) > 1 else 0.0
         rows.append(
             {
@@ -45,14 +76,26 @@ def summary_rows(results: Results, groups: dict[str, str] | None = None) -> list
                 "episodes": rec["reward"].shape[1],
                 "final_mean": float(np.mean(finals[method])),
                 "final_std": spread,
+                "final_episodes": final_episodes(rec["reward"].shape[1]),
                 "mean_reward": float(np.mean(rec["reward"])),
-                "episode_90": episode_reaching(curve, float(curve[0]), best[groups.get(method, "")]),
+                "episode_90": episode_to_90(rec["reward"], best.get(key, fallback[key])),
                 "wall_time_per_episode": float(np.nanmedian(rec["wall_time"]))
                 if "wall_time" in rec
                 else np.nan,
             }
         )
     return rows
+
+
+def case_rows(case: Case, results: Results) -> list[dict[str, object]]:
+    """:func:`summary_rows` of a case's results: methods compared within the drone they fly
+    (:meth:`~Case.comparable_groups`), the goal set by the paper's methods (:meth:`~Case.paper_methods`: the
+    extra baselines and the ablations are measured against it, they never move it).
+
+    :param case: the case.
+    :param results: method → stacked records of this case (its ablation methods may be among them).
+    """
+    return summary_rows(results, case.comparable_groups(), case.paper_methods())
 
 
 def overtaking_episode(leader: np.ndarray, other: np.ndarray, window: int = 5) -> int | None:
@@ -78,8 +121,8 @@ def _verdict(ok: bool, text: str) -> str:
     return f"- **{'HOLDS' if ok else 'DOES NOT HOLD'}**: {text}"
 
 
-def _rows(results: Results) -> dict[str, dict[str, object]]:
-    return {r["method"]: r for r in summary_rows(results)}
+def _rows(case: Case, results: Results) -> dict[str, dict[str, object]]:
+    return {r["method"]: r for r in case_rows(case, results)}
 
 
 def offline_twin_claims(case: Case, results: Results, reference: float | None) -> list[str]:
@@ -90,20 +133,19 @@ def offline_twin_claims(case: Case, results: Results, reference: float | None) -
     :param reference: unused (the case is its own reference).
     :return: Markdown bullet lines, each starting with HOLDS / DOES NOT HOLD.
     """
-    rows = _rows(results)
+    rows = _rows(case, results)
     if case.baseline not in rows:
         return []
     dd = rows[case.baseline]
     lines = []
     for name in (m for m in rows if m in case.rt_methods):
         rt = rows[name]
-        first = np.mean(results[name]["reward"][:, 0])
-        e_rt = episode_reaching(np.mean(results[name]["reward"], axis=0), first, dd["final_mean"])
-        e_dd = episode_reaching(np.mean(results[case.baseline]["reward"], axis=0), first, dd["final_mean"])
+        e_rt, e_dd = rt["episode_90"], dd["episode_90"]  # the table's episode to 90 % (episode_to_90)
         lines.append(
             _verdict(
                 e_rt is not None and (e_dd is None or e_rt < e_dd),
-                f"RT closes 90 % of the gap to DDPG's final reward faster (RT: episode {e_rt}, DDPG: {e_dd}).",
+                "RT converges faster: it closes 90 % of the gap to the best final reward sooner "
+                f"(episode to 90 %: RT {e_rt}, DDPG {e_dd}).",
             )
         )
         lines.append(
@@ -125,7 +167,7 @@ def online_twin_claims(case: Case, results: Results, reference: float | None) ->
     :param reference: unused (the case is its own reference).
     :return: Markdown bullet lines, each starting with HOLDS / DOES NOT HOLD.
     """
-    rows = _rows(results)
+    rows = _rows(case, results)
     if case.baseline not in rows or case.model_based not in rows:
         return []
     mf, mb = rows[case.baseline], rows[case.model_based]
@@ -173,7 +215,7 @@ def biased_drone_claims(case: Case, results: Results, reference: float | None) -
     :param reference: the unbiased RT final reward (case 1), if it was run.
     :return: Markdown bullet lines, each starting with HOLDS / DOES NOT HOLD.
     """
-    rows = _rows(results)
+    rows = _rows(case, results)
     lines = []
     for name in (m for m in rows if m in case.rt_methods):
         final = rows[name]["final_mean"]
@@ -197,8 +239,78 @@ def biased_drone_claims(case: Case, results: Results, reference: float | None) -
     return lines
 
 
+def online_twin_ablation(case: Case, results: Results, reference: float | None) -> list[str]:
+    """Case 2's ablation: model-based only ends above model-free here, against the paper, and the
+    hypothesis is that the N_e GP bootstrap episodes already make the near-zero twin accurate. If so, the
+    model-based method without them, or from a much worse twin, falls behind model-free (the paper's order)
+    on the final reward, and on the mean reward over all episodes where that compares like with like (the
+    method flies the same bootstrap episodes as model-free).
+
+    :param case: the case (its :attr:`~Case.baseline`, :attr:`~Case.model_based`, :attr:`~Case.ablations`).
+    :param results: method → stacked records, the ablation methods included.
+    :param reference: unused.
+    :return: Markdown bullet lines: HOLDS / DOES NOT HOLD per ablation method and reward, then J_p.
+    """
+    rows = _rows(case, results)
+    if case.baseline not in rows:
+        return []
+    mf, mb = rows[case.baseline], rows.get(case.model_based)
+    ablations = [m for m in rows if m in case.ablations]
+    n_bootstrap = case.methods[case.baseline].n_bootstrap_episodes
+    lines = []
+    for name in ablations:
+        same_start = case.methods[name].n_bootstrap_episodes == n_bootstrap
+        for key, label in (("final_mean", "final"), ("mean_reward", "mean")):
+            if key == "mean_reward" and not same_start:
+                lines.append(
+                    f"- {name}: the mean reward is not compared, its first {n_bootstrap} episodes are its own "
+                    "policy's, not the GP bootstrap episodes every other method flies."
+                )
+                continue
+            standard = f"; {case.model_based}: {mb[key]:.2f}" if mb is not None else ""
+            lines.append(
+                _verdict(
+                    mf[key] > rows[name][key],
+                    f"model-free > {name} on the {label} reward ({mf[key]:.2f} vs {rows[name][key]:.2f}{standard}).",
+                )
+            )
+    shown = [m for m in (case.model_based, *ablations) if m in results]
+    costs = {m: results[m].get("assimilation_cost") for m in shown}
+    after = {
+        m: (float(np.nanmedian(c[:, N_BOOTSTRAP - 1])), float(np.nanmedian(c[:, -1])))
+        for m, c in costs.items()
+        if c is not None and c.shape[1] >= N_BOOTSTRAP and np.any(np.isfinite(c[:, N_BOOTSTRAP - 1]))
+    }
+    if after:
+        lines.append(
+            f"- J_p on the method's own assimilation buffer after episode {N_BOOTSTRAP} / at the end (median "
+            "over seeds): " + "; ".join(f"{m} {a:.3g} / {b:.3g}" for m, (a, b) in after.items()) + "."
+        )
+    return lines
+
+
+def _final_label(rows: Sequence[dict[str, object]]) -> str:
+    """``last 10``, or ``last n post-bootstrap`` when the runs have fewer post-bootstrap episodes."""
+    n = min((int(r["final_episodes"]) for r in rows), default=FINAL_EPISODES)
+    return f"last {n}" if n == FINAL_EPISODES else f"last {n} post-bootstrap"
+
+
+def _final_note(rows: Sequence[dict[str, object]]) -> list[str]:
+    """The line that says the final reward averages fewer than 10 episodes, if it does."""
+    n = min((int(r["final_episodes"]) for r in rows), default=FINAL_EPISODES)
+    if n == FINAL_EPISODES:
+        return []
+    return [
+        f"Final reward: the mean of the last {n} episodes, all there are after the {N_BOOTSTRAP} GP bootstrap "
+        f"episodes (fewer than {FINAL_EPISODES}: the bootstrap episodes are never counted).\n"
+    ]
+
+
 def _table(rows: list[dict[str, object]]) -> str:
-    head = "| method | seeds | episodes | final reward (last 10) | mean reward | episode to 90 % | s / episode |\n"
+    head = (
+        f"| method | seeds | episodes | final reward ({_final_label(rows)}) | mean reward | episode to 90 % "
+        "| s / episode |\n"
+    )
     head += "|---|---|---|---|---|---|---|\n"
     for r in rows:
         head += (
@@ -229,19 +341,29 @@ def model_selection_markdown(folder: Path) -> str | None:
 
 
 def print_summary(case: Case, results: Results) -> None:
-    """Print the headline table of one case (methods compared within the drone they fly).
+    """Print the headline table of one case (methods compared within the drone they fly, :func:`case_rows`),
+    and of its ablation if it was run.
 
     :param case: the case.
-    :param results: method → stacked records.
+    :param results: method → stacked records (the ablation methods may be among them).
     """
-    print(
-        f"\n{case.name}: {'method':<16} {'seeds':>5} {'final (last 10)':>18} {'mean':>8} {'ep→90%':>7} {'s/ep':>6}"
-    )
-    for r in summary_rows(results, case.comparable_groups()):
-        final = f"{r['final_mean']:.2f} ± {r['final_std']:.2f}"
+    rows = {r["method"]: r for r in case_rows(case, results)}
+    for title, shown in (
+        (case.name, case.main_results(results)),
+        (f"{case.name} ablation", case.ablation_results(results)),
+    ):
+        if not shown:
+            continue
+        final_head = f"final ({_final_label([rows[m] for m in shown])})"
+        width, name = max(18, len(final_head)), max(16, *(len(m) for m in shown))
         print(
-            f"       {r['method']:<16} {r['seeds']:>5} {final:>18} {r['mean_reward']:>8.2f} {r['episode_90']!s:>7} {r['wall_time_per_episode']:>6.3f}"
+            f"\n{title}: {'method':<{name}} {'seeds':>5} {final_head:>{width}} {'mean':>8} {'ep→90%':>7} {'s/ep':>6}"
         )
+        for r in (rows[m] for m in shown):
+            final = f"{r['final_mean']:.2f} ± {r['final_std']:.2f}"
+            print(
+                f"{'':{len(title) + 2}}{r['method']:<{name}} {r['seeds']:>5} {final:>{width}} {r['mean_reward']:>8.2f} {r['episode_90']!s:>7} {r['wall_time_per_episode']:>6.3f}"
+            )
 
 
 def reference_final(results: Mapping[str, Results], cases: Mapping[str, Case]) -> float | None:
@@ -284,18 +406,21 @@ def write_report(
     wall_time: float | None = None,
     notes: Mapping[str, list[str]] | None = None,
     training_time: float | None = None,
+    ablation_figures: Mapping[str, Sequence[Path]] | None = None,
 ) -> Path:
-    """Write ``report.md`` atomically: per case, the paper's claim, our table (methods compared within the
-    drone they fly, :meth:`~Case.comparable_groups`), the claim checks, the notes and the figures.
+    """Write ``report.md`` atomically: per case, the paper's claim, our table (:func:`case_rows`: methods
+    compared within the drone they fly), the claim checks, the notes (with the methods' descriptions) and the
+    figures; then, if the case's ablation methods are in ``results``, its "ablation" section.
 
     :param path: output file.
-    :param results: case name → results, in report order.
+    :param results: case name → results, in report order (a case's ablation methods may be among them).
     :param figures: case name → figure paths (linked relative to the report).
     :param cases: case name → case (e.g. :data:`~sb3_twinning.experiments.cases.CASES`).
     :param model_selection: Markdown of the model-selection table, if it was run.
     :param wall_time: wall time of the invocation that wrote the report [s].
     :param notes: case name → extra Markdown lines (findings that explain a claim).
     :param training_time: training time of all the results, resumed ones included [s] (:func:`compute_time`).
+    :param ablation_figures: case name → figure paths of its ablation section.
     """
     path = Path(path)
     parts = ["# sb3-twinning: reproduction report\n"]
@@ -316,17 +441,47 @@ def write_report(
     reference = reference_final(results, cases)
     for name, res in results.items():
         case = cases[name]
+        rows = {r["method"]: r for r in case_rows(case, res)}
+        main = case.main_results(res)
         parts += [
             f"## {name}\n",
             f"Paper: {case.paper}\n",
-            _table(summary_rows(res, case.comparable_groups())),
+            _table([rows[m] for m in main]),
+            *_final_note([rows[m] for m in main]),
         ]
-        checks = case.claims(res, reference)
+        checks = case.claims(main, reference)
         if checks:
             parts += ["Claims:\n", *checks, ""]
-        if notes and notes.get(name):
-            parts += ["Notes:\n", *notes[name], ""]
-        for fig in figures.get(name, []):
-            parts.append(f"![{fig.stem}]({Path(fig).relative_to(path.parent)})")
+        case_notes = [*(notes.get(name, []) if notes else []), *_descriptions(case, main)]
+        if case_notes:
+            parts += ["Notes:\n", *case_notes, ""]
+        parts += _figure_links(figures.get(name, []), path)
         parts.append("")
+        ablation = case.ablation_results(res)
+        if ablation and case.ablation is not None:
+            parts += [
+                "### ablation\n",
+                f"{case.ablation.question}\n",
+                _table([rows[m] for m in ablation]),
+                *_final_note([rows[m] for m in ablation]),
+            ]
+            checks = case.ablation.check(case, res, reference)
+            if checks:
+                parts += ["Checks:\n", *checks, ""]
+            described = _descriptions(case, {m: r for m, r in ablation.items() if m in case.ablations})
+            if described:
+                parts += ["Notes:\n", *described, ""]
+            parts += _figure_links((ablation_figures or {}).get(name, []), path)
+            parts.append("")
     return atomic_write_text(path, "\n".join(parts))
+
+
+def _descriptions(case: Case, results: Results) -> list[str]:
+    """One note line per method of ``results`` that has a description (:attr:`MethodSpec.description`)."""
+    specs = {m: case.methods[m] for m in results if m in case.methods}
+    return [f"- {m}: {spec.description}" for m, spec in specs.items() if spec.description]
+
+
+def _figure_links(figures: Sequence[Path], report: Path) -> list[str]:
+    """Markdown image links, relative to the report's folder."""
+    return [f"![{Path(fig).stem}]({Path(fig).relative_to(report.parent)})" for fig in figures]

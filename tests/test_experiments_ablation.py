@@ -1,0 +1,127 @@
+"""Case 2's ablation: model-based only without the GP bootstrap and from a 100× wider twin start, run by
+``reproduce`` unless ``--no-ablation``, reported in an "ablation" section of its own."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import runner_jobs
+from test_experiment_outputs import table_column
+from test_experiments_cases import case_results
+
+from sb3_twinning.common.defaults import N_BOOTSTRAP
+from sb3_twinning.experiments import cases, figures
+from sb3_twinning.experiments.cases import CASES, NEAR_ZERO_TWIN_SCALE, build_model, run_job
+from sb3_twinning.experiments.cli import main
+from sb3_twinning.experiments.report import case_rows, write_report
+from sb3_twinning.experiments.runner import Job
+
+EPISODES = N_BOOTSTRAP + 2
+CASE2 = CASES["case2"]
+ABLATIONS = ("model_based_no_bootstrap", "model_based_wide_twin")
+
+
+def test_the_ablation_is_case2s_and_not_in_its_own_comparison():
+    assert CASE2.ablations == ABLATIONS
+    assert all(CASE2.methods[m].kind == "rt" and CASE2.methods[m].mode == "model_based" for m in ABLATIONS)
+    assert not set(ABLATIONS) & set(CASE2.run_methods()) and set(ABLATIONS) <= set(CASE2.run_methods(True))
+    assert not set(ABLATIONS) & set(CASE2.paper_methods())
+    assert all(case.ablation is None for name, case in CASES.items() if name != "case2")
+
+
+def test_model_based_without_bootstrap_flies_its_own_policy_from_the_first_episode():
+    model = build_model(CASE2.methods["model_based_no_bootstrap"], 0, None)
+    assert model.n_bootstrap_episodes == 0 and model._bootstrap_sequences is None and not model.in_bootstrap
+    arrays = run_job(Job("case2", "model_based_no_bootstrap", 0, EPISODES), None)
+    standard = run_job(Job("case2", "model_based", 0, EPISODES), None)
+    assert np.all(np.isfinite(arrays["reward"])) and np.all(arrays["live_model_free"] == 0)
+    assert arrays["reward"][0] != standard["reward"][0]  # not the GP bootstrap episode
+    assert np.all(np.isfinite(arrays["assimilation_cost"]))  # the twin is fitted from episode 1 on
+    assert arrays["buffer_real"].shape == (5, 31, 6)  # its buffer: five of its own seven episodes
+    assert np.all(np.isnan(arrays["mean_q"]))  # model-based only: the critic never trains
+
+
+def test_the_wide_twin_start_is_the_default_draw_scaled():
+    spec = CASE2.methods["model_based_wide_twin"]
+    assert spec.twin_init_scale == pytest.approx(100 * NEAR_ZERO_TWIN_SCALE) and NEAR_ZERO_TWIN_SCALE == 1e-3
+    wide = build_model(spec, 3, None)
+    near_zero = build_model(CASE2.methods["model_based"], 3, None)
+    np.testing.assert_allclose(wide.twin.get_weights(), 100 * near_zero.twin.get_weights(), rtol=1e-12)
+    assert wide.n_bootstrap_episodes == N_BOOTSTRAP
+    with pytest.raises(ValueError, match="twin_init_scale needs twin_start='as_given'"):
+        build_model(cases.MethodSpec("rt", twin_start="offline", twin_init_scale=0.1), 0, None)
+
+
+def test_the_ablation_section_of_the_report(tmp_path):
+    finals = {m: -8.0 - i for i, m in enumerate(CASE2.methods)}
+    results = case_results(CASE2, finals)
+    main_figures = figures.case_figures(CASE2, results, tmp_path / "figures")
+    ablation_figures = figures.ablation_figures(CASE2, results, tmp_path / "figures")
+    assert not any("ablation" in p.parts for p in main_figures)
+    assert [p.relative_to(tmp_path).as_posix() for p in ablation_figures] == [
+        "figures/ablation/rewards.png",
+        "figures/ablation/assimilation.png",
+    ]
+    text = write_report(
+        tmp_path / "report.md",
+        {"case2": results},
+        {"case2": main_figures},
+        CASES,
+        ablation_figures={"case2": ablation_figures},
+    ).read_text()
+    main, ablation = text.split("### ablation\n")
+    assert set(table_column(main, "episode to 90 %")) == set(CASE2.run_methods())
+    in_ablation = table_column(ablation, "episode to 90 %")
+    assert list(in_ablation) == [
+        "model_based",
+        "model_based_no_bootstrap",
+        "model_based_wide_twin",
+        "model_free",
+    ]
+    rows = {r["method"]: r for r in case_rows(CASE2, results)}
+    assert in_ablation == {m: str(rows[m]["episode_90"]) for m in in_ablation}  # one goal for both tables
+    assert in_ablation["model_free"] == table_column(main, "episode to 90 %")["model_free"]
+    assert "Hypothesis" in ablation and "Checks:" in ablation
+    checks = [line for line in ablation.splitlines() if line.startswith("- **")]
+    assert len(checks) == 3 and all("model-free >" in line for line in checks)
+    assert "- model_based_no_bootstrap: the mean reward is not compared, its first 5 episodes" in ablation
+    assert "J_p on the method's own assimilation buffer after episode 5" in ablation
+    assert "- model_based_wide_twin: RTDDPG mode='model_based' from the M3 twin start" in ablation
+    assert "figures/ablation/rewards.png" in ablation and "figures/ablation" not in main
+    assert "model_based_no_bootstrap" not in main.split("Paper:")[1].split("Claims:")[0]
+
+
+def test_the_ablation_check_follows_the_data():
+    finals = {"model_free": -10.0, "model_based": -8.0, "model_based_no_bootstrap": -12.0}
+    finals["model_based_wide_twin"] = -7.0
+    lines = CASE2.ablation.check(CASE2, case_results(CASE2, finals), None)
+    verdicts = {
+        line.split("model-free > ")[1].split(" on")[0]: "DOES NOT" not in line
+        for line in lines
+        if "final reward" in line
+    }
+    assert verdicts == {"model_based_no_bootstrap": True, "model_based_wide_twin": False}
+
+
+@pytest.fixture()
+def fake_training(monkeypatch):
+    monkeypatch.setattr(cases, "job_function", lambda twin_file: runner_jobs.records)
+    monkeypatch.setattr(cases, "write_offline_twin", lambda out: Path(out) / cases.OFFLINE_TWIN)
+
+
+def test_reproduce_runs_the_ablation_unless_told_not_to(tmp_path, fake_training, capsys):
+    argv = f"reproduce case2 --seeds 1 --episodes {EPISODES} --out {tmp_path} --workers 1".split()
+    main([*argv, "--no-ablation"])
+    assert not any((tmp_path / "case2" / m).exists() for m in ABLATIONS)
+    text = (tmp_path / "report.md").read_text()
+    assert "### ablation" not in text and "| td3 |" in text
+    assert "case2 ablation" not in capsys.readouterr().out
+    main(argv)  # resumes the case, trains only the ablation methods
+    assert all(Job("case2", m, 0, EPISODES).path(tmp_path).exists() for m in ABLATIONS)
+    text = (tmp_path / "report.md").read_text()
+    assert "### ablation" in text and "case2/figures/ablation/rewards.png" in text
+    assert "case2 ablation:" in capsys.readouterr().out
+    main([*argv, "--no-ablation"])  # results on disk are not reported when not asked for
+    assert "### ablation" not in (tmp_path / "report.md").read_text()

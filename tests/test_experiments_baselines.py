@@ -1,0 +1,133 @@
+"""SB3's TD3 and SAC as model-free baselines of cases 1 and 2: the DDPG baseline's bootstrap and update
+schedule, SB3's defaults otherwise; in the tables and the figures next to DDPG."""
+
+from __future__ import annotations
+
+import inspect
+
+import numpy as np
+import pytest
+from stable_baselines3 import DDPG, SAC, TD3
+from stable_baselines3.common.noise import NormalActionNoise
+
+from sb3_twinning.common.baseline import make_baseline, make_ddpg_baseline
+from sb3_twinning.common.critic_q import MeanQMonitor
+from sb3_twinning.common.defaults import N_BOOTSTRAP
+from sb3_twinning.common.envs.toy import N_STEPS, ToyLinearEnv
+from sb3_twinning.experiments import figures
+from sb3_twinning.experiments.cases import CASES, build_model, run_job
+from sb3_twinning.experiments.runner import Job
+
+EPISODES = N_BOOTSTRAP + 2
+N_CYCLES = 30
+
+
+def sb3_default(algorithm: type, name: str):
+    return inspect.signature(algorithm.__init__).parameters[name].default
+
+
+@pytest.mark.parametrize("case", ["case1", "case2"])
+def test_cases_1_and_2_have_td3_and_sac_as_extra_baselines(case):
+    assert CASES[case].extra_baselines == ("td3", "sac")
+    assert [CASES[case].methods[m].kind for m in ("td3", "sac")] == ["td3", "sac"]
+    for method in ("td3", "sac"):
+        assert "SB3's defaults otherwise" in CASES[case].methods[method].description
+    assert "td3" not in CASES[case].paper_methods() and CASES[case].baseline in CASES[case].paper_methods()
+
+
+def test_td3_and_sac_start_from_the_ddpg_baselines_bootstrap_with_sb3_defaults():
+    models = {m: build_model(CASES["case1"].methods[m], 3, None) for m in ("ddpg", "td3", "sac")}
+    assert type(models["td3"]) is TD3 and type(models["sac"]) is SAC and type(models["ddpg"]) is DDPG
+    bootstrap = {m: np.array(model.env.envs[0].get_episode_rewards()) for m, model in models.items()}
+    assert bootstrap["ddpg"].shape == (N_BOOTSTRAP,)
+    for method, model in models.items():
+        np.testing.assert_array_equal(bootstrap[method], bootstrap["ddpg"])  # the same GP episodes
+        assert model.replay_buffer.size() == N_BOOTSTRAP * N_CYCLES
+        np.testing.assert_array_equal(
+            model.replay_buffer.actions[: N_BOOTSTRAP * N_CYCLES],
+            models["ddpg"].replay_buffer.actions[: N_BOOTSTRAP * N_CYCLES],
+        )
+        # the DDPG baseline's update schedule: 30 updates after every episode, no random warm-up
+        assert model.gradient_steps == 30 and model.learning_starts == 0
+        assert (model.train_freq.frequency, model.train_freq.unit.value) == (1, "episode")
+    for method in ("td3", "sac"):
+        model, algorithm = models[method], type(models[method])
+        for name in ("learning_rate", "batch_size", "buffer_size", "tau", "gamma"):
+            assert getattr(model, name) == sb3_default(algorithm, name), name
+    assert models["td3"].policy.net_arch == [400, 300] and models["sac"].policy.net_arch == [256, 256]
+    assert models["td3"].learning_rate == 1e-3 and models["sac"].learning_rate == 3e-4  # as described
+    assert models["td3"].policy_delay == 2 and models["sac"].ent_coef == "auto"
+    noise = models["td3"].action_noise
+    assert isinstance(noise, NormalActionNoise) and noise._sigma == pytest.approx([0.1] * 3)
+    assert models["sac"].action_noise is None  # SB3's default: the stochastic policy explores
+    assert models["ddpg"].batch_size == 128 and models["ddpg"].buffer_size == 2000  # unchanged
+
+
+def test_one_constructor_for_every_baseline():
+    env = ToyLinearEnv()
+    ddpg = make_ddpg_baseline(env, seed=0, n_bootstrap_episodes=0)
+    same = make_baseline(DDPG, ToyLinearEnv(), seed=0, n_bootstrap_episodes=0)
+    for a, b in zip(ddpg.policy.parameters(), same.policy.parameters(), strict=True):
+        assert np.array_equal(a.detach().numpy(), b.detach().numpy())
+    with pytest.raises(ValueError, match="batch_size must be an integer >= 1, got 0"):
+        make_baseline(TD3, ToyLinearEnv(), n_bootstrap_episodes=0, batch_size=0)
+    with pytest.raises(ValueError, match="tau must be in"):
+        make_baseline(SAC, ToyLinearEnv(), n_bootstrap_episodes=0, tau=2.0)
+
+
+@pytest.mark.parametrize("algorithm", [SAC, TD3])
+def test_mean_q_counts_the_critic_loss_passes_only(algorithm):
+    model = make_baseline(algorithm, ToyLinearEnv(), seed=0, n_bootstrap_episodes=1, episode_steps=N_STEPS)
+    monitor = MeanQMonitor(model.critic)
+    model.learn(2 * N_STEPS)
+    updates = model._n_updates
+    # one critic-loss pass per update; SAC's actor loss runs the critic too (on the actor's actions, which
+    # need gradients), TD3's uses q1_forward, which the hook never sees
+    assert updates == 2 * 30 and len(monitor.values) == updates
+    monitor.remove()
+
+
+@pytest.mark.parametrize("method", ["td3", "sac"])
+def test_job_of_an_extra_baseline(method):
+    ticks = []
+
+    class Sink:
+        def put(self, n):
+            ticks.append(n)
+
+    arrays = run_job(Job("case1", method, 0, EPISODES), Sink())
+    reference = run_job(Job("case1", "ddpg", 0, EPISODES), None)
+    assert sum(ticks) == EPISODES and arrays["reward"].shape == (EPISODES,)
+    np.testing.assert_array_equal(arrays["reward"][:N_BOOTSTRAP], reference["reward"][:N_BOOTSTRAP])
+    assert np.all(np.isnan(arrays["mean_q"][:N_BOOTSTRAP])) and np.isfinite(arrays["mean_q"][-1])
+    assert np.all(arrays["live_model_free"] == 1) and "buffer_real" not in arrays
+
+
+def test_the_extra_baselines_are_next_to_ddpg_in_the_reward_figures(tmp_path, monkeypatch):
+    from test_experiments_cases import case_results
+
+    drawn = {}
+
+    def record(results, path, title):
+        drawn[title] = list(results)
+        return path
+
+    monkeypatch.setattr(figures, "plot_rewards", record)
+    case1 = CASES["case1"]
+    figures.case_figures(
+        case1, case_results(case1, {"rt": -7.0, "ddpg": -10.0, "td3": -9.0, "sac": -8.0}), tmp_path
+    )
+    case2 = CASES["case2"]
+    finals = {m: -8.0 - i for i, m in enumerate(case2.methods)}
+    results = case_results(case2, finals)
+    figures.case_figures(case2, results, tmp_path)
+    figures.ablation_figures(case2, results, tmp_path)
+    assert drawn == {
+        "case1: cumulative reward (Fig. 6a)": ["ddpg", "rt", "sac", "td3"],
+        "case2: cumulative reward (Fig. 8a)": [
+            "model_based", "model_free", "rt_max_variance", "rt_min_error", "sac", "td3",
+        ],
+        "case2 ablation: cumulative reward (Fig. 8a)": [
+            "model_based", "model_based_no_bootstrap", "model_based_wide_twin", "model_free",
+        ],
+    }  # fmt: skip
