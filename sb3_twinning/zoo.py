@@ -5,32 +5,257 @@ Examples::
     python -m sb3_twinning.zoo train --algo rtddpg --env FWMAV-v0 -conf hyperparams/rtddpg.yml
     python -m sb3_twinning.zoo train --algo ddpg --env FWMAV-v0 -conf hyperparams/ddpg.yml
     python -m sb3_twinning.zoo enjoy --algo rtddpg --env FWMAV-v0 -f logs/ --no-render
+    python -m sb3_twinning.zoo train --algo rtddpg --env FWMAV-v0 -optimize --n-trials 50 \\
+        --storage sqlite:///tune.db --study-name rtddpg-fwmav --no-optim-plots
 
 All other arguments are rl-zoo3's own (``python -m sb3_twinning.zoo train --help`` lists them).
 ``--gym-packages sb3_twinning`` is added so the zoo's subprocesses can make ``FWMAV-v0``. The shipped
-hyperparameter files are ``sb3_twinning/hyperparams/*.yml`` (``hyperparams/`` in a checkout). Needs the
-optional extra ``pip install 'sb3-twinning[zoo]'``.
+hyperparameter files are ``sb3_twinning/hyperparams/*.yml`` (``hyperparams/`` in a checkout); ``train
+--algo rtddpg`` (or ``rttd3``) without ``-conf`` uses the shipped one. Needs the optional extra
+``pip install 'sb3-twinning[zoo]'``.
+
+Hyperparameter tuning (``-optimize``, rl-zoo3's Optuna integration; ``docs/tuning.md``): rl-zoo3 samples
+with :func:`sample_rtddpg_params` / :func:`sample_rttd3_params` (DDPG's or TD3's settings next to RT's own)
+and builds :class:`TunableRTDDPG` / :class:`TunableRTTD3`, which take three kinds of keys besides RTDDPG's
+and RTTD3's arguments (also in a YAML file or ``--hyperparams``): ``twin_lr`` and ``twin_policy_lr``, the
+twin's ADAM rates of the fit (n_G loop) and of the model-based policy (n_mb loop), set on whichever twin
+the model uses (the drone's own twin has no constructor argument for them); and ``referee_<field>``, one
+field of :class:`~sb3_twinning.common.referee.RefereeConfig` that replaces that field of ``referee`` and
+keeps the others.
 """
 
 from __future__ import annotations
 
+import math
 import sys
+from typing import Any, ClassVar
+
+import numpy as np
+
+from sb3_twinning import RTDDPG, RTTD3
 
 COMMANDS = ("train", "enjoy")
 USAGE = f"usage: python -m sb3_twinning.zoo {{{','.join(COMMANDS)}}} [rl-zoo3 arguments]"
 MISSING = "rl-zoo3 is an optional extra: pip install 'sb3-twinning[zoo]'"
+#: Algorithms this module adds to rl-zoo3 (each has a shipped hyperparameter file).
+RT_ALGOS = ("rtddpg", "rttd3")
+
+#: Keys of the tunable algorithms that set the twin's ADAM rates (``twin.lr``, ``twin.policy_lr``).
+TWIN_RATES = {"twin_lr": "lr", "twin_policy_lr": "policy_lr"}
+#: Prefix of the tunable algorithms' keys that replace one field of the referee configuration.
+REFEREE_PREFIX = "referee_"
+
+# -- the search space ---------------------------------------------------------------------------------
+#: Optuna parameter -> (low, high, log) of both RT samplers. DDPG's parameters keep rl-zoo3's names
+#: (``one_minus_gamma``, ``batch_size_pow``, ...; its ``train_freq`` is not sampled: RT trains once per
+#: episode); the rest are keys of :class:`TunableRTDDPG`. Each range contains the shipped value.
+SEARCH_SPACE: dict[str, tuple[float, float, bool]] = {
+    "one_minus_gamma": (1e-3, 0.1, True),  # gamma in [0.9, 0.999]; 0.99 shipped
+    "learning_rate": (1e-4, 1e-2, True),  # actor and critic; 1e-3
+    "batch_size_pow": (5, 9, False),  # 32 ... 512; 128
+    "tau": (1e-3, 0.1, True),  # 0.01
+    "gradient_steps": (1, 100, True),  # n_a = n_q per episode; 30
+    "noise_std": (0.0, 0.5, False),  # on the scaled action; 0.1 (0: no exploration noise)
+    "n_twin_iterations": (5, 100, True),  # n_G; 50
+    "n_mb_iterations": (5, 100, True),  # n_mb; 30
+    "twin_lr": (1e-3, 0.1, True),  # the twins' default 0.02
+    "twin_policy_lr": (1e-3, 0.1, True),  # 0.02
+    "referee_t_j": (1.0, 1.5, False),  # T_J, switch when J_live > T_J J_idle; 1.0
+    "referee_t_ji": (0.5, 0.95, False),  # T_Ji, clone when J_live < T_Ji J_idle; 0.8 (below T_J: never both)
+    "referee_t_w": (5e-3, 0.5, True),  # T_w; 0.05
+}
+#: TD3's additions (:func:`sample_rttd3_params`); the target noise clip stays at the configured value.
+TD3_SEARCH_SPACE: dict[str, tuple[float, float, bool]] = {
+    "policy_delay": (1, 4, False),  # 2
+    "target_policy_noise": (0.0, 0.5, False),  # 0.2
+}
+#: Parameters sampled as integers.
+INT_PARAMS = frozenset(
+    {"batch_size_pow", "gradient_steps", "n_twin_iterations", "n_mb_iterations", "policy_delay"}
+)
+#: Choices of the exploration noise (a standard deviation of 0 is "no noise").
+NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
 
 
-def register_algorithms() -> None:
-    """Add ``rtddpg`` and ``rttd3`` to rl-zoo3's algorithm table (``rl_zoo3.ALGOS``)."""
+def _suggest(trial: Any, space: dict[str, tuple[float, float, bool]]) -> dict[str, Any]:
+    params: dict[str, Any] = {}
+    for name, (low, high, log) in space.items():
+        if name in INT_PARAMS:
+            params[name] = trial.suggest_int(name, int(low), int(high), log=log)
+        else:
+            params[name] = trial.suggest_float(name, low, high, log=log)
+    return params
+
+
+def convert_rt_params(params: dict[str, Any]) -> dict[str, Any]:
+    """Optuna parameters of an RT trial -> hyperparameters as a YAML file would hold them.
+
+    rl-zoo3's ``HYPERPARAMS_CONVERTER`` entry (``--storage ... --study-name ... --trial-id N`` retrains with
+    trial N's values): ``gamma = 1 - one_minus_gamma``, ``batch_size = 2 ** batch_size_pow``, everything
+    else unchanged (``noise_type``/``noise_std`` are the YAML keys rl-zoo3 turns into the action noise).
+
+    :param params: ``trial.params`` of a trial of :func:`sample_rtddpg_params` or :func:`sample_rttd3_params`.
+    """
+    hyperparams = dict(params)
+    hyperparams["gamma"] = 1.0 - hyperparams.pop("one_minus_gamma")
+    hyperparams["batch_size"] = 2 ** int(hyperparams.pop("batch_size_pow"))
+    return hyperparams
+
+
+def _sample(
+    trial: Any, n_actions: int, n_envs: int, space: dict[str, tuple[float, float, bool]]
+) -> dict[str, Any]:
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    if n_envs != 1:
+        raise ValueError(f"RT trains on one environment (whole real episodes): set n_envs: 1, got {n_envs}")
+    params = {
+        "noise_type": trial.suggest_categorical("noise_type", list(NOISE_TYPES)),
+        **_suggest(trial, space),
+    }
+    hyperparams = convert_rt_params(params)
+    trial.set_user_attr("gamma", hyperparams["gamma"])
+    trial.set_user_attr("batch_size", hyperparams["batch_size"])
+    noise = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}[
+        hyperparams.pop("noise_type")
+    ]
+    std = hyperparams.pop("noise_std")
+    hyperparams["action_noise"] = noise(mean=np.zeros(n_actions), sigma=std * np.ones(n_actions))
+    return hyperparams
+
+
+def sample_rtddpg_params(trial: Any, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
+    """rl-zoo3 sampler of RTDDPG: DDPG's hyperparameters and RT's (:data:`SEARCH_SPACE`).
+
+    DDPG: gamma, learning rate, mini-batch, tau, exploration noise (type and σ) as rl-zoo3's
+    ``sample_ddpg_params`` does, but ``train_freq`` stays one episode and ``gradient_steps`` (n_a = n_q per
+    episode) is sampled instead, and the network (``policy_kwargs``: the eq. 6 actor the twin optimises, the
+    critic(s)) stays as configured. RT: n_G, n_mb, the twin's two ADAM rates and the referee thresholds
+    T_J, T_Ji, T_w (other referee fields, the bootstrap and the twin start stay as configured).
+
+    :param trial: the Optuna trial.
+    :param n_actions: action dimension (for the noise).
+    :param n_envs: training environments; RT needs 1.
+    :param additional_args: rl-zoo3's (HER settings); unused, RT has no goal-conditioned variant.
+    :return: keyword arguments of :class:`TunableRTDDPG` (they override the configured ones).
+    """
+    return _sample(trial, n_actions, n_envs, SEARCH_SPACE)
+
+
+def sample_rttd3_params(trial: Any, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
+    """rl-zoo3 sampler of RTTD3: :func:`sample_rtddpg_params` plus TD3's policy delay and target noise σ.
+
+    :param trial: the Optuna trial.
+    :param n_actions: action dimension (for the noise).
+    :param n_envs: training environments; RT needs 1.
+    :param additional_args: rl-zoo3's (HER settings); unused.
+    :return: keyword arguments of :class:`TunableRTTD3`.
+    """
+    return _sample(trial, n_actions, n_envs, {**SEARCH_SPACE, **TD3_SEARCH_SPACE})
+
+
+# -- the algorithms the samplers' keys reach -------------------------------------------------------------
+def _merge_referee(referee: Any, fields: dict[str, Any]) -> Any:
+    """``referee`` (None, a dict or a RefereeConfig) with ``fields`` replaced."""
+    if referee is None or isinstance(referee, dict):
+        return {**(referee or {}), **fields}
+    import dataclasses
+
+    return dataclasses.replace(referee, **fields)
+
+
+def set_twin_rates(twin: Any, twin_lr: float | None = None, twin_policy_lr: float | None = None) -> None:
+    """Set the twin's ADAM rates: ``lr`` of the fit (n_G loop), ``policy_lr`` of the model-based policy.
+
+    :param twin: the model's twin (e.g. ``FWMAVTwin``, ``PolynomialTwin``).
+    :param twin_lr: new ``twin.lr``, or None to keep it.
+    :param twin_policy_lr: new ``twin.policy_lr``, or None to keep it.
+    :raises ValueError: a rate is not finite and > 0, or the twin has no such attribute.
+    """
+    for key, value in (("twin_lr", twin_lr), ("twin_policy_lr", twin_policy_lr)):
+        if value is None:
+            continue
+        attribute = TWIN_RATES[key]
+        if not hasattr(twin, attribute):
+            raise ValueError(f"{key} sets twin.{attribute}, which {type(twin).__name__} does not have")
+        if isinstance(value, bool) or not (math.isfinite(float(value)) and float(value) > 0):
+            raise ValueError(f"{key} must be a finite number > 0, got {value!r}")
+        setattr(twin, attribute, float(value))
+
+
+class _Tunable:
+    """An RT algorithm that also takes ``twin_lr``, ``twin_policy_lr`` and ``referee_<field>`` keys."""
+
+    twin: Any
+    #: The algorithm this one extends (its name is the TensorBoard run's).
+    plain: ClassVar[type]
+
+    def __init__(
+        self, *args: Any, twin_lr: float | None = None, twin_policy_lr: float | None = None, **kwargs: Any
+    ) -> None:
+        fields = {
+            k[len(REFEREE_PREFIX) :]: kwargs.pop(k) for k in list(kwargs) if k.startswith(REFEREE_PREFIX)
+        }
+        if fields:
+            kwargs["referee"] = _merge_referee(kwargs.get("referee"), fields)
+        super().__init__(*args, **kwargs)
+        if self.twin is not None:  # None while load() rebuilds a saved model
+            set_twin_rates(self.twin, twin_lr, twin_policy_lr)
+
+    def learn(
+        self,
+        total_timesteps: int | None = None,
+        callback: Any = None,
+        log_interval: int = 1,
+        tb_log_name: str | None = None,
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> Any:
+        """The algorithm's ``learn``; the TensorBoard run keeps the plain algorithm's name (``RTDDPG_1``)."""
+        name = self.plain.__name__ if tb_log_name is None else tb_log_name
+        return super().learn(  # type: ignore[misc]
+            total_timesteps, callback, log_interval, name, reset_num_timesteps, progress_bar
+        )
+
+
+class TunableRTDDPG(_Tunable, RTDDPG):
+    """:class:`~sb3_twinning.RTDDPG` that also takes the tuning keys (module docstring); its saves are
+    RTDDPG saves (``RTDDPG.load`` reads them)."""
+
+    plain = RTDDPG
+
+
+class TunableRTTD3(_Tunable, RTTD3):
+    """:class:`~sb3_twinning.RTTD3` that also takes the tuning keys (module docstring)."""
+
+    plain = RTTD3
+
+
+#: What rl-zoo3 builds for each RT algorithm when :func:`register_algorithms` registers the tuning.
+TUNABLE: dict[str, type] = {"rtddpg": TunableRTDDPG, "rttd3": TunableRTTD3}
+
+
+def register_algorithms(tunable_classes: bool = False) -> None:
+    """Add ``rtddpg`` and ``rttd3`` to rl-zoo3's algorithm table (``rl_zoo3.ALGOS``).
+
+    :param tunable_classes: register :data:`TUNABLE` classes (RTDDPG/RTTD3 + the tuning keys) and the Optuna
+        samplers (:func:`sample_rtddpg_params`, :func:`sample_rttd3_params`) and :func:`convert_rt_params` in
+        rl-zoo3's ``HYPERPARAMS_SAMPLER``/``HYPERPARAMS_CONVERTER`` (the dicts ``ExperimentManager`` looks
+        them up in), as :func:`main` does; False: the plain :class:`~sb3_twinning.RTDDPG` and
+        :class:`~sb3_twinning.RTTD3`, no samplers.
+    """
     try:
+        from rl_zoo3.hyperparams_opt import HYPERPARAMS_CONVERTER, HYPERPARAMS_SAMPLER
         from rl_zoo3.utils import ALGOS
     except ImportError as exc:
         raise ImportError(MISSING) from exc
-    from sb3_twinning import RTDDPG, RTTD3
-
-    ALGOS["rtddpg"] = RTDDPG
-    ALGOS["rttd3"] = RTTD3
+    if not tunable_classes:
+        ALGOS["rtddpg"] = RTDDPG
+        ALGOS["rttd3"] = RTTD3
+        return
+    ALGOS.update(TUNABLE)
+    HYPERPARAMS_SAMPLER["rtddpg"], HYPERPARAMS_SAMPLER["rttd3"] = sample_rtddpg_params, sample_rttd3_params
+    HYPERPARAMS_CONVERTER["rtddpg"] = HYPERPARAMS_CONVERTER["rttd3"] = convert_rt_params
 
 
 def _zoo_available() -> bool:
@@ -41,8 +266,18 @@ def _zoo_available() -> bool:
     return True
 
 
+def _option(args: list[str], name: str) -> str | None:
+    """The value of ``name`` in ``args`` (``name value`` or ``name=value``), or None."""
+    for i, arg in enumerate(args):
+        if arg == name and i + 1 < len(args):
+            return args[i + 1]
+        if arg.startswith(f"{name}="):
+            return arg.split("=", 1)[1]
+    return None
+
+
 def main(argv: list[str] | None = None) -> None:
-    """Run rl-zoo3's ``train`` or ``enjoy`` with RTDDPG and RTTD3 registered.
+    """Run rl-zoo3's ``train`` or ``enjoy`` with RTDDPG and RTTD3 registered (the tunable classes).
 
     :param argv: ``[command, *zoo_arguments]``; defaults to ``sys.argv[1:]``. ``-h``/``--help`` alone prints
         this module's help and exits 0.
@@ -59,9 +294,15 @@ def main(argv: list[str] | None = None) -> None:
         print(MISSING, file=sys.stderr)
         raise SystemExit(2)
     command, rest = argv[0], argv[1:]
-    register_algorithms()
+    register_algorithms(tunable_classes=True)
     if "--gym-packages" not in rest:
         rest += ["--gym-packages", "sb3_twinning"]
+    algo = _option(rest, "--algo")
+    has_conf = any(a == "-conf" or a.startswith("--conf") for a in rest)
+    if command == "train" and algo in RT_ALGOS and not has_conf:
+        from sb3_twinning.hyperparams import default_path
+
+        rest += ["-conf", str(default_path(algo))]
     sys.argv = [f"rl_zoo3 {command}", *rest]
     if command == "train":
         from rl_zoo3.train import train

@@ -235,6 +235,7 @@ def test_windows_replay_every_window_from_its_recorded_start():
 
 def test_box_twin_pickles_and_its_state_round_trips():
     twin = box_twin(OBS, ACT, dt=0.05, horizon=10, seed=0)
+    twin.policy_lr = 0.005  # e.g. a tuned rate (docs/tuning.md): part of the state
     truth = box_twin(OBS, ACT, dt=0.05)
     truth.set_weights(np.zeros(truth.model.n_weights))
     data = _pendulum_like_data(truth, n=2, steps=10)
@@ -248,6 +249,7 @@ def test_box_twin_pickles_and_its_state_round_trips():
     fresh = box_twin(OBS, ACT, dt=0.05, horizon=10, seed=0)
     fresh.set_state(state)
     fresh.fit(data, 4)
+    assert fresh.policy_lr == 0.005
     np.testing.assert_array_equal(fresh.get_weights(), twin.get_weights())  # continue-after-restore identical
     assert fresh.policy_cost(policy) == twin.policy_cost(policy)
 

@@ -91,3 +91,16 @@ def test_load_without_env_predicts_with_the_live_actor(tmp_path):
     np.testing.assert_allclose(
         loaded.predict(e)[0], model.policy.get_twin_policy("model_based")(e), rtol=1e-5
     )
+
+
+def test_load_with_a_referee_configuration(tmp_path):
+    """rl-zoo3's ``train -i`` passes the YAML's ``referee`` dict to ``load``; SB3 would set it as the attribute."""
+    model = make_toy_rt(seed=5, referee={"t_j": 1.1})
+    model.learn(4 * N_STEPS)
+    model.save(tmp_path / "rt.zip")
+    same = RTDDPG.load(tmp_path / "rt.zip", env=ToyLinearEnv(), referee={"t_j": 1.1})
+    assert same.referee.state_dict() == model.referee.state_dict()  # the saved referee, counters and all
+    other = RTDDPG.load(tmp_path / "rt.zip", env=ToyLinearEnv(), referee={"t_j": 1.3})
+    assert other.referee.config.t_j == 1.3 and not other.referee.real_costs  # a fresh referee
+    other.learn(2 * N_STEPS, reset_num_timesteps=False)
+    assert other.referee.real_costs

@@ -1,4 +1,5 @@
-"""rl-zoo3 integration (optional extra ``[zoo]``): train RTDDPG and DDPG on a tiny budget, enjoy RTDDPG."""
+"""rl-zoo3 integration (optional extra ``[zoo]``): train RTDDPG and DDPG on a tiny budget, enjoy RTDDPG;
+Optuna tuning (``-optimize``, docs/tuning.md): a 2-trial study end to end, the samplers and the tunable classes."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 HYPERPARAMS = Path(__file__).resolve().parents[1] / "sb3_twinning" / "hyperparams"
@@ -64,3 +66,161 @@ def test_missing_zoo_is_named(monkeypatch, capsys):
     with pytest.raises(SystemExit) as exit_info:
         zoo_module.main(["train", "--algo", "rtddpg"])
     assert exit_info.value.code == 2 and "pip install 'sb3-twinning[zoo]'" in capsys.readouterr().err
+
+
+# -- hyperparameter tuning (-optimize, docs/tuning.md) ----------------------------------------------------
+RT_KEYS = {"n_twin_iterations", "n_mb_iterations", "twin_lr", "twin_policy_lr", "referee_t_j", "referee_t_ji",
+           "referee_t_w", "gradient_steps"}  # fmt: skip
+
+
+def _check_in_space(params, space):
+    """Every declared parameter was sampled, as an int where declared, inside its [low, high]."""
+    from sb3_twinning.zoo import INT_PARAMS, NOISE_TYPES
+
+    assert set(space) | {"noise_type"} == set(params)
+    assert params["noise_type"] in NOISE_TYPES
+    for name, (low, high, _log) in space.items():
+        assert low <= params[name] <= high, (name, params[name], low, high)
+        assert isinstance(params[name], int) == (name in INT_PARAMS), name
+
+
+@needs_zoo
+def test_zoo_optimize_two_trials_into_a_sqlite_study(tmp_path):
+    """The issue's command (no -conf: the shipped rtddpg.yml), 2 trials of 7 episodes of 30 steps (5 GP
+    bootstrap + 2), one 1-episode evaluation each; the study in the sqlite file has both, with RT's
+    parameters in the declared ranges."""
+    optuna = pytest.importorskip("optuna")
+    from sb3_twinning.zoo import SEARCH_SPACE
+
+    out = zoo("train", "--algo", "rtddpg", "--env", "FWMAV-v0", "-optimize", "--n-trials", "2",
+              "--n-timesteps", "210", "--storage", f"sqlite:///{tmp_path}/tune.db", "--study-name", "t",
+              "--n-evaluations", "1", "--eval-episodes", "1", "--no-optim-plots", "--seed", "0",
+              "--log-folder", "logs", cwd=tmp_path)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-3000:]
+    study = optuna.load_study(study_name="t", storage=f"sqlite:///{tmp_path}/tune.db")
+    complete = study.get_trials(states=[optuna.trial.TrialState.COMPLETE])
+    assert len(study.trials) == 2 and len(complete) == 2, [t.state for t in study.trials]
+    for trial in complete:
+        assert RT_KEYS <= set(trial.params)
+        _check_in_space(trial.params, SEARCH_SPACE)
+        assert trial.value is not None and trial.value > -1e6  # a real evaluation, not SB3's -inf
+    assert list((tmp_path / "logs" / "rtddpg").glob("report_FWMAV-v0_2-trials-210-*.csv"))
+
+
+@pytest.fixture
+def zoo_tables():
+    """rl-zoo3's algorithm and Optuna tables, restored after the test."""
+    pytest.importorskip("rl_zoo3")
+    from rl_zoo3 import hyperparams_opt, utils
+
+    tables = (utils.ALGOS, hyperparams_opt.HYPERPARAMS_SAMPLER, hyperparams_opt.HYPERPARAMS_CONVERTER)
+    saved = [dict(t) for t in tables]
+    yield tables
+    for table, before in zip(tables, saved, strict=True):
+        table.clear()
+        table.update(before)
+
+
+def test_register_puts_the_samplers_where_the_experiment_manager_looks(zoo_tables):
+    import rl_zoo3.exp_manager as exp_manager
+
+    from sb3_twinning import RTDDPG, RTTD3
+    from sb3_twinning.zoo import (
+        TunableRTDDPG,
+        TunableRTTD3,
+        convert_rt_params,
+        register_algorithms,
+        sample_rtddpg_params,
+        sample_rttd3_params,
+    )
+
+    register_algorithms(tunable_classes=True)
+    assert exp_manager.HYPERPARAMS_SAMPLER["rtddpg"] is sample_rtddpg_params
+    assert exp_manager.HYPERPARAMS_SAMPLER["rttd3"] is sample_rttd3_params
+    assert exp_manager.HYPERPARAMS_CONVERTER["rtddpg"] is convert_rt_params
+    assert exp_manager.ALGOS["rtddpg"] is TunableRTDDPG and exp_manager.ALGOS["rttd3"] is TunableRTTD3
+    register_algorithms()
+    assert exp_manager.ALGOS["rtddpg"] is RTDDPG and exp_manager.ALGOS["rttd3"] is RTTD3
+
+
+@pytest.mark.parametrize("algo", ["rtddpg", "rttd3"])
+def test_sampled_values_are_in_range_and_reach_the_model(algo):
+    """Real trials of an in-memory study: values in the declared ranges, and every one of them is what the
+    constructed model uses; the referee fields that were not sampled stay as configured."""
+    optuna = pytest.importorskip("optuna")
+    from sb3_twinning import zoo as zoo_module
+
+    sampler = {"rtddpg": zoo_module.sample_rtddpg_params, "rttd3": zoo_module.sample_rttd3_params}[algo]
+    space = zoo_module.SEARCH_SPACE | (zoo_module.TD3_SEARCH_SPACE if algo == "rttd3" else {})
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=1))
+    for _ in range(3):
+        trial = study.ask()
+        hp = sampler(trial, 3, 1, {})
+        p = trial.params
+        _check_in_space(p, space)
+        model = zoo_module.TUNABLE[algo](env="FWMAV-v0", referee={"c_pi": 7, "t_j": 9.0}, **hp)
+        assert model.gamma == pytest.approx(1 - p["one_minus_gamma"]) == trial.user_attrs["gamma"]
+        assert model.batch_size == 2 ** p["batch_size_pow"] == trial.user_attrs["batch_size"]
+        assert model.learning_rate == p["learning_rate"] and model.tau == p["tau"]
+        assert model.gradient_steps == p["gradient_steps"] and model.train_freq.frequency == 1
+        assert np.allclose(model.action_noise._sigma, p["noise_std"])
+        assert type(model.action_noise).__name__ == {
+            "normal": "NormalActionNoise", "ornstein-uhlenbeck": "OrnsteinUhlenbeckActionNoise"}[p["noise_type"]]  # fmt: skip
+        assert model.n_twin_iterations == p["n_twin_iterations"]
+        assert model.n_mb_iterations == p["n_mb_iterations"]
+        assert model.twin.lr == p["twin_lr"] and model.twin.policy_lr == p["twin_policy_lr"]
+        config = model.referee.config
+        assert config.t_j == p["referee_t_j"] and config.t_ji == p["referee_t_ji"]
+        assert config.t_w == p["referee_t_w"]
+        assert config.c_pi == 7 and config.c_m == 2  # configured / default, not sampled
+        if algo == "rttd3":
+            assert model.policy_delay == p["policy_delay"]
+            assert model.target_policy_noise == p["target_policy_noise"]
+        study.tell(trial, 0.0)
+
+
+def test_converter_gives_yaml_hyperparameters():
+    from sb3_twinning.zoo import convert_rt_params
+
+    params = {"one_minus_gamma": 0.01, "batch_size_pow": 7, "noise_type": "normal", "noise_std": 0.2,
+              "n_mb_iterations": 12, "referee_t_j": 1.1}  # fmt: skip
+    assert convert_rt_params(params) == {"gamma": 0.99, "batch_size": 128, "noise_type": "normal",
+                                         "noise_std": 0.2, "n_mb_iterations": 12, "referee_t_j": 1.1}  # fmt: skip
+
+
+def test_rt_refuses_a_sampler_call_with_several_envs():
+    optuna = pytest.importorskip("optuna")
+    from sb3_twinning.zoo import sample_rtddpg_params
+
+    with pytest.raises(ValueError, match="n_envs: 1"):
+        sample_rtddpg_params(optuna.trial.FixedTrial({}), 3, 4, {})
+
+
+def test_twin_rates_are_checked():
+    from sb3_twinning.zoo import set_twin_rates
+
+    class Twin:
+        lr = 0.02
+
+    twin = Twin()
+    set_twin_rates(twin, twin_lr=0.5)
+    assert twin.lr == 0.5
+    with pytest.raises(ValueError, match="twin.policy_lr, which Twin does not have"):
+        set_twin_rates(twin, twin_policy_lr=0.1)
+    with pytest.raises(ValueError, match="finite number > 0"):
+        set_twin_rates(twin, twin_lr=0.0)
+
+
+def test_the_tunable_class_logs_and_saves_as_the_plain_algorithm(tmp_path):
+    from sb3_twinning import RTDDPG
+    from sb3_twinning.zoo import TunableRTDDPG
+
+    model = TunableRTDDPG(
+        "FWMAV-v0", n_bootstrap_episodes=1, tensorboard_log=str(tmp_path), twin_policy_lr=0.5
+    )
+    model.learn(30)  # one (bootstrap) episode
+    assert [p.name for p in tmp_path.iterdir()] == ["RTDDPG_1"]
+    model.save(tmp_path / "model")
+    loaded = RTDDPG.load(tmp_path / "model")
+    assert type(loaded) is RTDDPG and loaded.n_real_episodes == 1

@@ -450,16 +450,25 @@ class RTAlgorithm(OffPolicyAlgorithm):
 
         :param path: the ``.zip`` written by :meth:`save` (the suffix may be omitted, as in SB3).
         :param env: the environment to continue on (checked like the constructor's).
-        :param kwargs: SB3's ``load`` arguments (``device``, ``custom_objects``, ...).
+        :param kwargs: SB3's ``load`` arguments (``device``, ``custom_objects``, ...) and attributes to change
+            (SB3 sets them on the loaded model). ``referee`` (a RefereeConfig or a dict of its fields, as
+            rl-zoo3's ``train -i`` passes the YAML's) keeps the saved referee if it has that configuration and
+            starts a fresh referee with it otherwise.
         """
         if isinstance(path, (str, Path)):
             check_save_file(path, cls.__name__)
+        referee = kwargs.pop("referee", None)
         try:
-            return super().load(path, env=env, **kwargs)
+            model = super().load(path, env=env, **kwargs)
         except (zipfile.BadZipFile, EOFError, pickle.UnpicklingError, AssertionError, KeyError) as exc:
             raise ValueError(
                 f"{path!s} is not a complete {cls.__name__} save file ({type(exc).__name__}: {exc})"
             ) from exc
+        if referee is not None:
+            config = RefereeConfig(**referee) if isinstance(referee, dict) else referee
+            if config != model.referee.config:
+                model.referee = Referee(config)
+        return model
 
     def _setup_model(self) -> None:
         super()._setup_model()

@@ -254,11 +254,12 @@ class PolynomialTwin(DigitalTwin):
         self._weights = self._check_weights(weights)
 
     def get_state(self) -> dict:
-        """Model name, weights, the ADAM state of :meth:`fit`, the reward parameters and the recorded start
-        states (picklable)."""
+        """Model name, weights, the ADAM state of :meth:`fit`, the model-based rate ``policy_lr``, the reward
+        parameters and the recorded start states (picklable)."""
         starts = None if self._recorded_starts is None else self._recorded_starts.copy()
         return {"model": self.model.name, "weights": self.get_weights(), "adam": self._adam.state_dict(),
-                "reward_params": self._reward.params.copy(), "recorded_starts": starts}  # fmt: skip
+                "policy_lr": self.policy_lr, "reward_params": self._reward.params.copy(),
+                "recorded_starts": starts}  # fmt: skip
 
     def set_state(self, state: dict) -> None:
         """Restore :meth:`get_state`.
@@ -271,6 +272,7 @@ class PolynomialTwin(DigitalTwin):
             )
         self.set_weights(state["weights"])
         self._adam.load_state_dict(state["adam"])
+        self.policy_lr = float(state.get("policy_lr", self.policy_lr))  # absent in states of 0.1
         params = np.asarray(state.get("reward_params", self._reward.params), dtype=np.float64)
         if params.shape != self._reward.params.shape:
             raise ValueError(
@@ -290,6 +292,7 @@ class PolynomialTwin(DigitalTwin):
 
     def _fit_data(self, data: Trajectories) -> Trajectories:
         """The data J_p replays: the episodes, or their windows (``fit_window``), without the clipped ones."""
+        self._check_data(data)
         data = data if self.fit_window is None else data.windows(self.fit_window)
         keep = ~np.any(self.clipped(data.states), axis=(1, 2))
         if np.all(keep) or not np.any(keep):
