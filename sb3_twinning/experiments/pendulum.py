@@ -126,7 +126,7 @@ def run_job(job: Job, sink: ProgressSink | None) -> dict[str, np.ndarray]:
     """Train one seed of one method for ``job.episodes`` env steps (the budget), evaluating as it goes.
 
     :param job: ``case="pendulum"``, the method, the seed; ``episodes`` holds the budget in env steps.
-    :param sink: progress sink (one ``put(EVAL_EVERY)`` per evaluation block), or None.
+    :param sink: progress sink (one ``put`` of the steps learnt per evaluation block), or None.
     """
     if job.method not in METHODS:
         raise ValueError(f"unknown Pendulum method {job.method!r}; known: {sorted(METHODS)}")
@@ -135,7 +135,7 @@ def run_job(job: Job, sink: ProgressSink | None) -> dict[str, np.ndarray]:
     steps, returns, stds, seconds = [], [], [], []
     trained = 0.0
     while model.num_timesteps < job.episodes:
-        chunk = min(EVAL_EVERY, job.episodes - model.num_timesteps)
+        chunk, before = min(EVAL_EVERY, job.episodes - model.num_timesteps), model.num_timesteps
         start = time.perf_counter()
         model.learn(chunk, reset_num_timesteps=False)
         trained += time.perf_counter() - start
@@ -145,7 +145,7 @@ def run_job(job: Job, sink: ProgressSink | None) -> dict[str, np.ndarray]:
         stds.append(std)
         seconds.append(trained)
         if sink is not None:
-            sink.put(chunk)
+            sink.put(model.num_timesteps - before)  # RT learns whole episodes: 600 steps for a chunk of 500
     return {"eval_steps": np.array(steps, dtype=float), "eval_return": np.array(returns),
             "eval_std": np.array(stds), "train_seconds": np.array(seconds)}  # fmt: skip
 
