@@ -14,6 +14,7 @@ import numpy as np
 import torch as th
 from bench_twin import median_seconds
 
+from sb3_twinning.common.envs.toy import torch_policy
 from sb3_twinning.common.mlp_policy import MLPPolicy
 from sb3_twinning.twins.box import box_twin
 from sb3_twinning.twins.reward import pendulum_reward, user_reward
@@ -25,19 +26,6 @@ def torch_cost(twin, policy: MLPPolicy, params: th.Tensor, starts: np.ndarray) -
     d, m = twin.state_dim, twin.action_dim
     weights = th.as_tensor(twin.get_weights()).reshape(d, -1)
     exps = th.as_tensor(np.array(twin.model.monomials), dtype=th.float64)
-    low, high = th.as_tensor(policy.low), th.as_tensor(policy.high)
-    sizes, n_layers = policy.sizes, len(policy.sizes) - 1
-
-    def actor(e: th.Tensor) -> th.Tensor:
-        h, offset = e, 0
-        for layer, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
-            w = params[offset : offset + n_in * n_out].reshape(n_out, n_in)
-            offset += n_in * n_out
-            h = h @ w.T + params[offset : offset + n_out]
-            offset += n_out
-            h = th.relu(h) if layer < n_layers - 1 else th.tanh(h)
-        return low + 0.5 * (h + 1.0) * (high - low)
-
     def rhs(s: th.Tensor, a: th.Tensor) -> th.Tensor:
         z = th.cat([s * c[:d], a * c[d : d + m]], dim=1)
         phi = th.prod(z[:, None, :] ** exps[None], dim=2)
@@ -47,7 +35,7 @@ def torch_cost(twin, policy: MLPPolicy, params: th.Tensor, starts: np.ndarray) -
     h = twin.dt / twin.substeps
     cost = th.zeros((), dtype=th.float64)
     for _ in range(twin.n_steps):
-        a = actor(s)
+        a = torch_policy(policy, params, s)
         before = s
         for _ in range(twin.substeps):
             k1 = rhs(s, a)

@@ -30,7 +30,7 @@ from stable_baselines3 import DDPG
 from sb3_twinning.common.conversion import actor_to_policy
 from sb3_twinning.common.gp_actions import gp_action_sequences
 from sb3_twinning.experiments.pendulum import ENV_ID, EVAL_EPISODES, EVAL_SEED
-from sb3_twinning.twins.box import box_twin
+from sb3_twinning.twins.box import PENDULUM_ODE, box_twin, closure_weights
 from sb3_twinning.twins.reward import pendulum_reward, user_reward
 
 #: variant name -> (start-state source, states taken per episode, horizon H)
@@ -48,11 +48,7 @@ def exact_twin(horizon: int, policy_lr: float):
         env.observation_space, env.action_space, dt=0.05, horizon=horizon, policy_lr=policy_lr,
         reward=user_reward("pendulum", pendulum_reward),
     )  # fmt: skip
-    index = {name: j for j, name in enumerate(twin.model.feature_names)}
-    weights = np.zeros((3, twin.model.n_features))  # state scale y_ref = (1, 1, 8), action scale 2
-    weights[0, index["y1*y2"]], weights[1, index["y0*y2"]] = -8.0, 8.0  # d cos = −sin θ̇, d sin = cos θ̇
-    weights[2, index["y1"]], weights[2, index["a0"]] = 15 / 8, 6 / 8  # dθ̇ = 3g/(2l) sin θ + 3/(ml²) u
-    twin.set_weights(weights.ravel())
+    twin.set_weights(closure_weights(twin, PENDULUM_ODE))
     return twin
 
 

@@ -20,12 +20,12 @@ import numpy as np
 
 from sb3_twinning.common.gp_actions import gp_action_sequences
 from sb3_twinning.common.trajectories import Trajectories
-from sb3_twinning.twins.box import box_twin, least_squares_weights
+from sb3_twinning.twins.box import PENDULUM_ODE, box_twin, closure_weights, least_squares_weights
 from sb3_twinning.twins.calibration import calibrate
 
-#: The true right-hand side: (output, monomial) -> coefficient in physical units.
-TRUE_TERMS = {("dcos", "y1*y2"): -1.0, ("dsin", "y0*y2"): 1.0, ("dthdot", "y1"): 15.0, ("dthdot", "a0"): 3.0}
 OUTPUTS = ("dcos", "dsin", "dthdot")
+#: The true right-hand side: (output, monomial) -> coefficient in physical units.
+TRUE_TERMS = {(OUTPUTS[i], monomial): value for (i, monomial), value in PENDULUM_ODE.items()}
 
 
 def record(env: gym.Env, n: int, steps: int, seed: int) -> Trajectories:
@@ -112,16 +112,7 @@ def main() -> None:
     one, whole, diverged = errors(twin, test)
     print(f"fitted twin   one-step RMS (cos, sin, θ̇) {np.array2string(one, precision=4)}, "
           f"whole-episode RMS {np.array2string(whole, precision=3)}, diverged {diverged}/{len(test)}")  # fmt: skip
-    true = twin.get_weights().reshape(len(OUTPUTS), -1) * 0
-    index = {name: j for j, name in enumerate(twin.model.feature_names)}
-    y_ref = 1.0 / twin._constants[:3]
-    for (output, monomial), value in TRUE_TERMS.items():
-        mono = np.array(twin.model.monomials[index[monomial]])
-        scale = np.prod(np.concatenate([y_ref, 1.0 / twin._constants[3:4]]) ** mono)
-        true[OUTPUTS.index(output), index[monomial]] = (
-            value * scale / twin._constants[4 + OUTPUTS.index(output)]
-        )
-    twin.set_weights(true.ravel())
+    twin.set_weights(closure_weights(twin, PENDULUM_ODE))
     one, whole, diverged = errors(twin, test)
     print(f"true ODE, RK4 one-step RMS (cos, sin, θ̇) {np.array2string(one, precision=4)}, "
           f"whole-episode RMS {np.array2string(whole, precision=3)}, diverged {diverged}/{len(test)}")  # fmt: skip

@@ -17,7 +17,7 @@ from sb3_twinning.common.trajectories import Trajectories
 from sb3_twinning.common.twin import LinearTanhPolicy
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.twin import FWMAVTwin
-from sb3_twinning.twins.box import box_twin, least_squares_weights
+from sb3_twinning.twins.box import PENDULUM_ODE, box_twin, closure_weights, least_squares_weights
 from sb3_twinning.twins.reward import PolynomialReward, monomials, pendulum_reward, user_reward
 
 CFG = FWMAVConfig()
@@ -88,18 +88,9 @@ def _pendulum_like_data(twin, n=4, steps=60, seed=0):
     return Trajectories(states, actions)
 
 
-def _true_pendulum_weights(twin):
-    """dcos = −sin θ̇, dsin = cos θ̇, dθ̇ = 15 sin + 3u, in the twin's scaled features (y_ref = [1, 1, 8])."""
-    index = {name: j for j, name in enumerate(twin.model.feature_names)}
-    weights = np.zeros((3, twin.model.n_features))
-    weights[0, index["y1*y2"]], weights[1, index["y0*y2"]] = -8.0, 8.0
-    weights[2, index["y1"]], weights[2, index["a0"]] = 15 / 8, 6 / 8
-    return weights.ravel()
-
-
 def test_a_known_polynomial_system_is_recovered():
     truth = box_twin(OBS, ACT, dt=0.05, reward=user_reward("pendulum", pendulum_reward))
-    truth.set_weights(_true_pendulum_weights(truth))
+    truth.set_weights(closure_weights(truth, PENDULUM_ODE))
     data = _pendulum_like_data(truth)
     twin = box_twin(OBS, ACT, dt=0.05, fit_window=10, lr=0.005, alpha_p=0.0)
     regression = least_squares_weights(twin, data)  # first-order finite differences: close, not exact
@@ -121,7 +112,7 @@ def test_the_prediction_of_a_real_episode_flies_from_its_start_for_its_length():
         env.observation_space, env.action_space, dt=0.05, horizon=50,
         reward=user_reward("pendulum", pendulum_reward),
     )  # fmt: skip
-    twin.set_weights(_true_pendulum_weights(twin))
+    twin.set_weights(closure_weights(twin, PENDULUM_ODE))
     twin.fit(_pendulum_like_data(twin, n=2), 0)  # J_a's start states: two other episodes'
     policy = MLPPolicy((3, 4, 1), "Tanh", np.zeros(MLPPolicy.n_params((3, 4, 1))), ACT.low, ACT.high)
     for seed in range(4):
@@ -149,7 +140,7 @@ def test_a_fixed_start_twin_predicts_a_real_episode_by_its_policy_cost():
 def test_windows_where_the_env_clips_are_left_out_of_the_fit():
     """Pendulum-v1 clips θ̇ at its bound: a clipped trajectory is not the ODE's and must not bias J_p."""
     truth = box_twin(OBS, ACT, dt=0.05)
-    truth.set_weights(_true_pendulum_weights(truth))
+    truth.set_weights(closure_weights(truth, PENDULUM_ODE))
     data = _pendulum_like_data(truth, n=4, steps=60)
     assert np.abs(data.states[..., 2]).max() > 3.5
     rate = np.clip(data.states[..., 2:], -3.0, 3.0)  # the env's clip, here at |θ̇| = 3

@@ -252,6 +252,30 @@ def least_squares_weights(twin: PolynomialTwin, data: Trajectories, ridge: float
     return coef.T.ravel()
 
 
+#: Pendulum-v1's ODE in y = (cos θ, sin θ, θ̇) and u, (state entry i, monomial) → coefficient of dy_i/dt in
+#: physical units: d cos θ/dt = −sin θ θ̇, d sin θ/dt = cos θ θ̇, dθ̇/dt = 3g/(2l) sin θ + 3/(m l²) u (g = 10,
+#: l = m = 1; up to the env's clip of θ̇ and its semi-implicit Euler step). The physics check's reference.
+PENDULUM_ODE: dict[tuple[int, str], float] = {(0, "y1*y2"): -1.0, (1, "y0*y2"): 1.0, (2, "y1"): 15.0, (2, "a0"): 3.0}
+
+
+def closure_weights(twin: PolynomialTwin, terms: dict[tuple[int, str], float]) -> np.ndarray:
+    """w_p of a :func:`box_twin` whose closure is the right-hand side ``terms`` given in physical units: the
+    inverse of :func:`box_system`'s scaling f_i = o_i Σ_j W_ij Π_v (x_v / x_ref,v)^p_vj, i.e.
+    W_ij = coefficient · Π_v x_ref,v^p_vj / o_i; zero for the monomials not in ``terms``.
+
+    :param twin: a twin from :func:`box_twin`.
+    :param terms: (state entry i, monomial name as in ``twin.model.feature_names``) → coefficient.
+    """
+    d, m = twin.state_dim, twin.action_dim
+    reference, rate = 1.0 / twin._constants[: d + m], twin._constants[d + m :]
+    index = {name: j for j, name in enumerate(twin.model.feature_names)}
+    weights = np.zeros((d, twin.model.n_features))
+    for (i, monomial), value in terms.items():
+        j = index[monomial]
+        weights[i, j] = value * np.prod(reference ** np.array(twin.model.monomials[j])) / rate[i]
+    return weights.ravel()
+
+
 #: Exact rewards shipped with the package, by name (what a YAML file's ``twin_kwargs.reward`` may select).
 KNOWN_REWARDS: dict[str, Callable[[Any, Any, Any], Any]] = {"pendulum": pendulum_reward}
 

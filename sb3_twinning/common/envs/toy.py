@@ -85,10 +85,15 @@ _TORCH_ACTIVATIONS: dict[str, Callable[[th.Tensor], th.Tensor]] = {
 }
 
 
-def _policy_torch(policy: TwinPolicy, params: th.Tensor, e: th.Tensor) -> th.Tensor:
-    """π(e; w_a) of eq. (6) or its MLP form (``MLPPolicy``) with the flat parameters ``params``.
+def torch_policy(policy: TwinPolicy, params: th.Tensor, e: th.Tensor) -> th.Tensor:
+    """π(e; w_a) of eq. (6) or its MLP form (``MLPPolicy``) in torch, with the flat parameters ``params``
+    (differentiable in them: a twin written in torch gets its policy gradient by autograd).
 
     Both forms store W_0, b_0, W_1, b_1, … flat (for eq. 6 that is [vec(W), b]).
+
+    :param policy: the policy (its sizes, activation and action bounds).
+    :param params: its flat parameters w_a as a tensor.
+    :param e: inputs, shape (..., obs_dim).
     """
     if isinstance(policy, LinearTanhPolicy):
         sizes, activation = (policy.weight.shape[1], policy.weight.shape[0]), "Identity"
@@ -147,7 +152,7 @@ class ToyTwin(DigitalTwin):
         target = th.as_tensor(TARGET)
         s, cost = th.zeros(2, dtype=th.float64), th.zeros((), dtype=th.float64)
         for _ in range(N_STEPS):
-            s = self._step(w, s, _policy_torch(policy, params, s - target))
+            s = self._step(w, s, torch_policy(policy, params, s - target))
             cost = cost + ((s - target) ** 2).sum()
         return cost
 
