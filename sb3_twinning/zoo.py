@@ -33,6 +33,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from sb3_twinning import RTDDPG, RTTD3
+from sb3_twinning.common.referee import RefereeConfig
 
 COMMANDS = ("train", "enjoy")
 USAGE = f"usage: python -m sb3_twinning.zoo {{{','.join(COMMANDS)}}} [rl-zoo3 arguments]"
@@ -155,15 +156,6 @@ def sample_rttd3_params(trial: Any, n_actions: int, n_envs: int, additional_args
 
 
 # -- the algorithms the samplers' keys reach -------------------------------------------------------------
-def _merge_referee(referee: Any, fields: dict[str, Any]) -> Any:
-    """``referee`` (None, a dict or a RefereeConfig) with ``fields`` replaced."""
-    if referee is None or isinstance(referee, dict):
-        return {**(referee or {}), **fields}
-    import dataclasses
-
-    return dataclasses.replace(referee, **fields)
-
-
 def set_twin_rates(twin: Any, twin_lr: float | None = None, twin_policy_lr: float | None = None) -> None:
     """Set the twin's ADAM rates: ``lr`` of the fit (n_G loop), ``policy_lr`` of the model-based policy.
 
@@ -197,7 +189,7 @@ class _Tunable:
             k[len(REFEREE_PREFIX) :]: kwargs.pop(k) for k in list(kwargs) if k.startswith(REFEREE_PREFIX)
         }
         if fields:
-            kwargs["referee"] = _merge_referee(kwargs.get("referee"), fields)
+            kwargs["referee"] = RefereeConfig.of(kwargs.get("referee"), **fields)
         super().__init__(*args, **kwargs)
         if self.twin is not None:  # None while load() rebuilds a saved model
             set_twin_rates(self.twin, twin_lr, twin_policy_lr)

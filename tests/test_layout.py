@@ -35,7 +35,7 @@ ALLOWED: dict[str, set[str]] = {
         "hyperparams",
         "experiments",
     },
-    "zoo": {"root", "rtddpg", "rttd3", "hyperparams"},
+    "zoo": {"root", "rtddpg", "rttd3", "hyperparams", "common"},
 }
 #: Layers allowed to import the drone (``sb3_twinning.envs``).
 DRONE_USERS = {"envs", "twin", "experiments"}

@@ -179,3 +179,11 @@ def test_rejects_bad_inputs():
         Referee().step("both", None, 1.0, 1.0, 1.0, predicted_cost=None)
     with pytest.raises(ValueError, match="real episode cost"):
         Referee().step(MF, math.nan, 1.0, 1.0, 1.0, predicted_cost=1.0)
+
+
+def test_config_of_what_an_algorithm_is_given():
+    assert RefereeConfig.of(None) == RefereeConfig()
+    assert RefereeConfig.of({"t_j": 1.2}) == RefereeConfig(t_j=1.2)
+    assert RefereeConfig.of(RefereeConfig(c_pi=3), t_j=1.1) == RefereeConfig(c_pi=3, t_j=1.1)
+    with pytest.raises(ValueError, match="t_j"):
+        RefereeConfig.of({"t_j": 1.2}, t_j=-1.0)

@@ -37,7 +37,8 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -70,6 +71,16 @@ class RefereeConfig:
     rvet_high: float = 40.0
     window: int = 5
     rvet_rel_tol: float = 1e-2
+
+    @classmethod
+    def of(cls, value: RefereeConfig | dict | None, **fields: Any) -> RefereeConfig:
+        """The configuration an RT algorithm's ``referee`` argument means, with ``fields`` replaced.
+
+        :param value: a configuration, a dict of its fields (as a YAML file gives them), or None (Table 1).
+        :param fields: fields to replace (e.g. tuned thresholds).
+        """
+        base = value if isinstance(value, RefereeConfig) else cls(**(value or {}))
+        return replace(base, **fields) if fields else base
 
     def __post_init__(self) -> None:
         for name in ("c_m", "c_pi", "c_w", "window"):

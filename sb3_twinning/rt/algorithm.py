@@ -211,7 +211,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
         self.n_bootstrap_episodes = int(n_bootstrap_episodes)
         self.n_twin_iterations = int(n_twin_iterations)
         self.n_mb_iterations = int(n_mb_iterations)
-        self.referee = Referee(RefereeConfig(**referee) if isinstance(referee, dict) else referee)
+        self.referee = Referee(RefereeConfig.of(referee))
         self.assimilation_buffer = AssimilationBuffer(assimilation_size, assimilation_strategy)
         self.twin: DigitalTwin | None = None
         self.twin_factory: Callable[[], DigitalTwin] | None = None
@@ -465,7 +465,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
                 f"{path!s} is not a complete {cls.__name__} save file ({type(exc).__name__}: {exc})"
             ) from exc
         if referee is not None:
-            config = RefereeConfig(**referee) if isinstance(referee, dict) else referee
+            config = RefereeConfig.of(referee)
             if config != model.referee.config:
                 model.referee = Referee(config)
         return model
