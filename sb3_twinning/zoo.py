@@ -1,4 +1,5 @@
-"""rl-zoo3 entry point with ``rtddpg`` and ``rttd3`` registered: ``python -m sb3_twinning.zoo {train,enjoy} ...``.
+"""rl-zoo3 entry point with ``rtddpg``, ``rttd3`` and ``ddpg_bootstrap`` registered:
+``python -m sb3_twinning.zoo {train,enjoy} ...``.
 
 Examples::
 
@@ -7,12 +8,16 @@ Examples::
     python -m sb3_twinning.zoo enjoy --algo rtddpg --env FWMAV-v0 -f logs/ --no-render
     python -m sb3_twinning.zoo train --algo rtddpg --env FWMAV-v0 -optimize --n-trials 50 \\
         --storage sqlite:///tune.db --study-name rtddpg-fwmav --no-optim-plots
+    python -m sb3_twinning.zoo train --algo ddpg_bootstrap --env FWMAV-v0 -optimize --n-trials 40 \\
+        --storage sqlite:///tune.db --study-name ddpg-fwmav --no-optim-plots
 
 All other arguments are rl-zoo3's own (``python -m sb3_twinning.zoo train --help`` lists them).
-``--gym-packages sb3_twinning`` is added so the zoo's subprocesses can make ``FWMAV-v0``. The shipped
+``--gym-packages sb3_twinning`` is added so the zoo's subprocesses can make ``FWMAV-v0``. ``ddpg_bootstrap``
+is the paper's DDPG baseline (:class:`~sb3_twinning.common.baseline.BootstrappedDDPG`: plain DDPG that starts
+from the N_e GP bootstrap episodes, as RT does; rl-zoo3's own ``ddpg`` starts from nothing). The shipped
 hyperparameter files are ``sb3_twinning/hyperparams/*.yml`` (``hyperparams/`` in a checkout); ``train
---algo rtddpg`` (or ``rttd3``) without ``-conf`` uses the shipped one. Needs the optional extra
-``pip install 'sb3-twinning[zoo]'``.
+--algo rtddpg`` (or ``rttd3``, ``ddpg_bootstrap``) without ``-conf`` uses the shipped one. Needs the optional
+extra ``pip install 'sb3-twinning[zoo]'``.
 
 Hyperparameter tuning (``-optimize``, rl-zoo3's Optuna integration; ``docs/tuning.md``): rl-zoo3 samples
 with :func:`sample_rtddpg_params` / :func:`sample_rttd3_params` (DDPG's or TD3's settings next to RT's own)
@@ -21,7 +26,8 @@ and RTTD3's arguments (also in a YAML file or ``--hyperparams``): ``twin_lr`` an
 twin's ADAM rates of the fit (n_G loop) and of the model-based policy (n_mb loop), set on whichever twin
 the model uses (the drone's own twin has no constructor argument for them); and ``referee_<field>``, one
 field of :class:`~sb3_twinning.common.referee.RefereeConfig` that replaces that field of ``referee`` and
-keeps the others.
+keeps the others. ``ddpg_bootstrap`` is tuned with :func:`sample_ddpg_bootstrap_params` (DDPG's settings of
+:data:`DDPG_SEARCH_SPACE` only: the comparison's network stays the paper's).
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from sb3_twinning import RTDDPG, RTTD3
+from sb3_twinning.common.baseline import BootstrappedDDPG
 from sb3_twinning.common.referee import RefereeConfig
 
 COMMANDS = ("train", "enjoy")
@@ -40,6 +47,9 @@ USAGE = f"usage: python -m sb3_twinning.zoo {{{','.join(COMMANDS)}}} [rl-zoo3 ar
 MISSING = "rl-zoo3 is an optional extra: pip install 'sb3-twinning[zoo]'"
 #: Algorithms this module adds to rl-zoo3 (each has a shipped hyperparameter file).
 RT_ALGOS = ("rtddpg", "rttd3")
+#: The paper's DDPG baseline (GP bootstrap episodes included) as an rl-zoo3 algorithm.
+BASELINE_ALGO = "ddpg_bootstrap"
+SHIPPED_ALGOS = (*RT_ALGOS, BASELINE_ALGO)
 
 #: Keys of the tunable algorithms that set the twin's ADAM rates (``twin.lr``, ``twin.policy_lr``).
 TWIN_RATES = {"twin_lr": "lr", "twin_policy_lr": "policy_lr"}
@@ -47,16 +57,21 @@ TWIN_RATES = {"twin_lr": "lr", "twin_policy_lr": "policy_lr"}
 REFEREE_PREFIX = "referee_"
 
 # -- the search space ---------------------------------------------------------------------------------
-#: Optuna parameter -> (low, high, log) of both RT samplers. DDPG's parameters keep rl-zoo3's names
-#: (``one_minus_gamma``, ``batch_size_pow``, ...; its ``train_freq`` is not sampled: RT trains once per
-#: episode); the rest are keys of :class:`TunableRTDDPG`. Each range contains the shipped value.
-SEARCH_SPACE: dict[str, tuple[float, float, bool]] = {
+#: Optuna parameter -> (low, high, log) of DDPG's settings, in every sampler (the DDPG baseline's and both
+#: RT samplers). They keep rl-zoo3's names (``one_minus_gamma``, ``batch_size_pow``, ...; its
+#: ``train_freq`` is not sampled: the paper trains once per episode). Each range contains the shipped value.
+DDPG_SEARCH_SPACE: dict[str, tuple[float, float, bool]] = {
     "one_minus_gamma": (1e-3, 0.1, True),  # gamma in [0.9, 0.999]; 0.99 shipped
     "learning_rate": (1e-4, 1e-2, True),  # actor and critic; 1e-3
     "batch_size_pow": (5, 9, False),  # 32 ... 512; 128
     "tau": (1e-3, 0.1, True),  # 0.01
     "gradient_steps": (1, 100, True),  # n_a = n_q per episode; 30
     "noise_std": (0.0, 0.5, False),  # on the scaled action; 0.1 (0: no exploration noise)
+}
+#: Optuna parameter -> (low, high, log) of both RT samplers: DDPG's and RT's own, keys of
+#: :class:`TunableRTDDPG`.
+SEARCH_SPACE: dict[str, tuple[float, float, bool]] = {
+    **DDPG_SEARCH_SPACE,
     "n_twin_iterations": (5, 100, True),  # n_G; 50
     "n_mb_iterations": (5, 100, True),  # n_mb; 30
     "twin_lr": (1e-3, 0.1, True),  # the twins' default 0.02
@@ -109,7 +124,9 @@ def _sample(
     from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
     if n_envs != 1:
-        raise ValueError(f"RT trains on one environment (whole real episodes): set n_envs: 1, got {n_envs}")
+        raise ValueError(
+            f"RT and its baseline train on one environment (whole real episodes): set n_envs: 1, got {n_envs}"
+        )
     params = {
         "noise_type": trial.suggest_categorical("noise_type", list(NOISE_TYPES)),
         **_suggest(trial, space),
@@ -141,6 +158,23 @@ def sample_rtddpg_params(trial: Any, n_actions: int, n_envs: int, additional_arg
     :return: keyword arguments of :class:`TunableRTDDPG` (they override the configured ones).
     """
     return _sample(trial, n_actions, n_envs, SEARCH_SPACE)
+
+
+def sample_ddpg_bootstrap_params(
+    trial: Any, n_actions: int, n_envs: int, additional_args: dict
+) -> dict[str, Any]:
+    """rl-zoo3 sampler of the DDPG baseline (``ddpg_bootstrap``): DDPG's settings of
+    :data:`DDPG_SEARCH_SPACE` (gamma, learning rate, mini-batch, tau, gradient steps per episode,
+    exploration noise type and σ), as :func:`sample_rtddpg_params` samples them; the network stays the
+    configured one (the paper's eq. 6 actor, which RT's model-free branch shares).
+
+    :param trial: the Optuna trial.
+    :param n_actions: action dimension (for the noise).
+    :param n_envs: training environments; must be 1.
+    :param additional_args: rl-zoo3's (HER settings); unused.
+    :return: keyword arguments of :class:`~sb3_twinning.common.baseline.BootstrappedDDPG`.
+    """
+    return _sample(trial, n_actions, n_envs, DDPG_SEARCH_SPACE)
 
 
 def sample_rttd3_params(trial: Any, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
@@ -228,26 +262,31 @@ TUNABLE: dict[str, type] = {"rtddpg": TunableRTDDPG, "rttd3": TunableRTTD3}
 
 
 def register_algorithms(tunable_classes: bool = False) -> None:
-    """Add ``rtddpg`` and ``rttd3`` to rl-zoo3's algorithm table (``rl_zoo3.ALGOS``).
+    """Add ``rtddpg``, ``rttd3`` and ``ddpg_bootstrap`` to rl-zoo3's algorithm table (``rl_zoo3.ALGOS``).
 
     :param tunable_classes: register :data:`TUNABLE` classes (RTDDPG/RTTD3 + the tuning keys) and the Optuna
-        samplers (:func:`sample_rtddpg_params`, :func:`sample_rttd3_params`) and :func:`convert_rt_params` in
-        rl-zoo3's ``HYPERPARAMS_SAMPLER``/``HYPERPARAMS_CONVERTER`` (the dicts ``ExperimentManager`` looks
-        them up in), as :func:`main` does; False: the plain :class:`~sb3_twinning.RTDDPG` and
-        :class:`~sb3_twinning.RTTD3`, no samplers.
+        samplers (:func:`sample_rtddpg_params`, :func:`sample_rttd3_params`,
+        :func:`sample_ddpg_bootstrap_params`) and :func:`convert_rt_params` in rl-zoo3's
+        ``HYPERPARAMS_SAMPLER``/``HYPERPARAMS_CONVERTER`` (the dicts ``ExperimentManager`` looks them up
+        in), as :func:`main` does; False: the plain :class:`~sb3_twinning.RTDDPG` and
+        :class:`~sb3_twinning.RTTD3`, no samplers. ``ddpg_bootstrap`` is
+        :class:`~sb3_twinning.common.baseline.BootstrappedDDPG` either way.
     """
     try:
         from rl_zoo3.hyperparams_opt import HYPERPARAMS_CONVERTER, HYPERPARAMS_SAMPLER
         from rl_zoo3.utils import ALGOS
     except ImportError as exc:
         raise ImportError(MISSING) from exc
+    ALGOS[BASELINE_ALGO] = BootstrappedDDPG
     if not tunable_classes:
         ALGOS["rtddpg"] = RTDDPG
         ALGOS["rttd3"] = RTTD3
         return
     ALGOS.update(TUNABLE)
     HYPERPARAMS_SAMPLER["rtddpg"], HYPERPARAMS_SAMPLER["rttd3"] = sample_rtddpg_params, sample_rttd3_params
-    HYPERPARAMS_CONVERTER["rtddpg"] = HYPERPARAMS_CONVERTER["rttd3"] = convert_rt_params
+    HYPERPARAMS_SAMPLER[BASELINE_ALGO] = sample_ddpg_bootstrap_params
+    for algo in SHIPPED_ALGOS:
+        HYPERPARAMS_CONVERTER[algo] = convert_rt_params
 
 
 def _zoo_available() -> bool:
@@ -269,7 +308,8 @@ def _option(args: list[str], name: str) -> str | None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Run rl-zoo3's ``train`` or ``enjoy`` with RTDDPG and RTTD3 registered (the tunable classes).
+    """Run rl-zoo3's ``train`` or ``enjoy`` with RTDDPG, RTTD3 (the tunable classes) and the DDPG baseline
+    registered.
 
     :param argv: ``[command, *zoo_arguments]``; defaults to ``sys.argv[1:]``. ``-h``/``--help`` alone prints
         this module's help and exits 0.
@@ -291,7 +331,7 @@ def main(argv: list[str] | None = None) -> None:
         rest += ["--gym-packages", "sb3_twinning"]
     algo = _option(rest, "--algo")
     has_conf = any(a == "-conf" or a.startswith("--conf") for a in rest)
-    if command == "train" and algo in RT_ALGOS and not has_conf:
+    if command == "train" and algo in SHIPPED_ALGOS and not has_conf:
         from sb3_twinning.hyperparams import default_path
 
         rest += ["-conf", str(default_path(algo))]

@@ -137,7 +137,7 @@ def test_a_failed_seed_exits_1_saying_what_was_written(tmp_path, fake_training, 
         main(reproduce_case2(tmp_path))
     err = capsys.readouterr().err
     assert caught.value.code == 1
-    n = len(cases.CASES["case2"].run_methods(ablation=True))  # reproduce runs the ablation by default
+    n = len(cases.CASES["case2"].run_methods(side_studies=True))  # reproduce runs the side studies by default
     assert (
         f"{n - 1} of {n} results written; 1 failed:\ncase2/model_based/seed 0: RuntimeError: diverged" in err
     )
@@ -177,7 +177,7 @@ def test_ctrl_c_in_reproduce_exits_130_with_one_line(tmp_path):
             proc.wait()
     assert proc.returncode == 130 and seconds < 5, err
     message = [line for line in err.splitlines() if "interrupted" in line or "Traceback" in line]
-    n = 2 * len(cases.CASES["case1"].run_methods())  # two seeds
+    n = 2 * len(cases.CASES["case1"].run_methods(side_studies=True))  # two seeds, the side studies on
     assert message == [f"interrupted: 1 of {n} seeds written; rerun the same command to resume"], err
     assert [p.name for p in tmp_path.rglob("*.npz")] == [first.name]
 

@@ -1,5 +1,5 @@
 """Case 2's ablation: model-based only without the GP bootstrap and from a 100× wider twin start, run by
-``reproduce`` unless ``--no-ablation``, reported in an "ablation" section of its own."""
+``reproduce`` unless ``--no-side-studies`` (or ``--no-ablation``), reported in an "ablation" section of its own."""
 
 from __future__ import annotations
 
@@ -23,12 +23,16 @@ CASE2 = CASES["case2"]
 ABLATIONS = ("model_based_no_bootstrap", "model_based_wide_twin")
 
 
+ABLATION = CASE2.studies[0]
+
+
 def test_the_ablation_is_case2s_and_not_in_its_own_comparison():
-    assert CASE2.ablations == ABLATIONS
+    assert ABLATION.title == "ablation" and ABLATION.methods == ABLATIONS
+    assert set(ABLATIONS) <= set(CASE2.side_methods)
     assert all(CASE2.methods[m].kind == "rt" and CASE2.methods[m].mode == "model_based" for m in ABLATIONS)
     assert not set(ABLATIONS) & set(CASE2.run_methods()) and set(ABLATIONS) <= set(CASE2.run_methods(True))
     assert not set(ABLATIONS) & set(CASE2.paper_methods())
-    assert all(case.ablation is None for name, case in CASES.items() if name != "case2")
+    assert all(s.title != "ablation" for name, case in CASES.items() if name != "case2" for s in case.studies)
 
 
 def test_model_based_without_bootstrap_flies_its_own_policy_from_the_first_episode():
@@ -58,7 +62,8 @@ def test_the_ablation_section_of_the_report(tmp_path):
     finals = {m: -8.0 - i for i, m in enumerate(CASE2.methods)}
     results = case_results(CASE2, finals)
     main_figures = figures.case_figures(CASE2, results, tmp_path / "figures")
-    ablation_figures = figures.ablation_figures(CASE2, results, tmp_path / "figures")
+    study_figures = figures.study_figures(CASE2, results, tmp_path / "figures")
+    ablation_figures = study_figures["ablation"]
     assert not any("ablation" in p.parts for p in main_figures)
     assert [p.relative_to(tmp_path).as_posix() for p in ablation_figures] == [
         "figures/ablation/rewards.png",
@@ -69,9 +74,10 @@ def test_the_ablation_section_of_the_report(tmp_path):
         {"case2": results},
         {"case2": main_figures},
         CASES,
-        ablation_figures={"case2": ablation_figures},
+        study_figures={"case2": study_figures},
     ).read_text()
     main, ablation = text.split("### ablation\n")
+    ablation = ablation.split("### ")[0]  # the next side study's section follows
     assert set(table_column(main, "episode to 90 %")) == set(CASE2.run_methods())
     in_ablation = table_column(ablation, "episode to 90 %")
     assert list(in_ablation) == [
@@ -96,7 +102,7 @@ def test_the_ablation_section_of_the_report(tmp_path):
 def test_the_ablation_check_follows_the_data():
     finals = {"model_free": -10.0, "model_based": -8.0, "model_based_no_bootstrap": -12.0}
     finals["model_based_wide_twin"] = -7.0
-    lines = CASE2.ablation.check(CASE2, case_results(CASE2, finals), None)
+    lines = ABLATION.check(CASE2, ABLATION, case_results(CASE2, finals))
     verdicts = {
         line.split("model-free > ")[1].split(" on")[0]: "DOES NOT" not in line
         for line in lines
@@ -113,15 +119,17 @@ def fake_training(monkeypatch):
 
 def test_reproduce_runs_the_ablation_unless_told_not_to(tmp_path, fake_training, capsys):
     argv = f"reproduce case2 --seeds 1 --episodes {EPISODES} --out {tmp_path} --workers 1".split()
-    main([*argv, "--no-ablation"])
-    assert not any((tmp_path / "case2" / m).exists() for m in ABLATIONS)
+    main([*argv, "--no-side-studies"])
+    assert not any((tmp_path / "case2" / m).exists() for m in CASE2.side_methods)
     text = (tmp_path / "report.md").read_text()
     assert "### ablation" not in text and "| td3 |" in text
     assert "case2 ablation" not in capsys.readouterr().out
     main(argv)  # resumes the case, trains only the ablation methods
-    assert all(Job("case2", m, 0, EPISODES).path(tmp_path).exists() for m in ABLATIONS)
+    assert all(Job("case2", m, 0, EPISODES).path(tmp_path).exists() for m in CASE2.side_methods)
     text = (tmp_path / "report.md").read_text()
     assert "### ablation" in text and "case2/figures/ablation/rewards.png" in text
-    assert "case2 ablation:" in capsys.readouterr().out
+    assert "### tuned DDPG settings" in text and "case2/figures/tuned/rewards.png" in text
+    printed = capsys.readouterr().out
+    assert "case2 ablation:" in printed and "case2 tuned DDPG settings:" in printed
     main([*argv, "--no-ablation"])  # results on disk are not reported when not asked for
     assert "### ablation" not in (tmp_path / "report.md").read_text()

@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import inspect
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from stable_baselines3 import DDPG, SAC, TD3
 from stable_baselines3.common.noise import NormalActionNoise
 
-from sb3_twinning.common.baseline import make_baseline, make_ddpg_baseline
+from sb3_twinning.common.baseline import BootstrappedDDPG, make_baseline, make_ddpg_baseline
 from sb3_twinning.common.critic_q import MeanQMonitor
 from sb3_twinning.common.defaults import N_BOOTSTRAP
 from sb3_twinning.common.envs.toy import N_STEPS, ToyLinearEnv
@@ -75,6 +76,31 @@ def test_one_constructor_for_every_baseline():
         make_baseline(SAC, ToyLinearEnv(), n_bootstrap_episodes=0, tau=2.0)
 
 
+def test_the_bootstrapped_ddpg_class_is_the_ddpg_baseline(tmp_path):
+    """``BootstrappedDDPG`` (rl-zoo3's ``ddpg_bootstrap``) with the baseline's settings is the baseline:
+    the same bootstrap transitions and initial weights for a seed; a loaded save does not replay them."""
+    from sb3_twinning.common import defaults
+
+    settings = {**defaults.DDPG_KWARGS, "policy_kwargs": defaults.policy_kwargs()}
+    noise = NormalActionNoise(np.zeros(3), 0.1 * np.ones(3))
+    model = BootstrappedDDPG("MlpPolicy", "FWMAV-v0", seed=4, action_noise=noise, **settings)
+    reference = make_ddpg_baseline("FWMAV-v0", seed=4)
+    n = N_BOOTSTRAP * N_CYCLES
+    assert model.replay_buffer.size() == reference.replay_buffer.size() == n
+    for name in ("observations", "actions", "rewards"):
+        np.testing.assert_array_equal(
+            getattr(model.replay_buffer, name)[:n], getattr(reference.replay_buffer, name)[:n]
+        )
+    for a, b in zip(model.policy.parameters(), reference.policy.parameters(), strict=True):
+        assert np.array_equal(a.detach().numpy(), b.detach().numpy())
+    model.save(tmp_path / "m")
+    loaded = BootstrappedDDPG.load(tmp_path / "m", env=gym.make("FWMAV-v0"))
+    assert loaded.replay_buffer.size() == 0 and loaded.n_bootstrap_episodes == N_BOOTSTRAP
+    assert BootstrappedDDPG("MlpPolicy", ToyLinearEnv(), n_bootstrap_episodes=0).replay_buffer.size() == 0
+    with pytest.raises(ValueError, match="n_bootstrap_episodes must be an integer >= 0, got -1"):
+        BootstrappedDDPG("MlpPolicy", ToyLinearEnv(), n_bootstrap_episodes=-1)
+
+
 @pytest.mark.parametrize("algorithm", [SAC, TD3])
 def test_mean_q_counts_the_critic_loss_passes_only(algorithm):
     model = make_baseline(algorithm, ToyLinearEnv(), seed=0, n_bootstrap_episodes=1, episode_steps=N_STEPS)
@@ -121,7 +147,7 @@ def test_the_extra_baselines_are_next_to_ddpg_in_the_reward_figures(tmp_path, mo
     finals = {m: -8.0 - i for i, m in enumerate(case2.methods)}
     results = case_results(case2, finals)
     figures.case_figures(case2, results, tmp_path)
-    figures.ablation_figures(case2, results, tmp_path)
+    figures.study_figures(case2, results, tmp_path)
     assert drawn == {
         "case1: cumulative reward (Fig. 6a)": ["ddpg", "rt", "sac", "td3"],
         "case2: cumulative reward (Fig. 8a)": [
@@ -129,5 +155,9 @@ def test_the_extra_baselines_are_next_to_ddpg_in_the_reward_figures(tmp_path, mo
         ],
         "case2 ablation: cumulative reward (Fig. 8a)": [
             "model_based", "model_based_no_bootstrap", "model_based_wide_twin", "model_free",
+        ],
+        "case2 tuned DDPG settings: cumulative reward (Fig. 8a)": [
+            "model_free", "model_free_tuned", "rt_max_variance", "rt_max_variance_tuned", "rt_min_error",
+            "rt_min_error_tuned",
         ],
     }  # fmt: skip

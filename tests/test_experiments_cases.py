@@ -59,9 +59,14 @@ def case_results(case: Case, finals: dict[str, float]) -> Results:
 def renamed(case: Case, names: dict[str, str]) -> Case:
     """The same case with its methods renamed (roles follow the new names; unnamed methods keep theirs)."""
     names = {m: names.get(m, m) for m in case.methods}
-    ablation = case.ablation
-    if ablation is not None:
-        ablation = dataclasses.replace(ablation, methods=tuple(names[m] for m in ablation.methods))
+    studies = tuple(
+        dataclasses.replace(
+            study,
+            methods=tuple(names[m] for m in study.methods),
+            compared=tuple(names[m] for m in study.compared),
+        )
+        for study in case.studies
+    )
     return dataclasses.replace(
         case,
         methods={names[m]: spec for m, spec in case.methods.items()},
@@ -71,7 +76,7 @@ def renamed(case: Case, names: dict[str, str]) -> Case:
         matched_twins={names[m]: names[r] for m, r in case.matched_twins.items()},
         reference_method=names.get(case.reference_method),
         extra_baselines=tuple(names[m] for m in case.extra_baselines),
-        ablation=ablation,
+        studies=studies,
     )
 
 

@@ -28,6 +28,7 @@ def zoo(*args: str, cwd: Path) -> subprocess.CompletedProcess:
         ("rtddpg", "FWMAV-v0", 210),
         ("ddpg", "FWMAV-v0", 210),
         ("rttd3", "FWMAV-v0", 210),
+        ("ddpg_bootstrap", "FWMAV-v0", 60),  # 5 bootstrap episodes when built, then 2 of DDPG
         ("rtddpg", "Pendulum-v1", 1200),  # 5 bootstrap episodes of 200 steps, then one RT episode
         ("rttd3", "Pendulum-v1", 1200),
     ],
@@ -107,6 +108,26 @@ def test_zoo_optimize_two_trials_into_a_sqlite_study(tmp_path):
     assert list((tmp_path / "logs" / "rtddpg").glob("report_FWMAV-v0_2-trials-210-*.csv"))
 
 
+@needs_zoo
+def test_zoo_optimize_the_ddpg_baseline(tmp_path):
+    """``--algo ddpg_bootstrap`` (the shipped ddpg_bootstrap.yml): 2 trials of 2 DDPG episodes after the 5
+    bootstrap ones; DDPG's parameters only, in their ranges; the trial's Monitor flew the bootstrap."""
+    optuna = pytest.importorskip("optuna")
+    from sb3_twinning.zoo import DDPG_SEARCH_SPACE
+
+    out = zoo("train", "--algo", "ddpg_bootstrap", "--env", "FWMAV-v0", "-optimize", "--n-trials", "2",
+              "--n-timesteps", "60", "--storage", f"sqlite:///{tmp_path}/tune.db", "--study-name", "d",
+              "--n-evaluations", "1", "--eval-episodes", "1", "--no-optim-plots", "--log-folder", "logs",
+              cwd=tmp_path)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-3000:]
+    study = optuna.load_study(study_name="d", storage=f"sqlite:///{tmp_path}/tune.db")
+    complete = study.get_trials(states=[optuna.trial.TrialState.COMPLETE])
+    assert len(complete) == 2, [t.state for t in study.trials]
+    for trial in complete:
+        _check_in_space(trial.params, DDPG_SEARCH_SPACE)
+        assert trial.value is not None and trial.value > -1e6
+
+
 @pytest.fixture
 def zoo_tables():
     """rl-zoo3's algorithm and Optuna tables, restored after the test."""
@@ -125,16 +146,20 @@ def test_register_puts_the_samplers_where_the_experiment_manager_looks(zoo_table
     import rl_zoo3.exp_manager as exp_manager
 
     from sb3_twinning import RTDDPG, RTTD3
+    from sb3_twinning.common.baseline import BootstrappedDDPG
     from sb3_twinning.zoo import (
         TunableRTDDPG,
         TunableRTTD3,
         convert_rt_params,
         register_algorithms,
+        sample_ddpg_bootstrap_params,
         sample_rtddpg_params,
         sample_rttd3_params,
     )
 
     register_algorithms(tunable_classes=True)
+    assert exp_manager.HYPERPARAMS_SAMPLER["ddpg_bootstrap"] is sample_ddpg_bootstrap_params
+    assert exp_manager.ALGOS["ddpg_bootstrap"] is BootstrappedDDPG
     assert exp_manager.HYPERPARAMS_SAMPLER["rtddpg"] is sample_rtddpg_params
     assert exp_manager.HYPERPARAMS_SAMPLER["rttd3"] is sample_rttd3_params
     assert exp_manager.HYPERPARAMS_CONVERTER["rtddpg"] is convert_rt_params

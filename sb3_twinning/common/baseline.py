@@ -122,13 +122,65 @@ def make_baseline(
     if isinstance(action_noise, str) and action_noise == "default" and issubclass(algorithm, NOISE_FREE):
         action_noise = None
     model.action_noise = defaults.resolve_action_noise(action_noise, int(model.action_space.shape[0]))
-    if n_bootstrap_episodes > 0:
-        n_steps = episode_length(model) if episode_steps is None else int(episode_steps)
-        sequences = defaults.bootstrap_sequences(
-            bootstrap_actions, bootstrap_rng(seed), n_bootstrap_episodes, n_steps, model.action_space
-        )
-        prefill_replay_buffer(model, sequences)
+    play_bootstrap(model, seed, n_bootstrap_episodes, bootstrap_actions, episode_steps)
     return model
+
+
+def play_bootstrap(
+    model: OffPolicyAlgorithm,
+    seed: int | None,
+    n_bootstrap_episodes: int = defaults.N_BOOTSTRAP,
+    bootstrap_actions: BootstrapFn | None = None,
+    episode_steps: int | None = None,
+) -> None:
+    """Play the N_e bootstrap episodes RTDDPG(seed=seed) starts with into ``model``'s replay buffer.
+
+    :param model: the off-policy model (its env is reset first).
+    :param seed: the seed of the bootstrap sequences (:func:`~sb3_twinning.common.defaults.bootstrap_rng`).
+    :param n_bootstrap_episodes: N_e (0: nothing is played).
+    :param bootstrap_actions: as in RTDDPG; default GP sequences.
+    :param episode_steps: N_c; inferred from the env when None.
+    :raises ValueError: if ``n_bootstrap_episodes`` is not an integer >= 0.
+    """
+    if isinstance(n_bootstrap_episodes, bool) or not isinstance(n_bootstrap_episodes, int | np.integer) \
+            or n_bootstrap_episodes < 0:  # fmt: skip
+        raise ValueError(f"n_bootstrap_episodes must be an integer >= 0, got {n_bootstrap_episodes!r}")
+    if n_bootstrap_episodes == 0:
+        return
+    n_steps = episode_length(model) if episode_steps is None else int(episode_steps)
+    sequences = defaults.bootstrap_sequences(
+        bootstrap_actions, bootstrap_rng(seed), int(n_bootstrap_episodes), n_steps, model.action_space
+    )
+    prefill_replay_buffer(model, sequences)
+
+
+class BootstrappedDDPG(DDPG):
+    """SB3's ``DDPG`` that plays the N_e GP bootstrap episodes into its replay buffer when it is built: the
+    paper's baseline as a class, for tools that build models from hyperparameters (rl-zoo3's ``train`` and
+    ``-optimize``: ``python -m sb3_twinning.zoo train --algo ddpg_bootstrap``). The settings are the caller's
+    (SB3's DDPG defaults otherwise; the shipped ``ddpg_bootstrap.yml`` holds RT's); the exploration noise is
+    ``action_noise`` as in DDPG (None: no noise). ``learn((N_ep − N_e) · N_c)`` then flies N_ep episodes in
+    all, as :func:`make_ddpg_baseline` followed by :func:`baseline_timesteps`.
+
+    :param policy: as in DDPG.
+    :param env: as in DDPG.
+    :param n_bootstrap_episodes: N_e.
+    :param bootstrap_actions: as in RTDDPG; default GP sequences.
+    :param kwargs: DDPG's other arguments.
+    """
+
+    def __init__(
+        self,
+        policy: Any,
+        env: GymEnv | str,
+        n_bootstrap_episodes: int = defaults.N_BOOTSTRAP,
+        bootstrap_actions: BootstrapFn | None = None,
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(policy, env, **kwargs)
+        self.n_bootstrap_episodes = n_bootstrap_episodes
+        if kwargs.get("_init_setup_model", True) and self.env is not None:  # not while load() rebuilds it
+            play_bootstrap(self, self.seed, n_bootstrap_episodes, bootstrap_actions)
 
 
 def make_ddpg_baseline(env: GymEnv | str, seed: int | None = None, **kwargs: Any) -> DDPG:

@@ -2,8 +2,8 @@
 
 The three scenarios of the paper (§5.2–5.4) are the :data:`~sb3_twinning.experiments.cases.CASES` registry;
 ``docs/experiments.md`` describes them. The roles (the baseline, the RT methods, a method's matched-twin
-reference, the baselines the paper does not have, an ablation) are named here, so that the figures
-(:func:`~sb3_twinning.experiments.figures.case_figures`) and the report (:mod:`~sb3_twinning.experiments.report`)
+reference, the baselines the paper does not have, side studies such as an ablation) are named here, so that the
+figures (:func:`~sb3_twinning.experiments.figures.case_figures`) and the report (:mod:`~sb3_twinning.experiments.report`)
 never read meaning into method names.
 """
 
@@ -43,6 +43,9 @@ class MethodSpec:
     :param n_bootstrap_episodes: N_e, the GP bootstrap episodes the method starts with.
     :param twin_init_scale: σ of the seeded near-zero start w_p ~ N(0, σ²) of the default M3 twin
         (``twin_start="as_given"``); None: the twin's own default (1e-3).
+    :param hyperparams: a shipped hyperparameter file (:func:`~sb3_twinning.hyperparams.default_path`, e.g.
+        ``"ddpg_tuned"``) whose DDPG settings replace the method's (the baseline's, or RT's model-free
+        branch); None: the paper's defaults.
     :param description: what the method is, for the report's notes (not part of the training: two specs
         that differ only here train identically).
     """
@@ -54,31 +57,42 @@ class MethodSpec:
     env_kwargs: dict[str, float] = field(default_factory=dict)
     n_bootstrap_episodes: int = N_BOOTSTRAP
     twin_init_scale: float | None = None
+    hyperparams: str | None = None
     description: str = field(default="", compare=False)
 
 
 #: ``check(case, results, reference) -> Markdown bullet lines``; ``reference`` is the seed-mean final
 #: reward of another case's :attr:`Case.reference_method` (None when that case was not run).
 ClaimCheck = Callable[["Case", Results, float | None], list[str]]
+#: ``check(case, study, results) -> Markdown bullet lines`` of a side study (:class:`SideStudy`): ``results``
+#: are all of the case's, the studies' included.
+StudyCheck = Callable[["Case", "SideStudy", Results], list[str]]
 #: ``notes(case, twin_file) -> Markdown bullet lines`` explaining the case's results.
 NoteWriter = Callable[["Case", Path | None], list[str]]
 
 
 @dataclass(frozen=True)
-class Ablation:
-    """Extra methods of a case that test an explanation of its results; ``reproduce`` runs them unless
-    ``--no-ablation`` and reports them in the case's "ablation" section, next to the case's baseline and
-    model-based method (never in the case's own table, figures and claims).
+class SideStudy:
+    """Extra methods of a case that answer one question about its results (an ablation, or the same methods
+    with other settings); ``reproduce`` runs them unless ``--no-side-studies`` and reports them in a
+    section of their own, next to the case's :attr:`compared` methods (never in the case's own table,
+    figures and claims).
 
-    :param methods: the ablation methods (each also in :attr:`Case.methods`).
+    :param title: the report's section title (``### <title>``) and the printed summary's.
+    :param folder: the figures' sub-folder.
+    :param methods: the study's methods (each also in :attr:`Case.methods`).
+    :param compared: the case's own methods shown next to them.
     :param question: what they test, quoted in the report.
-    :param check: checks the answer (called with the case and all its results, the ablations included).
+    :param check: checks the answer (:data:`StudyCheck`).
     :param figures: the figures drawn for them and the compared methods, in order.
     """
 
+    title: str
+    folder: str
     methods: tuple[str, ...]
+    compared: tuple[str, ...]
     question: str
-    check: ClaimCheck
+    check: StudyCheck
     figures: tuple[FigureKind, ...] = ("rewards",)
 
 
@@ -103,7 +117,7 @@ class Case:
         (the reference for what that drone can reach).
     :param reference_method: the method whose seed-mean final reward the other cases' claims compare with
         (case 1's RT from the unbiased offline twin), if any.
-    :param ablation: the case's ablation study, if any.
+    :param studies: the case's side studies (:class:`SideStudy`), in report order.
     """
 
     name: str
@@ -119,18 +133,18 @@ class Case:
     matched_twins: dict[str, str] = field(default_factory=dict)
     reference_method: str | None = None
     extra_baselines: tuple[str, ...] = ()
-    ablation: Ablation | None = None
+    studies: tuple[SideStudy, ...] = ()
 
     def __post_init__(self) -> None:
         roles = [self.baseline, self.model_based, self.reference_method, *self.rt_methods]
         roles += [*self.matched_twins, *self.matched_twins.values(), *self.extra_baselines]
-        roles += [*self.ablations]
+        roles += [*self.side_methods, *(m for study in self.studies for m in study.compared)]
         unknown = sorted({r for r in roles if r is not None} - set(self.methods))
         if unknown:
             raise ValueError(
                 f"case {self.name!r}: roles name unknown methods {unknown}; methods: {list(self.methods)}"
             )
-        figures = [*self.figures, *(self.ablation.figures if self.ablation else ())]
+        figures = [*self.figures, *(kind for study in self.studies for kind in study.figures)]
         bad = sorted(set(figures) - set(get_args(FigureKind)))
         if bad:
             raise ValueError(
@@ -138,37 +152,38 @@ class Case:
             )
 
     @property
-    def ablations(self) -> tuple[str, ...]:
-        """The methods of the case's :attr:`ablation` (none without one)."""
-        return self.ablation.methods if self.ablation else ()
+    def side_methods(self) -> tuple[str, ...]:
+        """The methods of the case's side :attr:`studies` (none without one)."""
+        return tuple(m for study in self.studies for m in study.methods)
 
-    def run_methods(self, ablation: bool = False) -> list[str]:
-        """The methods ``reproduce`` trains, in order: all, or all but the ablation ones.
+    def run_methods(self, side_studies: bool = False) -> list[str]:
+        """The methods ``reproduce`` trains, in order: all, or all but the side studies' ones.
 
-        :param ablation: include the :attr:`ablations`.
+        :param side_studies: include the :attr:`side_methods`.
         """
-        return [m for m in self.methods if ablation or m not in self.ablations]
+        return [m for m in self.methods if side_studies or m not in self.side_methods]
 
     def paper_methods(self) -> list[str]:
-        """The methods of the paper's comparison: neither :attr:`extra_baselines` nor :attr:`ablations`."""
-        return [m for m in self.methods if m not in (*self.extra_baselines, *self.ablations)]
+        """The methods of the paper's comparison: neither :attr:`extra_baselines` nor :attr:`side_methods`."""
+        return [m for m in self.methods if m not in (*self.extra_baselines, *self.side_methods)]
 
     def main_results(self, results: Results) -> Results:
-        """The results of the case's own table, figures and claims: all but the ablation methods'.
+        """The results of the case's own table, figures and claims: all but the side studies' methods.
 
         :param results: method → stacked records of this case.
         """
-        return {m: r for m, r in results.items() if m not in self.ablations}
+        return {m: r for m, r in results.items() if m not in self.side_methods}
 
-    def ablation_results(self, results: Results) -> Results:
-        """The results of the ablation section: the baseline, the model-based method and the ablation
-        methods, in results order (empty when no ablation method was run).
+    def study_results(self, study: SideStudy, results: Results) -> Results:
+        """The results of a side study's section: its compared methods and its own, in results order (empty
+        when none of its own methods was run).
 
+        :param study: one of :attr:`studies`.
         :param results: method → stacked records of this case.
         """
-        if not any(m in self.ablations for m in results):
+        if not any(m in study.methods for m in results):
             return {}
-        shown = {self.baseline, self.model_based, *self.ablations}
+        shown = {*study.compared, *study.methods}
         return {m: r for m, r in results.items() if m in shown}
 
     def twinned(self, results: Results) -> Results:

@@ -8,7 +8,8 @@ job that trains one seed of one method (``docs/experiments.md``).
   wider (:data:`WIDE_TWIN_INIT_SCALE`).
 - Cases 1 and 2 also have two model-free baselines the paper does not have, SB3's TD3 and SAC
   (:data:`TD3_BASELINE`, :data:`SAC_BASELINE`): the DDPG baseline's bootstrap and update schedule, SB3's
-  defaults otherwise.
+  defaults otherwise; and a side study (run unless ``reproduce --no-side-studies``) of the DDPG baseline
+  and the RT methods with the DDPG settings tuned on FWMAV-v0 (:data:`TUNED_SETTINGS`, docs/tuning.md).
 - ``case3`` (biased drone): RT on a drone with mass +33 % or centre of pressure +3 mm, starting from the
   M3 twin calibrated offline on the *unbiased* drone (the same twin as case 1); as a reference for what
   the heavier drone can reach, RT with a twin calibrated offline on the biased drone itself.
@@ -16,6 +17,7 @@ job that trains one seed of one method (``docs/experiments.md``).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import inspect
 from collections.abc import Mapping
@@ -31,7 +33,7 @@ import sb3_twinning  # noqa: F401  (registers FWMAV-v0)
 from sb3_twinning.common.baseline import baseline_timesteps
 from sb3_twinning.common.defaults import N_BOOTSTRAP
 from sb3_twinning.envs.fwmav.config import DEG, FWMAVConfig
-from sb3_twinning.experiments.case import BASELINE_KINDS, Ablation, Case, MethodSpec
+from sb3_twinning.experiments.case import BASELINE_KINDS, Case, MethodSpec, SideStudy
 from sb3_twinning.experiments.recorder import EpisodeStatsCallback, RowCapture, episode_arrays
 from sb3_twinning.experiments.records import check_record
 from sb3_twinning.experiments.report import (
@@ -39,6 +41,7 @@ from sb3_twinning.experiments.report import (
     offline_twin_claims,
     online_twin_ablation,
     online_twin_claims,
+    tuned_settings_check,
 )
 from sb3_twinning.experiments.runner import Job, ProgressSink
 from sb3_twinning.twins.polynomial import PolynomialTwin
@@ -112,6 +115,44 @@ NEAR_ZERO_TWIN_SCALE: float = inspect.signature(PolynomialTwin.__init__).paramet
 #: default's after the bootstrap's assimilation (docs/experiments.md, "Case-2 ablation").
 WIDE_TWIN_INIT_SCALE = 100 * NEAR_ZERO_TWIN_SCALE
 
+#: The shipped hyperparameter file of the DDPG settings tuned on FWMAV-v0 (rl-zoo3's Optuna integration,
+#: ``python -m sb3_twinning.zoo train --algo ddpg_bootstrap -optimize``; the study and its budget are in
+#: the file and in docs/tuning.md).
+TUNED_SETTINGS = "ddpg_tuned"
+TUNED_DESCRIPTION = (
+    f"with the DDPG settings tuned on FWMAV-v0 ({TUNED_SETTINGS}.yml: learning rate, mini-batch, tau, gamma, "
+    "gradient steps per episode, exploration noise) instead of the paper's defaults; everything else as"
+)
+
+
+def tuned(spec: MethodSpec, name: str) -> MethodSpec:
+    """``spec`` with the tuned DDPG settings (:data:`TUNED_SETTINGS`).
+
+    :param spec: a DDPG baseline or an RT method.
+    :param name: the method's name, for the description.
+    """
+    return dataclasses.replace(spec, hyperparams=TUNED_SETTINGS, description=f"{TUNED_DESCRIPTION} {name}.")
+
+
+def tuned_study(pairs: dict[str, str]) -> SideStudy:
+    """The side study of cases 1 and 2: the DDPG baseline and the RT methods with tuned DDPG settings.
+
+    :param pairs: tuned method → the case's method it retunes (the baseline first).
+    """
+    return SideStudy(
+        methods=tuple(pairs),
+        compared=tuple(pairs.values()),
+        question="The paper's DDPG settings (learning rate, mini-batch, τ, noise) were chosen, not tuned, and "
+        "the DDPG baseline ends far below RT. With the settings tuned for the DDPG baseline on FWMAV-v0, "
+        "for the baseline and RT's model-free branch alike: does each method gain, and does the gap between "
+        "RT and the DDPG baseline shrink?",
+        check=tuned_settings_check,
+        figures=("rewards",),
+        title="tuned DDPG settings",
+        folder="tuned",
+    )
+
+
 #: The paper's scenarios by name, in report order.
 CASES: dict[str, Case] = {
     case.name: case
@@ -123,6 +164,8 @@ CASES: dict[str, Case] = {
                 "ddpg": MethodSpec("ddpg"),
                 "td3": TD3_BASELINE,
                 "sac": SAC_BASELINE,
+                "ddpg_tuned": tuned(MethodSpec("ddpg"), "ddpg"),
+                "rt_tuned": tuned(MethodSpec("rt", twin_start="unbiased_offline"), "rt"),
             },
             paper="RT converges within a few tens of episodes with negligible variance; switch to model-based "
             "after C_π episodes, first MB→MF clone near episode 9; DDPG converges slower, lower and wider.",
@@ -134,6 +177,7 @@ CASES: dict[str, Case] = {
             rt_methods=("rt",),
             reference_method="rt",
             extra_baselines=("td3", "sac"),
+            studies=(tuned_study({"ddpg_tuned": "ddpg", "rt_tuned": "rt"}),),
         ),
         Case(
             name="case2",
@@ -160,6 +204,13 @@ CASES: dict[str, Case] = {
                     f"100 × the near-zero σ = {NEAR_ZERO_TWIN_SCALE:g} (the same seeded draw, scaled), with the "
                     f"{N_BOOTSTRAP} GP bootstrap episodes.",
                 ),
+                "model_free_tuned": tuned(MethodSpec("ddpg"), "model_free"),
+                "rt_max_variance_tuned": tuned(
+                    MethodSpec("rt", assimilation_strategy="max_variance"), "rt_max_variance"
+                ),
+                "rt_min_error_tuned": tuned(
+                    MethodSpec("rt", assimilation_strategy="min_error"), "rt_min_error"
+                ),
             },
             paper="Model-based alone is worst; model-free beats it; both RT variants beat both and overtake "
             "model-free near episode 30; J_p falls by ~3 orders of magnitude in the first 50 episodes.",
@@ -171,16 +222,28 @@ CASES: dict[str, Case] = {
             model_based="model_based",
             rt_methods=("rt_max_variance", "rt_min_error"),
             extra_baselines=("td3", "sac"),
-            ablation=Ablation(
-                methods=("model_based_no_bootstrap", "model_based_wide_twin"),
-                question="Model-based only ends above model-free here, against the paper. Hypothesis: the "
-                f"{N_BOOTSTRAP} GP bootstrap episodes (n_G = 50 assimilation iterations after each) already make "
-                "the near-zero M3 twin accurate, so the model-based branch never faces the paper's poor "
-                "initial model. If so, model-based only without the bootstrap (model_based_no_bootstrap) "
-                "or from a much worse twin (model_based_wide_twin) falls behind model-free (the paper's order) "
-                "on the final reward, and on the mean reward where both fly the same bootstrap episodes.",
-                check=online_twin_ablation,
-                figures=("rewards", "assimilation"),
+            studies=(
+                SideStudy(
+                    title="ablation",
+                    folder="ablation",
+                    methods=("model_based_no_bootstrap", "model_based_wide_twin"),
+                    compared=("model_free", "model_based"),
+                    question="Model-based only ends above model-free here, against the paper. Hypothesis: the "
+                    f"{N_BOOTSTRAP} GP bootstrap episodes (n_G = 50 assimilation iterations after each) already make "
+                    "the near-zero M3 twin accurate, so the model-based branch never faces the paper's poor "
+                    "initial model. If so, model-based only without the bootstrap (model_based_no_bootstrap) "
+                    "or from a much worse twin (model_based_wide_twin) falls behind model-free (the paper's order) "
+                    "on the final reward, and on the mean reward where both fly the same bootstrap episodes.",
+                    check=online_twin_ablation,
+                    figures=("rewards", "assimilation"),
+                ),
+                tuned_study(
+                    {
+                        "model_free_tuned": "model_free",
+                        "rt_max_variance_tuned": "rt_max_variance",
+                        "rt_min_error_tuned": "rt_min_error",
+                    }
+                ),
             ),
         ),
         Case(
@@ -311,6 +374,14 @@ def build_model(spec: MethodSpec, seed: int, twin_file: Path | None, **kwargs: A
     from sb3_twinning.envs.fwmav.twin import FWMAVTwin
 
     env = Monitor(gym.make("FWMAV-v0", **spec.env_kwargs))
+    if spec.hyperparams is not None:
+        from sb3_twinning.experiments.hyperparams import ddpg_settings
+        from sb3_twinning.hyperparams import default_path
+
+        if spec.kind not in ("ddpg", "rt"):
+            raise ValueError(f"hyperparams sets DDPG settings: kind 'ddpg' or 'rt', got {spec.kind!r}")
+        settings = ddpg_settings(default_path(spec.hyperparams), "FWMAV-v0", env.action_space.shape[0])
+        kwargs = {**settings, **kwargs}
     if spec.kind in BASELINE_KINDS:
         algorithm = getattr(stable_baselines3, spec.kind.upper())
         return make_baseline(

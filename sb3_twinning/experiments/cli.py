@@ -5,7 +5,7 @@ Examples::
     sb3-twinning train --episodes 50 --tensorboard-log runs        # the packaged rtddpg.yml
     sb3-twinning train --algo ddpg --conf my_ddpg.yml --episodes 50
     sb3-twinning reproduce case1 --seeds 3 --episodes 50 --out out/
-    sb3-twinning reproduce case2 --no-ablation --out out/               # without case 2's ablation
+    sb3-twinning reproduce case2 --no-side-studies --out out/   # without the ablation and tuned-DDPG runs
     sb3-twinning reproduce all --seeds 25 --episodes 250 --out out/paper   # the paper's scale
     sb3-twinning reproduce pendulum --seeds 10 --out out/               # RT on Pendulum-v1 vs tuned peers
 """
@@ -140,7 +140,7 @@ def reproduce(args: argparse.Namespace) -> None:
     jobs = [
         Job(c.name, m, s, args.episodes)
         for c in cases
-        for m in c.run_methods(args.ablation)
+        for m in c.run_methods(args.side_studies)
         for s in range(args.seeds)
     ]
     unique, alias = canonical_jobs(jobs)
@@ -226,7 +226,7 @@ def report_study(
     :param start: ``time.perf_counter()`` when the command started.
     """
     from sb3_twinning.experiments.cases import CASES, OFFLINE_TWIN
-    from sb3_twinning.experiments.figures import ablation_figures, case_figures
+    from sb3_twinning.experiments.figures import case_figures, study_figures
     from sb3_twinning.experiments.records import load_case
     from sb3_twinning.experiments.report import (
         compute_time,
@@ -235,14 +235,14 @@ def report_study(
         write_report,
     )
 
-    results, figures, ablation = {}, {}, {}
+    results, figures, studies = {}, {}, {}
     for case in cases:
         loaded = load_case(out, case.name, episodes=args.episodes, seeds=range(args.seeds))
-        run = case.run_methods(args.ablation)
+        run = case.run_methods(args.side_studies)
         results[case.name] = {m: r for m, r in loaded.items() if m in run}  # not stale or unasked methods
         folder = out / case.name / "figures"
         figures[case.name] = case_figures(case, results[case.name], folder)
-        ablation[case.name] = ablation_figures(case, results[case.name], folder)
+        studies[case.name] = study_figures(case, results[case.name], folder)
         print_summary(case, results[case.name])
     twin_file = out / OFFLINE_TWIN if cases else None
     notes = {case.name: case.notes(twin_file) for case in cases}
@@ -250,7 +250,7 @@ def report_study(
     training = compute_time(results, {(j.case, j.method, j.seed) for j in alias})
     elapsed = time.perf_counter() - start
     report = write_report(
-        out / "report.md", results, figures, CASES, model_sel, elapsed, notes, training, ablation
+        out / "report.md", results, figures, CASES, model_sel, elapsed, notes, training, studies
     )
     print(
         f"\nwrote {report} and figures under {out}/<case>/figures in {elapsed / 60:.1f} min "
@@ -293,12 +293,15 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--backend", choices=("auto", "ray", "process", "serial"), default="auto")
     rp.add_argument("--address", default=None, help="address of an existing Ray cluster")
     rp.add_argument(
+        "--side-studies",
         "--ablation",
+        dest="side_studies",
         action=argparse.BooleanOptionalAction,
         default=True,
-        help="run the cases' ablation methods too and report them in an 'ablation' section (case2: "
-        "model-based only without the GP bootstrap and from a 100x wider twin start; cheap: a few %% of "
-        "the training time of 'all'; default: on)",
+        help="run the cases' side studies too and report each in a section of its own: case 2's ablation "
+        "(model-based only without the GP bootstrap and from a 100x wider twin start) and, in cases 1 and 2, "
+        "the DDPG baseline and RT with the tuned DDPG settings (hyperparams/ddpg_tuned.yml) next to the "
+        "paper's; default: on",
     )
     rp.set_defaults(func=reproduce)
     return parser

@@ -290,7 +290,7 @@ CASE_FIGURES: dict[FigureKind, Callable[[Case, Results, Path], list[Path]]] = {
 def case_figures(case: Case, results: Results, folder: Path) -> list[Path]:
     """The paper's figures of one case, in the order of :attr:`~sb3_twinning.experiments.case.Case.figures`.
 
-    Every method of the case but its ablation ones (:meth:`~sb3_twinning.experiments.case.Case.main_results`)
+    Every method of the case but its side studies' (:meth:`~sb3_twinning.experiments.case.Case.main_results`)
     is in the figures that show all methods (rewards, Q, paths: the extra baselines next to the paper's);
     the twin-related figures show the twinned methods (:meth:`~sb3_twinning.experiments.case.Case.twinned`),
     the buffer scatter the case's RT methods, the flight the method with the best final reward.
@@ -304,22 +304,23 @@ def case_figures(case: Case, results: Results, folder: Path) -> list[Path]:
     return [path for kind in case.figures for path in CASE_FIGURES[kind](case, shown, folder)]
 
 
-def ablation_figures(case: Case, results: Results, folder: Path) -> list[Path]:
-    """The figures of a case's ablation section (:attr:`~sb3_twinning.experiments.case.Ablation.figures`),
-    in ``folder/ablation``: the ablation methods with the case's baseline and model-based method
-    (:meth:`~sb3_twinning.experiments.case.Case.ablation_results`), titled "<case> ablation".
+def study_figures(case: Case, results: Results, folder: Path) -> dict[str, list[Path]]:
+    """The figures of a case's side-study sections (:attr:`~sb3_twinning.experiments.case.SideStudy.figures`),
+    each in ``folder/<study.folder>``: the study's methods with its compared ones
+    (:meth:`~sb3_twinning.experiments.case.Case.study_results`), titled "<case> <study title>".
 
     :param case: the case.
-    :param results: method → stacked records of the case's methods, the ablation ones included.
+    :param results: method → stacked records of the case's methods, the studies' included.
     :param folder: the case's figure folder.
-    :return: the written figure files (none when no ablation method was run).
+    :return: study title → the written figure files (no entry for a study none of whose methods was run).
     """
-    shown = case.ablation_results(results)
-    if case.ablation is None or not shown:
-        return []
-    view = dataclasses.replace(case, name=f"{case.name} ablation")
-    return [
-        path
-        for kind in case.ablation.figures
-        for path in CASE_FIGURES[kind](view, shown, folder / "ablation")
-    ]
+    drawn = {}
+    for study in case.studies:
+        shown = case.study_results(study, results)
+        if not shown:
+            continue
+        view = dataclasses.replace(case, name=f"{case.name} {study.title}")
+        drawn[study.title] = [
+            path for kind in study.figures for path in CASE_FIGURES[kind](view, shown, folder / study.folder)
+        ]
+    return drawn

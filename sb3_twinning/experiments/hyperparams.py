@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 import yaml
-from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
 from torch import nn
 
 _ACTIVATIONS: dict[str, type[nn.Module]] = {
@@ -35,6 +35,16 @@ _ALLOWED = (
     "only literals (numbers, strings, True/False/None, lists, tuples, dicts, sets, unary minus), "
     f"dict(key=value, ...) calls and the names {', '.join(sorted(ALLOWED_NAMES))}"
 )
+
+
+#: rl-zoo3's ``noise_type`` values → SB3's action noise.
+NOISE_TYPES: dict[str, type[ActionNoise]] = {
+    "normal": NormalActionNoise,
+    "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise,
+}
+#: The DDPG settings a tuned settings file replaces (:func:`ddpg_settings`); the network, the replay
+#: buffer and the once-per-episode schedule stay the compared method's.
+DDPG_SETTINGS = ("learning_rate", "batch_size", "tau", "gamma", "gradient_steps", "action_noise")
 
 
 def _is_number(value: Any) -> bool:
@@ -144,8 +154,8 @@ def load_hyperparams(path: Path, env_id: str, action_dim: int) -> dict[str, Any]
     """Constructor arguments from an rl-zoo3-style YAML file (``n_timesteps`` and ``policy`` included).
 
     ``policy_kwargs`` may be a ``"dict(...)"`` string as in rl-zoo3 (:func:`parse_policy_kwargs`);
-    ``noise_type: normal`` with ``noise_std`` becomes SB3's ``NormalActionNoise``; a ``train_freq`` list
-    becomes a tuple.
+    ``noise_type`` (:data:`NOISE_TYPES`) with ``noise_std`` becomes SB3's ``NormalActionNoise`` or
+    ``OrnsteinUhlenbeckActionNoise``, as in rl-zoo3; a ``train_freq`` list becomes a tuple.
 
     :param path: YAML file keyed by env id.
     :param env_id: the env id to read.
@@ -169,14 +179,35 @@ def load_hyperparams(path: Path, env_id: str, action_dim: int) -> dict[str, Any]
         except ValueError as exc:
             raise ValueError(f"{path} [{env_id}]: {exc}") from exc
     noise_type, noise_std = params.pop("noise_type", None), params.pop("noise_std", None)
-    if noise_type not in (None, "normal"):
-        raise ValueError(f"{path}: noise_type {noise_type!r} is not supported here; use 'normal'")
-    if noise_type == "normal":
+    if noise_type is not None and noise_type not in NOISE_TYPES:
+        raise ValueError(
+            f"{path}: noise_type {noise_type!r} is not supported; use one of {', '.join(NOISE_TYPES)}"
+        )
+    if noise_type is not None:
         if noise_std is None:
-            raise ValueError(f"{path}: noise_type 'normal' needs noise_std")
-        params["action_noise"] = NormalActionNoise(
-            np.zeros(action_dim), float(noise_std) * np.ones(action_dim)
+            raise ValueError(f"{path}: noise_type {noise_type!r} needs noise_std")
+        params["action_noise"] = NOISE_TYPES[noise_type](
+            mean=np.zeros(action_dim), sigma=float(noise_std) * np.ones(action_dim)
         )
     if "train_freq" in params and isinstance(params["train_freq"], list):
         params["train_freq"] = tuple(params["train_freq"])
     return params
+
+
+def ddpg_settings(path: Path, env_id: str, action_dim: int) -> dict[str, Any]:
+    """The DDPG settings (:data:`DDPG_SETTINGS`) of an rl-zoo3-style file, e.g. the tuned
+    ``ddpg_tuned.yml``, as constructor arguments of the DDPG baseline or of RT's model-free branch.
+
+    :param path: YAML file keyed by env id (:func:`load_hyperparams`).
+    :param env_id: the env id to read.
+    :param action_dim: dimension of the env's actions (for the action noise).
+    :raises ValueError: as :func:`load_hyperparams`, or naming the settings the file lacks.
+    """
+    params = load_hyperparams(path, env_id, action_dim)
+    missing = [key for key in DDPG_SETTINGS if key not in params]
+    if missing:
+        needed = ", ".join(k if k != "action_noise" else "noise_type/noise_std" for k in DDPG_SETTINGS)
+        raise ValueError(
+            f"{path} [{env_id}] has no {', '.join(missing)}; a DDPG settings file needs {needed}"
+        )
+    return {key: params[key] for key in DDPG_SETTINGS}

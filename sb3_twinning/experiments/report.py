@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
 
@@ -11,7 +12,7 @@ import numpy as np
 
 from sb3_twinning.common.atomic import atomic_write_text
 from sb3_twinning.common.defaults import N_BOOTSTRAP
-from sb3_twinning.experiments.case import Case
+from sb3_twinning.experiments.case import Case, SideStudy
 from sb3_twinning.experiments.records import (
     FINAL_EPISODES,
     Results,
@@ -90,7 +91,7 @@ def summary_rows(
 def case_rows(case: Case, results: Results) -> list[dict[str, object]]:
     """:func:`summary_rows` of a case's results: methods compared within the drone they fly
     (:meth:`~Case.comparable_groups`), the goal set by the paper's methods (:meth:`~Case.paper_methods`: the
-    extra baselines and the ablations are measured against it, they never move it).
+    extra baselines and the side studies' methods are measured against it, they never move it).
 
     :param case: the case.
     :param results: method → stacked records of this case (its ablation methods may be among them).
@@ -239,23 +240,23 @@ def biased_drone_claims(case: Case, results: Results, reference: float | None) -
     return lines
 
 
-def online_twin_ablation(case: Case, results: Results, reference: float | None) -> list[str]:
+def online_twin_ablation(case: Case, study: SideStudy, results: Results) -> list[str]:
     """Case 2's ablation: model-based only ends above model-free here, against the paper, and the
     hypothesis is that the N_e GP bootstrap episodes already make the near-zero twin accurate. If so, the
     model-based method without them, or from a much worse twin, falls behind model-free (the paper's order)
     on the final reward, and on the mean reward over all episodes where that compares like with like (the
     method flies the same bootstrap episodes as model-free).
 
-    :param case: the case (its :attr:`~Case.baseline`, :attr:`~Case.model_based`, :attr:`~Case.ablations`).
+    :param case: the case (its :attr:`~Case.baseline`, :attr:`~Case.model_based`).
+    :param study: the ablation (its methods).
     :param results: method → stacked records, the ablation methods included.
-    :param reference: unused.
     :return: Markdown bullet lines: HOLDS / DOES NOT HOLD per ablation method and reward, then J_p.
     """
     rows = _rows(case, results)
     if case.baseline not in rows:
         return []
     mf, mb = rows[case.baseline], rows.get(case.model_based)
-    ablations = [m for m in rows if m in case.ablations]
+    ablations = [m for m in rows if m in study.methods]
     n_bootstrap = case.methods[case.baseline].n_bootstrap_episodes
     lines = []
     for name in ablations:
@@ -285,6 +286,75 @@ def online_twin_ablation(case: Case, results: Results, reference: float | None) 
         lines.append(
             f"- J_p on the method's own assimilation buffer after episode {N_BOOTSTRAP} / at the end (median "
             "over seeds): " + "; ".join(f"{m} {a:.3g} / {b:.3g}" for m, (a, b) in after.items()) + "."
+        )
+    return lines
+
+
+def retuned_pairs(case: Case, study: SideStudy) -> dict[str, str]:
+    """Each method of ``study`` that is one of its compared methods with other DDPG settings
+    (:attr:`~sb3_twinning.experiments.case.MethodSpec.hyperparams`) → that compared method.
+
+    :param case: the case.
+    :param study: one of its side studies.
+    """
+    pairs = {}
+    for method in study.methods:
+        plain = dataclasses.replace(case.methods[method], hyperparams=None)
+        match = [c for c in study.compared if case.methods[c] == plain]
+        if match:
+            pairs[method] = match[0]
+    return pairs
+
+
+def _gap_change(before: float, after: float, rt: str, base: str) -> str:
+    """What happened to RT's lead over the baseline (``before`` → ``after``, RT − baseline)."""
+    if before <= 0:
+        return f"{rt} did not lead with the paper's settings"
+    if after < 0:
+        return f"{rt}'s lead is gone: the tuned {base} ends {-after:.2f} above"
+    verb = "shrinks" if after < before else "grows"
+    return f"the gap {verb} by {100 * abs(before - after) / before:.0f} %"
+
+
+def tuned_settings_check(case: Case, study: SideStudy, results: Results) -> list[str]:
+    """The tuned-DDPG study of cases 1 and 2: does tuning DDPG's settings (for the baseline and RT's
+    model-free branch alike) help each method, and does the gap between RT and the DDPG baseline shrink?
+
+    :param case: the case (its :attr:`~Case.baseline` and :attr:`~Case.rt_methods`).
+    :param study: the study (its methods: the compared ones with the tuned settings, :func:`retuned_pairs`).
+    :param results: method → stacked records, the study's methods included.
+    :return: Markdown bullet lines: tuned vs default per method, then the RT − DDPG gap under both.
+    """
+    rows = _rows(case, results)
+    pairs = {t: d for t, d in retuned_pairs(case, study).items() if t in rows and d in rows}
+    lines = [
+        _verdict(
+            rows[tuned]["final_mean"] > rows[default]["final_mean"],
+            f"{tuned} > {default} on the final reward ({rows[tuned]['final_mean']:.2f} vs "
+            f"{rows[default]['final_mean']:.2f}; mean reward {rows[tuned]['mean_reward']:.2f} vs "
+            f"{rows[default]['mean_reward']:.2f}; episode to 90 % {rows[tuned]['episode_90']} vs "
+            f"{rows[default]['episode_90']}).",
+        )
+        for tuned, default in pairs.items()
+    ]
+    tuned_of = {d: t for t, d in pairs.items()}
+    base = case.baseline
+    if base not in tuned_of:
+        return lines
+    for rt in (m for m in case.rt_methods if m in tuned_of):
+        before = rows[rt]["final_mean"] - rows[base]["final_mean"]
+        after = rows[tuned_of[rt]]["final_mean"] - rows[tuned_of[base]]["final_mean"]
+        change = _gap_change(before, after, rt, base)
+        lines.append(
+            f"- {rt} − {base} on the final reward: {before:+.2f} with the paper's settings, {after:+.2f} "
+            f"with the tuned ones ({tuned_of[rt]} − {tuned_of[base]}): {change}."
+        )
+        lines.append(
+            _verdict(
+                after > 0,
+                f"{tuned_of[rt]} > {tuned_of[base]} on the final reward ({rows[tuned_of[rt]]['final_mean']:.2f} "
+                f"vs {rows[tuned_of[base]]['final_mean']:.2f}).",
+            )
         )
     return lines
 
@@ -342,16 +412,15 @@ def model_selection_markdown(folder: Path) -> str | None:
 
 def print_summary(case: Case, results: Results) -> None:
     """Print the headline table of one case (methods compared within the drone they fly, :func:`case_rows`),
-    and of its ablation if it was run.
+    and of each of its side studies that was run.
 
     :param case: the case.
     :param results: method → stacked records (the ablation methods may be among them).
     """
     rows = {r["method"]: r for r in case_rows(case, results)}
-    for title, shown in (
-        (case.name, case.main_results(results)),
-        (f"{case.name} ablation", case.ablation_results(results)),
-    ):
+    sections = [(case.name, case.main_results(results))]
+    sections += [(f"{case.name} {s.title}", case.study_results(s, results)) for s in case.studies]
+    for title, shown in sections:
         if not shown:
             continue
         final_head = f"final ({_final_label([rows[m] for m in shown])})"
@@ -406,21 +475,21 @@ def write_report(
     wall_time: float | None = None,
     notes: Mapping[str, list[str]] | None = None,
     training_time: float | None = None,
-    ablation_figures: Mapping[str, Sequence[Path]] | None = None,
+    study_figures: Mapping[str, Mapping[str, Sequence[Path]]] | None = None,
 ) -> Path:
     """Write ``report.md`` atomically: per case, the paper's claim, our table (:func:`case_rows`: methods
     compared within the drone they fly), the claim checks, the notes (with the methods' descriptions) and the
-    figures; then, if the case's ablation methods are in ``results``, its "ablation" section.
+    figures; then a section per side study whose methods are in ``results``.
 
     :param path: output file.
-    :param results: case name → results, in report order (a case's ablation methods may be among them).
+    :param results: case name → results, in report order (a case's side-study methods may be among them).
     :param figures: case name → figure paths (linked relative to the report).
     :param cases: case name → case (e.g. :data:`~sb3_twinning.experiments.cases.CASES`).
     :param model_selection: Markdown of the model-selection table, if it was run.
     :param wall_time: wall time of the invocation that wrote the report [s].
     :param notes: case name → extra Markdown lines (findings that explain a claim).
     :param training_time: training time of all the results, resumed ones included [s] (:func:`compute_time`).
-    :param ablation_figures: case name → figure paths of its ablation section.
+    :param study_figures: case name → study title → figure paths of that study's section.
     """
     path = Path(path)
     parts = ["# sb3-twinning: reproduction report\n"]
@@ -457,21 +526,23 @@ def write_report(
             parts += ["Notes:\n", *case_notes, ""]
         parts += _figure_links(figures.get(name, []), path)
         parts.append("")
-        ablation = case.ablation_results(res)
-        if ablation and case.ablation is not None:
+        for study in case.studies:
+            shown = case.study_results(study, res)
+            if not shown:
+                continue
             parts += [
-                "### ablation\n",
-                f"{case.ablation.question}\n",
-                _table([rows[m] for m in ablation]),
-                *_final_note([rows[m] for m in ablation]),
+                f"### {study.title}\n",
+                f"{study.question}\n",
+                _table([rows[m] for m in shown]),
+                *_final_note([rows[m] for m in shown]),
             ]
-            checks = case.ablation.check(case, res, reference)
+            checks = study.check(case, study, res)
             if checks:
                 parts += ["Checks:\n", *checks, ""]
-            described = _descriptions(case, {m: r for m, r in ablation.items() if m in case.ablations})
+            described = _descriptions(case, {m: r for m, r in shown.items() if m in study.methods})
             if described:
                 parts += ["Notes:\n", *described, ""]
-            parts += _figure_links((ablation_figures or {}).get(name, []), path)
+            parts += _figure_links((study_figures or {}).get(name, {}).get(study.title, []), path)
             parts.append("")
     return atomic_write_text(path, "\n".join(parts))
 

@@ -2,8 +2,9 @@
 
 ``rtddpg.yml`` is RTDDPG with paper Table 1 and the documented choices of
 :mod:`sb3_twinning.common.defaults` (and a Pendulum-v1 entry), ``rttd3.yml`` the same with TD3 as the
-model-free branch; ``ddpg.yml`` is the stand-alone DDPG baseline with the same DDPG
-settings. They are package data, so they are found from an installed wheel as well as from a checkout
+model-free branch; ``ddpg.yml`` is the stand-alone DDPG with the same DDPG settings (rl-zoo3's
+``ddpg``, no bootstrap) and ``ddpg_bootstrap.yml`` the paper's baseline (the same, from the N_e GP bootstrap
+episodes). They are package data, so they are found from an installed wheel as well as from a checkout
 (where the top-level ``hyperparams/`` folder is a symlink to this one)::
 
     from sb3_twinning.hyperparams import default_path
@@ -21,7 +22,7 @@ from pathlib import Path
 __all__ = ["ALGORITHMS", "default_path"]
 
 #: Algorithms with a shipped hyperparameter file ``<algo>.yml``.
-ALGORITHMS: tuple[str, ...] = ("rtddpg", "rttd3", "ddpg")
+ALGORITHMS: tuple[str, ...] = ("rtddpg", "rttd3", "ddpg", "ddpg_bootstrap", "ddpg_tuned")
 
 
 def default_path(algo: str) -> Path:
