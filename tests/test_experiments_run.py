@@ -123,10 +123,11 @@ def test_case_notes_explain_the_cop_bias():
 def test_identical_trainings_run_once():
     jobs = [Job(c, m, s, EPISODES) for c in CASES for m in CASES[c].methods for s in range(2)]
     unique, alias = canonical_jobs(jobs)
-    shared = {"model_free": "ddpg", "td3": "td3", "sac": "sac"}  # case 2's baselines are case 1's
+    # case 2's baselines are case 1's, the tuned DDPG baseline too
+    shared = {"model_free": "ddpg", "td3": "td3", "sac": "sac", "model_free_tuned": "ddpg_tuned"}
     assert alias == {
         Job("case2", m, s, EPISODES): Job("case1", source, s, EPISODES)
         for m, source in shared.items()
         for s in range(2)
     }
-    assert len(unique) == len(jobs) - 6
+    assert len(unique) == len(jobs) - 8

@@ -145,7 +145,7 @@ def test_default_path_resolves_in_the_installed_wheel(wheel: Path, tmp_path: Pat
     )
     found = json.loads(run([sys.executable, "-c", probe], cwd=work, PYTHONPATH=str(target)).splitlines()[-1])
     assert Path(found["package"]).resolve().is_relative_to(target.resolve())  # the wheel, not the checkout
-    assert set(found["files"]) == {"rtddpg", "rttd3", "ddpg"}
+    assert set(found["files"]) == {"rtddpg", "rttd3", "ddpg", "ddpg_bootstrap", "ddpg_tuned"}
     for algo, path in found["files"].items():
         path = Path(path)
         assert path.resolve() == (target / "sb3_twinning" / "hyperparams" / f"{algo}.yml").resolve()

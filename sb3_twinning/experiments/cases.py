@@ -4,7 +4,7 @@ job that trains one seed of one method (``docs/experiments.md``).
 - ``case1`` (offline twin): RT from the offline-calibrated M3 twin vs the plain-DDPG baseline.
 - ``case2`` (online twin from scratch): model-free (DDPG), model-based only, RT with the maximum-variance
   and with the minimum-error assimilation buffer, all from the near-zero M3 twin. Its ablation (run unless
-  ``reproduce --no-ablation``): model-based only without the GP bootstrap, and from a twin start 100×
+  ``reproduce --no-side-studies``): model-based only without the GP bootstrap, and from a twin start 100×
   wider (:data:`WIDE_TWIN_INIT_SCALE`).
 - Cases 1 and 2 also have two model-free baselines the paper does not have, SB3's TD3 and SAC
   (:data:`TD3_BASELINE`, :data:`SAC_BASELINE`): the DDPG baseline's bootstrap and update schedule, SB3's
