@@ -45,10 +45,11 @@ from sb3_twinning.common.referee import RefereeConfig
 COMMANDS = ("train", "enjoy")
 USAGE = f"usage: python -m sb3_twinning.zoo {{{','.join(COMMANDS)}}} [rl-zoo3 arguments]"
 MISSING = "rl-zoo3 is an optional extra: pip install 'sb3-twinning[zoo]'"
-#: Algorithms this module adds to rl-zoo3 (each has a shipped hyperparameter file).
+#: The RT algorithms this module adds to rl-zoo3.
 RT_ALGOS = ("rtddpg", "rttd3")
 #: The paper's DDPG baseline (GP bootstrap episodes included) as an rl-zoo3 algorithm.
 BASELINE_ALGO = "ddpg_bootstrap"
+#: Every algorithm this module adds; each has a shipped hyperparameter file, ``train``'s default ``-conf``.
 SHIPPED_ALGOS = (*RT_ALGOS, BASELINE_ALGO)
 
 #: Keys of the tunable algorithms that set the twin's ADAM rates (``twin.lr``, ``twin.policy_lr``).
@@ -104,13 +105,14 @@ def _suggest(trial: Any, space: dict[str, tuple[float, float, bool]]) -> dict[st
 
 
 def convert_rt_params(params: dict[str, Any]) -> dict[str, Any]:
-    """Optuna parameters of an RT trial -> hyperparameters as a YAML file would hold them.
+    """Optuna parameters of an RT or DDPG-baseline trial -> hyperparameters as a YAML file would hold them.
 
     rl-zoo3's ``HYPERPARAMS_CONVERTER`` entry (``--storage ... --study-name ... --trial-id N`` retrains with
     trial N's values): ``gamma = 1 - one_minus_gamma``, ``batch_size = 2 ** batch_size_pow``, everything
     else unchanged (``noise_type``/``noise_std`` are the YAML keys rl-zoo3 turns into the action noise).
 
-    :param params: ``trial.params`` of a trial of :func:`sample_rtddpg_params` or :func:`sample_rttd3_params`.
+    :param params: ``trial.params`` of a trial of :func:`sample_rtddpg_params`, :func:`sample_rttd3_params` or
+        :func:`sample_ddpg_bootstrap_params`.
     """
     hyperparams = dict(params)
     hyperparams["gamma"] = 1.0 - hyperparams.pop("one_minus_gamma")

@@ -142,8 +142,8 @@ def play_bootstrap(
     :param episode_steps: N_c; inferred from the env when None.
     :raises ValueError: if ``n_bootstrap_episodes`` is not an integer >= 0.
     """
-    if isinstance(n_bootstrap_episodes, bool) or not isinstance(n_bootstrap_episodes, int | np.integer) \
-            or n_bootstrap_episodes < 0:  # fmt: skip
+    count = isinstance(n_bootstrap_episodes, int | np.integer) and not isinstance(n_bootstrap_episodes, bool)
+    if not count or n_bootstrap_episodes < 0:
         raise ValueError(f"n_bootstrap_episodes must be an integer >= 0, got {n_bootstrap_episodes!r}")
     if n_bootstrap_episodes == 0:
         return
