@@ -1,6 +1,7 @@
 """Where the time of ``sb3-twinning reproduce all`` goes: one seed of every method it trains, timed by part.
 
-Run: ``python benchmarks/bench_time_breakdown.py --episodes 250 --out out/time_breakdown.json``.
+Run: ``python benchmarks/bench_time_breakdown.py --episodes 250 --out out/time_breakdown.json``
+(``--one-per-kind``: one method of each kind, see below).
 
 Every distinct method of ``reproduce all`` (the jobs ``reproduce`` trains once: case 2's model-free baseline
 is case 1's DDPG) runs one seed through the experiments' own job function
@@ -22,6 +23,9 @@ one numba thread (as the runner's workers). Its wall time is split into:
 Nested calls are counted once, in the outermost timed part. Each method is reported with its share of its
 own time; the totals weight every method equally, as ``reproduce all`` runs every method for the same
 number of seeds (the printed total is the per-seed time of the whole study, times the seeds for the run).
+With ``--one-per-kind`` only the first method of each kind runs — a kind is the algorithm, the RT mode and
+the DDPG settings (:func:`kind`): methods of one kind run the same code on other drones, twin starts or
+buffer strategies — and the totals weight each kind by its number of methods.
 """
 
 from __future__ import annotations
@@ -35,8 +39,6 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 import sb3_twinning  # noqa: F401  (registers FWMAV-v0)
 from sb3_twinning.experiments import cases
@@ -108,6 +110,15 @@ def instrument(model: Any, clock: PartClock) -> None:
     env.reset = clock.wrap("env", env.reset)
 
 
+def kind(job: Job) -> tuple[str, str, str | None]:
+    """The code path of a job's method: its algorithm, RT mode and DDPG settings file.
+
+    :param job: the job.
+    """
+    spec = CASES[job.case].methods[job.method]
+    return spec.kind, spec.mode, spec.hyperparams
+
+
 def time_job(job: Job, twin_file: Path) -> dict[str, float]:
     """Run one job as ``reproduce`` does, timed by part.
 
@@ -148,6 +159,9 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=250, help="episodes per method (reproduce: 250)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("out/time_breakdown.json"))
+    parser.add_argument(
+        "--one-per-kind", action="store_true", help="one method of each kind (module docstring)"
+    )
     args = parser.parse_args()
 
     import numba
@@ -157,20 +171,30 @@ def main() -> None:
     torch.set_num_threads(1)
     jobs = [Job(c.name, m, args.seed, args.episodes) for c in CASES.values() for m in c.run_methods(True)]
     unique, _ = canonical_jobs(jobs)
+    count = {k: sum(kind(j) == k for j in unique) for k in {kind(j) for j in unique}}
+    timed = (
+        [j for i, j in enumerate(unique) if kind(j) not in map(kind, unique[:i])]
+        if args.one_per_kind
+        else unique
+    )
     with tempfile.TemporaryDirectory() as folder:
         twin_file = cases.write_offline_twin(Path(folder))
-        results = {}
-        for job in unique:
-            results[f"{job.case}/{job.method}"] = seconds = time_job(job, twin_file)
+        results, weights = {}, {}
+        for job in timed:
+            name = f"{job.case}/{job.method}"
+            results[name] = seconds = time_job(job, twin_file)
+            weights[name] = count[kind(job)] if args.one_per_kind else 1
             shares = "  ".join(f"{p} {100 * seconds[p] / seconds['total']:4.1f}%" for p in PARTS)
-            print(f"{job.case + '/' + job.method:<34} {seconds['total']:7.1f} s   {shares}", flush=True)
-    total = {part: float(np.sum([r[part] for r in results.values()])) for part in (*PARTS, "total")}
+            print(f"{name:<34} {seconds['total']:7.1f} s   {shares}   (x{weights[name]})", flush=True)
+    total = {p: float(sum(weights[m] * r[p] for m, r in results.items())) for p in (*PARTS, "total")}
     print(
-        f"\nall {len(unique)} methods, one seed of {args.episodes} episodes each: {total['total'] / 60:.1f} min; "
+        f"\nall {len(unique)} methods ({len(timed)} timed), one seed of {args.episodes} episodes each: "
+        f"{total['total'] / 60:.1f} min; "
         + ", ".join(f"{p} {100 * total[p] / total['total']:.1f} %" for p in PARTS)
     )
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"episodes": args.episodes, "methods": results, "total": total}, indent=1))
+    summary = {"episodes": args.episodes, "methods": results, "weights": weights, "total": total}
+    args.out.write_text(json.dumps(summary, indent=1))
     print(f"wrote {args.out}")
 
 
