@@ -157,6 +157,7 @@ def test_the_extra_baselines_are_next_to_ddpg_in_the_reward_figures(tmp_path, mo
             "model_based", "model_based_no_bootstrap", "model_based_wide_twin", "model_free",
         ],
         "case2 tuned DDPG settings: cumulative reward (Fig. 8a)": [
-            "model_free", "model_free_tuned", "rt_max_variance", "rt_max_variance_tuned",
+            "model_free", "model_free_tuned", "rt_max_variance", "rt_max_variance_tuned", "rt_min_error",
+            "rt_min_error_tuned",
         ],
     }  # fmt: skip

@@ -23,6 +23,7 @@ PAIRS = {
     "case2": {
         "model_free_tuned": "model_free",
         "rt_max_variance_tuned": "rt_max_variance",
+        "rt_min_error_tuned": "rt_min_error",
     },
 }
 

@@ -208,6 +208,9 @@ CASES: dict[str, Case] = {
                 "rt_max_variance_tuned": tuned(
                     MethodSpec("rt", assimilation_strategy="max_variance"), "rt_max_variance"
                 ),
+                "rt_min_error_tuned": tuned(
+                    MethodSpec("rt", assimilation_strategy="min_error"), "rt_min_error"
+                ),
             },
             paper="Model-based alone is worst; model-free beats it; both RT variants beat both and overtake "
             "model-free near episode 30; J_p falls by ~3 orders of magnitude in the first 50 episodes.",
@@ -238,6 +241,7 @@ CASES: dict[str, Case] = {
                     {
                         "model_free_tuned": "model_free",
                         "rt_max_variance_tuned": "rt_max_variance",
+                        "rt_min_error_tuned": "rt_min_error",
                     }
                 ),
             ),
