@@ -230,20 +230,10 @@ class _Tunable:
         if self.twin is not None:  # None while load() rebuilds a saved model
             set_twin_rates(self.twin, twin_lr, twin_policy_lr)
 
-    def learn(
-        self,
-        total_timesteps: int | None = None,
-        callback: Any = None,
-        log_interval: int = 1,
-        tb_log_name: str | None = None,
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> Any:
-        """The algorithm's ``learn``; the TensorBoard run keeps the plain algorithm's name (``RTDDPG_1``)."""
-        name = self.plain.__name__ if tb_log_name is None else tb_log_name
-        return super().learn(  # type: ignore[misc]
-            total_timesteps, callback, log_interval, name, reset_num_timesteps, progress_bar
-        )
+    @classmethod
+    def run_name(cls) -> str:
+        """The TensorBoard run keeps the plain algorithm's name (``RTDDPG_1``)."""
+        return cls.plain.__name__
 
 
 class TunableRTDDPG(_Tunable, RTDDPG):

@@ -154,3 +154,13 @@ def ray_node(job: Job, sink: ProgressSink | None) -> dict[str, np.ndarray]:
         token_auth=np.array(get_authentication_mode() == AuthenticationMode.TOKEN),
     )
     return arrays
+
+
+class TickSink:
+    """A progress sink that keeps what it was given (``put(n)`` per episode or batch)."""
+
+    def __init__(self) -> None:
+        self.ticks: list[int] = []
+
+    def put(self, n: int) -> None:
+        self.ticks.append(n)

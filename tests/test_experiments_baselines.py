@@ -8,6 +8,7 @@ import inspect
 import gymnasium as gym
 import numpy as np
 import pytest
+from runner_jobs import TickSink
 from stable_baselines3 import DDPG, SAC, TD3
 from stable_baselines3.common.noise import NormalActionNoise
 
@@ -115,15 +116,10 @@ def test_mean_q_counts_the_critic_loss_passes_only(algorithm):
 
 @pytest.mark.parametrize("method", ["td3", "sac"])
 def test_job_of_an_extra_baseline(method):
-    ticks = []
-
-    class Sink:
-        def put(self, n):
-            ticks.append(n)
-
-    arrays = run_job(Job("case1", method, 0, EPISODES), Sink())
+    sink = TickSink()
+    arrays = run_job(Job("case1", method, 0, EPISODES), sink)
     reference = run_job(Job("case1", "ddpg", 0, EPISODES), None)
-    assert sum(ticks) == EPISODES and arrays["reward"].shape == (EPISODES,)
+    assert sum(sink.ticks) == EPISODES and arrays["reward"].shape == (EPISODES,)
     np.testing.assert_array_equal(arrays["reward"][:N_BOOTSTRAP], reference["reward"][:N_BOOTSTRAP])
     assert np.all(np.isnan(arrays["mean_q"][:N_BOOTSTRAP])) and np.isfinite(arrays["mean_q"][-1])
     assert np.all(arrays["live_model_free"] == 1) and "buffer_real" not in arrays

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from runner_jobs import TickSink
 
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.twin import FWMAVTwin
@@ -20,14 +21,9 @@ EPISODES = 7  # 5 GP bootstrap episodes + 2 learned ones
 
 @pytest.mark.parametrize("method", ["model_free", "model_based", "rt_max_variance"])
 def test_job_records_every_field(method):
-    ticks = []
-
-    class Sink:
-        def put(self, n):
-            ticks.append(n)
-
-    arrays = run_job(Job("case2", method, 0, EPISODES), Sink())
-    assert sum(ticks) == EPISODES
+    sink = TickSink()
+    arrays = run_job(Job("case2", method, 0, EPISODES), sink)
+    assert sum(sink.ticks) == EPISODES
     for key in EPISODE_FIELDS:
         assert arrays[key].shape == (EPISODES,), key
     assert np.all(np.isfinite(arrays["reward"])) and np.all(arrays["reward"] < 0)

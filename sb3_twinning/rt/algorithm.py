@@ -356,6 +356,11 @@ class RTAlgorithm(OffPolicyAlgorithm):
         """The RT steps as callbacks, in running order (the referee first: it closes the previous episode)."""
         return [RefereeCallback(), TwinAssimilationCallback(), ModelBasedUpdateCallback()]
 
+    @classmethod
+    def run_name(cls) -> str:
+        """The default TensorBoard run name of :meth:`learn`: the class name (``"RTDDPG"``, ``"RTTD3"``)."""
+        return cls.__name__
+
     def learn(
         self: SelfRTAlgorithm,
         total_timesteps: int | None = None,
@@ -371,7 +376,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
         :param callback: SB3 callback(s) (a callback, a list, or a function ``f(locals, globals) -> bool``).
         :param log_interval: episodes between SB3's ``rollout/`` log rows (the ``rt/``, ``twin/`` rows are
             written every episode).
-        :param tb_log_name: TensorBoard run name; default the class name (``"RTDDPG"``, ``"RTTD3"``).
+        :param tb_log_name: TensorBoard run name; default :meth:`run_name`.
         :param reset_num_timesteps: as in SB3 (the bootstrap and RT state are never reset).
         :param progress_bar: show a progress bar.
         """
@@ -384,7 +389,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
             total_timesteps=total_timesteps,
             callback=CallbackList(self.rt_callbacks() + user),
             log_interval=log_interval,
-            tb_log_name=type(self).__name__ if tb_log_name is None else tb_log_name,
+            tb_log_name=self.run_name() if tb_log_name is None else tb_log_name,
             reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,
         )
