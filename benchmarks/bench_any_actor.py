@@ -15,12 +15,12 @@ import torch as th
 from bench_twin import median_seconds
 
 from sb3_twinning.common.envs.toy import torch_policy
-from sb3_twinning.common.mlp_policy import MLPPolicy
+from sb3_twinning.common.twin_policies import SquashedMLP
 from sb3_twinning.twins.box import box_twin
 from sb3_twinning.twins.reward import pendulum_reward, user_reward
 
 
-def torch_cost(twin, policy: MLPPolicy, params: th.Tensor, starts: np.ndarray) -> th.Tensor:
+def torch_cost(twin, policy: SquashedMLP, params: th.Tensor, starts: np.ndarray) -> th.Tensor:
     """J_a of the same discrete rollout as the compiled kernels (RK4, end-of-step reporting), in torch."""
     c = th.as_tensor(twin._constants)
     d, m = twin.state_dim, twin.action_dim
@@ -34,7 +34,7 @@ def torch_cost(twin, policy: MLPPolicy, params: th.Tensor, starts: np.ndarray) -
     s = th.as_tensor(starts)
     h = twin.dt / twin.substeps
     cost = th.zeros((), dtype=th.float64)
-    for _ in range(twin.n_steps):
+    for _ in range(twin.horizon):
         a = torch_policy(policy, params, s)
         before = s
         for _ in range(twin.substeps):
@@ -57,7 +57,7 @@ def main() -> None:
     theta = rng.uniform(-np.pi, np.pi, 5)
     twin._recorded_starts = np.stack([np.cos(theta), np.sin(theta), rng.uniform(-1, 1, 5)], axis=1)
     sizes = (3, 64, 64, 1)
-    policy = MLPPolicy(sizes, "ReLU", rng.normal(0, 0.1, MLPPolicy.n_params(sizes)), [-2.0], [2.0])
+    policy = SquashedMLP(sizes, "ReLU", rng.normal(0, 0.1, SquashedMLP.n_params(sizes)), [-2.0], [2.0])
     cost, grad = twin.policy_gradient(policy)
 
     def autograd() -> tuple[float, np.ndarray]:

@@ -23,10 +23,10 @@ import torch as th
 from stable_baselines3.common.logger import Logger
 
 from sb3_twinning import RTDDPG, make_ddpg_baseline
-from sb3_twinning.experiments.hyperparams import load_hyperparams
 from sb3_twinning.experiments.pendulum import ENV_ID, evaluate, first_crossing
 from sb3_twinning.experiments.recorder import RowCapture
 from sb3_twinning.hyperparams import default_path
+from sb3_twinning.hyperparams.files import load_hyperparams
 
 EVERY = 600
 #: RT-only settings the model-free baseline does not take.

@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_twinning  # noqa: F401  (registers FWMAV-v0)
-from sb3_twinning.common.twin import LinearTanhPolicy
+from sb3_twinning.common.twin_policies import LinearTanhPolicy
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.database import generate_database
 from sb3_twinning.envs.fwmav.twin import FWMAVTwin

@@ -1,4 +1,4 @@
-"""RT with any SB3 squashed-MLP actor: conversion to and from the twin's MLPPolicy, refusals, RTPolicy with
+"""RT with any SB3 squashed-MLP actor: conversion to and from the twin's SquashedMLP, refusals, RTPolicy with
 hidden layers, and RT on the toy env/twin with an MLP actor."""
 
 import numpy as np
@@ -12,8 +12,7 @@ from torch import nn
 from sb3_twinning import RTPolicy
 from sb3_twinning.common.conversion import actor_to_policy, policy_to_actor
 from sb3_twinning.common.envs.toy import A_TRUE, B_TRUE, TARGET
-from sb3_twinning.common.mlp_policy import MLPPolicy
-from sb3_twinning.common.twin import LinearTanhPolicy
+from sb3_twinning.common.twin_policies import LinearTanhPolicy, SquashedMLP
 
 OBS = spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
 ACT = spaces.Box(np.array([0.5, -2.0], dtype=np.float32), np.array([1.5, 1.0], dtype=np.float32))
@@ -46,7 +45,7 @@ def test_actor_to_policy_is_the_sb3_actor(pi, activation):
     policy = make_policy(pi, ACTIVATIONS[activation])
     numpy_policy = actor_to_policy(policy.actor, ACT)
     if pi:
-        assert isinstance(numpy_policy, MLPPolicy)
+        assert isinstance(numpy_policy, SquashedMLP)
         assert numpy_policy.sizes == (4, *pi, 2) and numpy_policy.activation == activation
     else:
         assert isinstance(numpy_policy, LinearTanhPolicy)  # eq. (6): the twin's fast path
@@ -105,19 +104,19 @@ def test_refused_writes_leave_the_actor_untouched():
     wrong = [
         (good.with_params(np.full(good.params.size, np.nan)), "non-finite"),
         (
-            MLPPolicy((4, 7, 2), "ReLU", np.zeros(MLPPolicy.n_params((4, 7, 2))), ACT.low, ACT.high),
+            SquashedMLP((4, 7, 2), "ReLU", np.zeros(SquashedMLP.n_params((4, 7, 2))), ACT.low, ACT.high),
             "layer shape",
         ),
-        (MLPPolicy(good.sizes, "Tanh", good.params, ACT.low, ACT.high), "hidden activation is Tanh"),
+        (SquashedMLP(good.sizes, "Tanh", good.params, ACT.low, ACT.high), "hidden activation is Tanh"),
         (LinearTanhPolicy(np.zeros((2, 4)), np.zeros(2), ACT.low, ACT.high), "layer shape"),
     ]
     for policy_in, match in wrong:
         with pytest.raises(ValueError, match=match):
             policy_to_actor(policy_in, policy.actor)
     np.testing.assert_array_equal(policy.flat_weights("model_free"), before)
-    # an MLPPolicy without hidden layer is eq. (6) too: accepted by a linear actor
+    # an SquashedMLP without hidden layer is eq. (6) too: accepted by a linear actor
     linear = make_policy([])
-    two = MLPPolicy((4, 2), "ReLU", np.arange(10, dtype=np.float64) / 10, ACT.low, ACT.high)
+    two = SquashedMLP((4, 2), "ReLU", np.arange(10, dtype=np.float64) / 10, ACT.low, ACT.high)
     policy_to_actor(two, linear.actor)
     np.testing.assert_allclose(linear.flat_weights("model_free"), two.params, rtol=1e-6)
 
@@ -128,7 +127,7 @@ def test_rt_policy_with_hidden_layers():
     assert kinds == [nn.Linear, nn.ReLU, nn.Linear, nn.ReLU, nn.Linear, nn.Tanh]
     assert type(policy.mb_actor) is type(policy.actor) and [type(m) for m in policy.mb_actor.mu] == kinds
     n_params = sum(p.numel() for p in policy.actor.parameters())
-    assert n_params == MLPPolicy.n_params((4, 32, 32, 2))
+    assert n_params == SquashedMLP.n_params((4, 32, 32, 2))
     for which in ("model_free", "model_based"):
         assert policy.flat_weights(which).shape == (n_params,)
     assert not np.array_equal(policy.flat_weights("model_free"), policy.flat_weights("model_based"))
@@ -148,20 +147,20 @@ def test_rt_policy_with_hidden_layers():
 def test_toy_twin_evaluates_an_mlp_policy_exactly():
     rng = np.random.default_rng(5)
     sizes = (2, 5, 3, 1)
-    policy = MLPPolicy(sizes, "Tanh", rng.normal(size=MLPPolicy.n_params(sizes)), [-1.0], [2.0])
+    policy = SquashedMLP(sizes, "Tanh", rng.normal(size=SquashedMLP.n_params(sizes)), [-1.0], [2.0])
     s, expected = np.zeros(2), 0.0
     for _ in range(N_STEPS):
         s = A_TRUE @ s + B_TRUE @ policy(s - TARGET)
         expected += float((s - TARGET) @ (s - TARGET))
     assert ToyTwin().policy_cost(policy) == pytest.approx(expected, rel=1e-12)
     improved, report = ToyTwin().optimize_policy(policy, 20)
-    assert isinstance(improved, MLPPolicy) and improved.sizes == sizes
+    assert isinstance(improved, SquashedMLP) and improved.sizes == sizes
     assert report.costs[-1] < report.costs[0] == pytest.approx(expected, rel=1e-12)
 
 
 def test_rt_learns_with_an_mlp_actor_on_the_toy():
     model = make_toy_rt(policy_kwargs=dict(net_arch=dict(pi=[8, 8], qf=[32]), n_critics=1), action_noise=None)
-    assert isinstance(model.policy.get_twin_policy("model_based"), MLPPolicy)
+    assert isinstance(model.policy.get_twin_policy("model_based"), SquashedMLP)
     rows = with_rows(model)
     mf, mb = model.policy.flat_weights("model_free"), model.policy.flat_weights("model_based")
     cost_before = model.twin.policy_cost(model.policy.get_twin_policy("model_based"))

@@ -12,9 +12,8 @@ import pytest
 from gymnasium import spaces
 
 from sb3_twinning.common.gp_actions import gp_action_sequences
-from sb3_twinning.common.mlp_policy import MLPPolicy
 from sb3_twinning.common.trajectories import Trajectories
-from sb3_twinning.common.twin import LinearTanhPolicy
+from sb3_twinning.common.twin_policies import LinearTanhPolicy, SquashedMLP
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.twin import FWMAVTwin
 from sb3_twinning.twins.box import PENDULUM_ODE, box_twin, closure_weights, least_squares_weights
@@ -31,7 +30,7 @@ def _drone_twin() -> FWMAVTwin:
 
 def _random_mlp(sizes, activation, seed=0, low=CFG.action_low, high=CFG.action_high):
     rng = np.random.default_rng(seed)
-    return MLPPolicy(sizes, activation, rng.normal(0, 0.3, MLPPolicy.n_params(sizes)), low, high)
+    return SquashedMLP(sizes, activation, rng.normal(0, 0.3, SquashedMLP.n_params(sizes)), low, high)
 
 
 def test_the_general_path_equals_the_drones_fast_path_for_eq6():
@@ -40,7 +39,7 @@ def test_the_general_path_equals_the_drones_fast_path_for_eq6():
     linear = LinearTanhPolicy(
         rng.normal(0, 0.3, (3, 6)), rng.normal(0, 0.3, 3), CFG.action_low, CFG.action_high
     )
-    as_mlp = MLPPolicy((6, 3), "Identity", linear.params, linear.low, linear.high)
+    as_mlp = SquashedMLP((6, 3), "Identity", linear.params, linear.low, linear.high)
     (c_fast, g_fast), (c_mlp, g_mlp) = twin.policy_gradient(linear), twin.policy_gradient(as_mlp)
     assert c_fast == pytest.approx(c_mlp, rel=1e-13)
     np.testing.assert_allclose(g_mlp, g_fast, rtol=1e-11, atol=1e-11)
@@ -114,7 +113,7 @@ def test_the_prediction_of_a_real_episode_flies_from_its_start_for_its_length():
     )  # fmt: skip
     twin.set_weights(closure_weights(twin, PENDULUM_ODE))
     twin.fit(_pendulum_like_data(twin, n=2), 0)  # J_a's start states: two other episodes'
-    policy = MLPPolicy((3, 4, 1), "Tanh", np.zeros(MLPPolicy.n_params((3, 4, 1))), ACT.low, ACT.high)
+    policy = SquashedMLP((3, 4, 1), "Tanh", np.zeros(SquashedMLP.n_params((3, 4, 1))), ACT.low, ACT.high)
     for seed in range(4):
         obs, _ = env.reset(seed=seed)
         states, actions, real_cost = [obs], [], 0.0
@@ -133,7 +132,7 @@ def test_the_prediction_of_a_real_episode_flies_from_its_start_for_its_length():
 def test_a_fixed_start_twin_predicts_a_real_episode_by_its_policy_cost():
     twin = _drone_twin()
     policy = _random_mlp((6, 4, 3), "Tanh", seed=1)
-    episode = Trajectories(np.ones((1, twin.n_steps + 1, 6)), np.zeros((1, twin.n_steps, 3)))
+    episode = Trajectories(np.ones((1, twin.horizon + 1, 6)), np.zeros((1, twin.horizon, 3)))
     assert twin.predict_episode_cost(policy, episode) == twin.policy_cost(policy)
 
 

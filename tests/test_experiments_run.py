@@ -11,10 +11,10 @@ from sb3_twinning.envs.fwmav.twin import FWMAVTwin
 from sb3_twinning.envs.fwmav.twin_io import save_twin
 from sb3_twinning.experiments.cases import CASES, OFFLINE_TWIN, build_model, canonical_jobs, run_job
 from sb3_twinning.experiments.cli import main
-from sb3_twinning.experiments.hyperparams import load_hyperparams
 from sb3_twinning.experiments.records import EPISODE_FIELDS, load_case
 from sb3_twinning.experiments.runner import Job
 from sb3_twinning.hyperparams import default_path
+from sb3_twinning.hyperparams.files import load_hyperparams
 
 EPISODES = 7  # 5 GP bootstrap episodes + 2 learned ones
 

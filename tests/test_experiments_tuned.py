@@ -13,10 +13,10 @@ from test_experiments_cases import case_results
 
 from sb3_twinning.common.defaults import N_BOOTSTRAP
 from sb3_twinning.experiments.cases import CASES, TUNED_SETTINGS, build_model, canonical_jobs
-from sb3_twinning.experiments.hyperparams import DDPG_SETTINGS, ddpg_settings, load_hyperparams
 from sb3_twinning.experiments.report import case_rows, retuned_pairs, tuned_settings_check
 from sb3_twinning.experiments.runner import Job
 from sb3_twinning.hyperparams import default_path
+from sb3_twinning.hyperparams.files import DDPG_SETTINGS, ddpg_settings, load_hyperparams
 
 PAIRS = {
     "case1": {"ddpg_tuned": "ddpg", "rt_tuned": "rt"},

@@ -1,4 +1,4 @@
-"""Every public name the README and docs/ show keeps working, including the 0.1 paths kept as re-exports."""
+"""Every public name the README and docs/ show imports from its one home; the unreleased 0.1 paths are gone."""
 
 from __future__ import annotations
 
@@ -7,12 +7,12 @@ import importlib
 import pytest
 
 NAMES = [
-    ("sb3_twinning", ("RTDDPG", "RTTD3", "RTPolicy", "make_ddpg_baseline", "__version__")),
-    ("sb3_twinning.rtddpg", ("RTDDPG", "RTPolicy", "MlpPolicy", "make_ddpg_baseline", "RefereeConfig")),
+    ("sb3_twinning", ("RTDDPG", "RTTD3", "RTPolicy", "make_baseline", "make_ddpg_baseline", "__version__")),
+    ("sb3_twinning.rtddpg", ("RTDDPG", "RTPolicy", "MlpPolicy")),
     ("sb3_twinning.rttd3", ("RTTD3", "RTPolicy", "MlpPolicy")),
     (
         "sb3_twinning.common",
-        ("DigitalTwin", "Trajectories", "LinearTanhPolicy", "Referee", "AssimilationBuffer"),
+        ("DigitalTwin", "Trajectories", "LinearTanhPolicy", "SquashedMLP", "Referee", "AssimilationBuffer"),
     ),
     ("sb3_twinning.envs.fwmav", ("FWMAVEnv", "FWMAVConfig")),
     ("sb3_twinning.envs.fwmav.database", ("generate_database",)),
@@ -20,16 +20,7 @@ NAMES = [
     ("sb3_twinning.twins.box", ("box_twin", "box_twin_factory", "least_squares_weights")),
     ("sb3_twinning.experiments.records", ("EPISODE_FIELDS", "FINAL_FIELDS")),
     ("sb3_twinning.experiments.model_selection", ("run", "main")),
-    ("sb3_twinning.hyperparams", ("default_path", "ALGORITHMS")),
-    # 0.1 paths (CHANGELOG, "Deprecated")
-    ("sb3_twinning.twin", ("PolynomialTwin", "load_twin", "save_twin", "calibrate")),
-    (
-        "sb3_twinning.twin.base",
-        ("DigitalTwin", "LinearTanhPolicy", "Trajectories", "FitReport", "PolicyReport"),
-    ),
-    ("sb3_twinning.envs.database", ("generate_database",)),
-    ("sb3_twinning.envs.analysis", ("pitch_authority", "cop_moment_at_hover")),
-    ("sb3_twinning.envs.gp_actions", ("GP_LENGTH_SCALE", "gp_action_sequences")),
+    ("sb3_twinning.hyperparams", ("default_path",)),
 ]
 
 
@@ -40,11 +31,18 @@ def test_public_names_import(module, names):
     assert not missing, f"{module} lacks {missing}"
 
 
-def test_the_01_aliases_are_the_new_objects():
-    from sb3_twinning.common.twin import DigitalTwin, OptimizationReport
-    from sb3_twinning.envs.fwmav.twin import FWMAVTwin
-    from sb3_twinning.twin import PolynomialTwin
-    from sb3_twinning.twin.base import DigitalTwin as OldDigitalTwin
-    from sb3_twinning.twin.base import FitReport
+@pytest.mark.parametrize(
+    "module",
+    ["sb3_twinning.twin", "sb3_twinning.envs.database", "sb3_twinning.envs.analysis", "sb3_twinning.envs.gp_actions"],
+)
+def test_the_unreleased_01_paths_are_gone(module):
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module(module)
 
-    assert PolynomialTwin is FWMAVTwin and OldDigitalTwin is DigitalTwin and FitReport is OptimizationReport
+
+def test_no_second_name_for_one_thing():
+    import sb3_twinning.common.twin as twin
+    import sb3_twinning.rtddpg as rtddpg
+
+    assert not hasattr(twin, "FitReport") and not hasattr(twin, "PolicyReport")
+    assert not hasattr(rtddpg, "RefereeConfig") and not hasattr(rtddpg, "make_ddpg_baseline")

@@ -9,7 +9,7 @@ from stable_baselines3.common.logger import KVWriter, Logger
 from stable_baselines3.common.monitor import Monitor
 
 from sb3_twinning import RTDDPG, RTPolicy
-from sb3_twinning.rtddpg import make_ddpg_baseline
+from sb3_twinning.common.baseline import make_ddpg_baseline
 
 
 class Rows(KVWriter):
@@ -223,7 +223,7 @@ def test_an_env_without_a_twin_gets_the_generic_polynomial_twin():
 
     model = RTDDPG("Pendulum-v1", seed=0, twin_kwargs={"horizon": 20, "reward": "pendulum"})
     assert (
-        isinstance(model.twin, BoxTwin) and model.twin.n_steps == 20 and model.twin.reward.name == "pendulum"
+        isinstance(model.twin, BoxTwin) and model.twin.horizon == 20 and model.twin.reward.name == "pendulum"
     )
     assert model.episode_steps == 200 and model._bootstrap_sequences.shape == (5, 200, 1)
     assert model.twin.dt == gym.make("Pendulum-v1").unwrapped.dt
@@ -269,6 +269,7 @@ def test_hyperparam_files_match_the_defaults():
     import yaml
 
     from sb3_twinning.common import defaults
+    from sb3_twinning.common.noise import NOISE_STD
     from sb3_twinning.common.referee import RefereeConfig
 
     root = Path(__file__).resolve().parents[1] / "hyperparams"
@@ -280,7 +281,7 @@ def test_hyperparam_files_match_the_defaults():
             k: tuple(h[k]) if isinstance(h[k], list) else h[k] for k in defaults.DDPG_KWARGS
         } == defaults.DDPG_KWARGS
         assert eval(h["policy_kwargs"]) == defaults.policy_kwargs()
-        assert h["noise_std"] == defaults.NOISE_STD and h["n_timesteps"] == defaults.N_EPISODES * 30
+        assert h["noise_std"] == NOISE_STD and h["n_timesteps"] == defaults.N_EPISODES * 30
     assert files["rtddpg"]["referee"] == asdict(RefereeConfig())
     model = make_toy_rt(train_freq=[1, "episode"], referee=files["rtddpg"]["referee"])
     assert model.referee.config == RefereeConfig()

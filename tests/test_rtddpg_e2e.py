@@ -13,7 +13,7 @@ from stable_baselines3.td3.td3 import TD3
 from test_rtddpg import rt_rows, with_rows
 
 from sb3_twinning.common.conversion import actor_to_policy
-from sb3_twinning.common.twin import LinearTanhPolicy
+from sb3_twinning.common.twin_policies import LinearTanhPolicy
 
 MF, MB = "model_free", "model_based"
 

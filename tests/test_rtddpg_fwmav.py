@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from sb3_twinning import RTDDPG
+from sb3_twinning.common.baseline import make_ddpg_baseline
 from sb3_twinning.envs.fwmav.env import FWMAVEnv
 from sb3_twinning.envs.fwmav.twin import FWMAVTwin
 from sb3_twinning.envs.fwmav.twin_io import save_twin
-from sb3_twinning.rtddpg import make_ddpg_baseline
 
 
 def test_default_construction_and_a_few_episodes(tmp_path):

@@ -8,7 +8,7 @@ from torch import nn
 
 from sb3_twinning import RTPolicy
 from sb3_twinning.common.conversion import actor_to_policy, policy_to_actor
-from sb3_twinning.common.twin import LinearTanhPolicy
+from sb3_twinning.common.twin_policies import LinearTanhPolicy
 
 OBS = spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float32)
 ACT = spaces.Box(

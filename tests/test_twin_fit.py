@@ -10,7 +10,7 @@ import pytest
 
 from sb3_twinning.common.gp_actions import gp_action_sequences
 from sb3_twinning.common.trajectories import Trajectories
-from sb3_twinning.common.twin import LinearTanhPolicy
+from sb3_twinning.common.twin_policies import LinearTanhPolicy
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.twin import FWMAVTwin
 from sb3_twinning.envs.fwmav.twin_io import load_twin, save_twin

@@ -12,7 +12,7 @@ from lambdified import numpy_dynamics
 
 from sb3_twinning.common.gp_actions import gp_action_sequences
 from sb3_twinning.common.trajectories import Trajectories
-from sb3_twinning.common.twin import LinearTanhPolicy
+from sb3_twinning.common.twin_policies import LinearTanhPolicy
 from sb3_twinning.envs.fwmav.closure import MODEL_SETS, FeatureScaling, drone_model, get_model
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.frames import g2

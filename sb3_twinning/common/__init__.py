@@ -14,7 +14,8 @@
 from sb3_twinning.common.assimilation_buffer import AssimilationBuffer
 from sb3_twinning.common.referee import Referee, RefereeConfig, RefereeDecision
 from sb3_twinning.common.trajectories import Trajectories
-from sb3_twinning.common.twin import DigitalTwin, LinearTanhPolicy, OptimizationReport
+from sb3_twinning.common.twin import DigitalTwin, OptimizationReport
+from sb3_twinning.common.twin_policies import LinearTanhPolicy, SquashedMLP, TwinPolicy
 
 __all__ = [
     "AssimilationBuffer",
@@ -24,5 +25,7 @@ __all__ = [
     "Referee",
     "RefereeConfig",
     "RefereeDecision",
+    "SquashedMLP",
     "Trajectories",
+    "TwinPolicy",
 ]

@@ -28,8 +28,11 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_twinning.common import defaults
-from sb3_twinning.common.defaults import BootstrapFn, bootstrap_rng
+from sb3_twinning.common.bootstrap import BootstrapFn, bootstrap_sequences
+from sb3_twinning.common.noise import resolve_action_noise
 from sb3_twinning.common.rt_env import time_limit
+from sb3_twinning.common.seeding import bootstrap_rng
+from sb3_twinning.common.validation import check_ddpg_settings
 
 #: The update schedule every baseline shares with the DDPG baseline: learning from the first step of
 #: ``learn`` (SB3's ``learning_starts=100`` would fly random actions first; the bootstrap replaces that
@@ -58,21 +61,23 @@ def episode_length(model: OffPolicyAlgorithm) -> int:
     raise ValueError(f"cannot infer the episode length of {type(unwrapped).__name__}; pass episode_steps=")
 
 
-def baseline_timesteps(episodes: int, n_steps: int, n_bootstrap_episodes: int = defaults.N_BOOTSTRAP) -> int:
+def baseline_timesteps(
+    episodes: int, episode_length: int, n_bootstrap_episodes: int = defaults.N_BOOTSTRAP
+) -> int:
     """Steps the baseline still learns for so that, with its pre-filled bootstrap, it flies ``episodes``.
 
     :func:`make_baseline` already played the N_e bootstrap episodes, so the comparison with an RT run of
     ``episodes · N_c`` steps is ``learn((episodes − N_e) · N_c)``.
 
     :param episodes: total real episodes, bootstrap included (> N_e).
-    :param n_steps: N_c, steps per episode.
+    :param episode_length: N_c, steps per episode.
     :param n_bootstrap_episodes: N_e.
     """
     if episodes <= n_bootstrap_episodes:
         raise ValueError(
             f"episodes must exceed the {n_bootstrap_episodes} bootstrap episodes, got {episodes!r}"
         )
-    return (int(episodes) - int(n_bootstrap_episodes)) * int(n_steps)
+    return (int(episodes) - int(n_bootstrap_episodes)) * int(episode_length)
 
 
 def baseline_settings(algorithm: type[OffPolicyAlgorithm]) -> dict[str, Any]:
@@ -117,11 +122,11 @@ def make_baseline(
     """
     settings = {**baseline_settings(algorithm), **kwargs}
     keys = ("learning_rate", "buffer_size", "batch_size", "tau", "gamma", "gradient_steps")
-    defaults.check_ddpg_settings(*(_checked_value(algorithm, settings, k) for k in keys))
+    check_ddpg_settings(*(_checked_value(algorithm, settings, k) for k in keys))
     model = algorithm("MlpPolicy", env, seed=seed, **settings)
     if isinstance(action_noise, str) and action_noise == "default" and issubclass(algorithm, NOISE_FREE):
         action_noise = None
-    model.action_noise = defaults.resolve_action_noise(action_noise, int(model.action_space.shape[0]))
+    model.action_noise = resolve_action_noise(action_noise, int(model.action_space.shape[0]))
     play_bootstrap(model, seed, n_bootstrap_episodes, bootstrap_actions, episode_steps)
     return model
 
@@ -136,7 +141,7 @@ def play_bootstrap(
     """Play the N_e bootstrap episodes RTDDPG(seed=seed) starts with into ``model``'s replay buffer.
 
     :param model: the off-policy model (its env is reset first).
-    :param seed: the seed of the bootstrap sequences (:func:`~sb3_twinning.common.defaults.bootstrap_rng`).
+    :param seed: the seed of the bootstrap sequences (:func:`~sb3_twinning.common.seeding.bootstrap_rng`).
     :param n_bootstrap_episodes: N_e (0: nothing is played).
     :param bootstrap_actions: as in RTDDPG; default GP sequences.
     :param episode_steps: N_c; inferred from the env when None.
@@ -147,9 +152,9 @@ def play_bootstrap(
         raise ValueError(f"n_bootstrap_episodes must be an integer >= 0, got {n_bootstrap_episodes!r}")
     if n_bootstrap_episodes == 0:
         return
-    n_steps = episode_length(model) if episode_steps is None else int(episode_steps)
-    sequences = defaults.bootstrap_sequences(
-        bootstrap_actions, bootstrap_rng(seed), int(n_bootstrap_episodes), n_steps, model.action_space
+    length = episode_length(model) if episode_steps is None else int(episode_steps)
+    sequences = bootstrap_sequences(
+        bootstrap_actions, bootstrap_rng(seed), int(n_bootstrap_episodes), length, model.action_space
     )
     prefill_replay_buffer(model, sequences)
 

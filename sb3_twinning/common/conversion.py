@@ -4,9 +4,9 @@ An SB3 TD3/DDPG ``Actor`` is ``mu = Sequential(Linear, act, …, Linear, Tanh)``
 ``squash_output=True``) followed by ``unscale_action``: a = a_min + (tanh(z_L) + 1) / 2 · (a_max − a_min).
 
 - No hidden layer (``net_arch=[]``): ``mu = Sequential(Linear(obs_dim, action_dim), Tanh())`` is exactly the
-  policy of eq. (6) with the same W and b, read into a :class:`~sb3_twinning.common.twin.LinearTanhPolicy`
+  policy of eq. (6) with the same W and b, read into a :class:`~sb3_twinning.common.twin_policies.LinearTanhPolicy`
   (the twin's fast path for the drone).
-- Hidden layers: an :class:`~sb3_twinning.common.mlp_policy.MLPPolicy` with the same layer sizes, hidden
+- Hidden layers: an :class:`~sb3_twinning.common.twin_policies.SquashedMLP` with the same layer sizes, hidden
   activation and parameters, flat in the order of ``parameters_to_vector(mu.parameters())``.
 
 Both directions copy values only: :func:`policy_to_actor` writes into the actor's existing parameter
@@ -21,8 +21,7 @@ from gymnasium import spaces
 from stable_baselines3.td3.policies import Actor
 from torch import nn
 
-from sb3_twinning.common.mlp_policy import ACTIVATIONS, MLPPolicy, TwinPolicy
-from sb3_twinning.common.twin import LinearTanhPolicy
+from sb3_twinning.common.twin_policies import ACTIVATIONS, LinearTanhPolicy, SquashedMLP, TwinPolicy
 
 #: The policies a twin evaluates and optimises: eq. (6), or a squashed MLP.
 
@@ -34,7 +33,7 @@ _ACTIVATION_SETTINGS: dict[str, dict[str, float]] = {
 
 
 def _check_activation(module: nn.Module) -> str:
-    """The :data:`~sb3_twinning.common.mlp_policy.ACTIVATIONS` name of a hidden activation module."""
+    """The :data:`~sb3_twinning.common.twin_policies.ACTIVATIONS` name of a hidden activation module."""
     name = type(module).__name__
     if name not in ACTIVATIONS or type(module) is not getattr(nn, name):
         raise ValueError(
@@ -53,7 +52,7 @@ def actor_layers(actor: Actor) -> tuple[list[nn.Linear], str | None]:
     """The ``Linear`` layers of a squashed SB3 actor and its hidden activation (None without hidden layer).
 
     ValueError unless ``actor.mu`` is ``Linear, act, Linear, act, …, Linear, Tanh`` with one activation
-    class of :data:`~sb3_twinning.common.mlp_policy.ACTIVATIONS` (LeakyReLU with slope 0.01, ELU with
+    class of :data:`~sb3_twinning.common.twin_policies.ACTIVATIONS` (LeakyReLU with slope 0.01, ELU with
     α = 1) and biases on every layer.
 
     :param actor: an SB3 TD3/DDPG actor (any ``net_arch``).
@@ -83,7 +82,7 @@ def _to_numpy(tensor: th.Tensor) -> np.ndarray:
 
 def actor_to_policy(actor: Actor, action_space: spaces.Box) -> TwinPolicy:
     """The actor as a numpy policy: a :class:`LinearTanhPolicy` (eq. 6) without hidden layer, else an
-    :class:`MLPPolicy`.
+    :class:`SquashedMLP`.
 
     :param actor: the SB3 TD3/DDPG actor.
     :param action_space: its Box action space (a_min = ``low``, a_max = ``high``).
@@ -98,16 +97,16 @@ def actor_to_policy(actor: Actor, action_space: spaces.Box) -> TwinPolicy:
         flat = _to_numpy(
             nn.utils.parameters_to_vector(p for layer in linears for p in (layer.weight, layer.bias))
         )
-    return MLPPolicy(_sizes(linears), activation, flat, action_space.low, action_space.high)
+    return SquashedMLP(_sizes(linears), activation, flat, action_space.low, action_space.high)
 
 
 def _layer_values(policy: TwinPolicy) -> tuple[tuple[int, ...], list[tuple[np.ndarray, np.ndarray]]]:
     """Layer sizes and (W_l, b_l) of either policy form."""
     if isinstance(policy, LinearTanhPolicy):
         return (policy.weight.shape[1], policy.weight.shape[0]), [(policy.weight, policy.bias)]
-    if isinstance(policy, MLPPolicy):
+    if isinstance(policy, SquashedMLP):
         return policy.sizes, policy.layers()
-    raise TypeError(f"expected a LinearTanhPolicy or an MLPPolicy, got {type(policy).__name__}")
+    raise TypeError(f"expected a LinearTanhPolicy or an SquashedMLP, got {type(policy).__name__}")
 
 
 def policy_to_actor(policy: TwinPolicy, actor: Actor) -> None:
@@ -116,7 +115,7 @@ def policy_to_actor(policy: TwinPolicy, actor: Actor) -> None:
     ValueError, leaving the actor untouched, if the policy has another layer structure (sizes or hidden
     activation) than the actor or non-finite weights.
 
-    :param policy: a :class:`LinearTanhPolicy` or an :class:`MLPPolicy` of the actor's architecture.
+    :param policy: a :class:`LinearTanhPolicy` or an :class:`SquashedMLP` of the actor's architecture.
     :param actor: the destination SB3 TD3/DDPG actor.
     """
     linears, activation = actor_layers(actor)
@@ -124,7 +123,7 @@ def policy_to_actor(policy: TwinPolicy, actor: Actor) -> None:
     expected = _sizes(linears)
     if sizes != expected:
         raise ValueError(f"the policy has layer shape {sizes}, the actor expects {expected}")
-    if isinstance(policy, MLPPolicy) and activation is not None and policy.activation != activation:
+    if isinstance(policy, SquashedMLP) and activation is not None and policy.activation != activation:
         raise ValueError(
             f"the policy's hidden activation is {policy.activation}, the actor's is {activation}"
         )

@@ -13,9 +13,9 @@ import numpy as np
 
 from sb3_twinning.common.assimilation_buffer import AssimilationBuffer
 from sb3_twinning.common.episode import PendingEpisode
-from sb3_twinning.common.mlp_policy import TwinPolicy
 from sb3_twinning.common.referee import Referee
 from sb3_twinning.common.twin import DigitalTwin
+from sb3_twinning.common.twin_policies import TwinPolicy
 
 
 @runtime_checkable

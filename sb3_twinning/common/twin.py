@@ -17,67 +17,11 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
 from sb3_twinning.common.trajectories import Trajectories
-
-
-@dataclass
-class LinearTanhPolicy:
-    """The policy of eq. (6): a = (tanh(W e + b) + 1) / 2 · (a_max − a_min) + a_min.
-
-    Identical to SB3's ``Actor`` with ``net_arch=[]`` followed by ``unscale_action``.
-
-    :param weight: W, shape (action_dim, obs_dim).
-    :param bias: b, shape (action_dim,).
-    :param low: a_min, shape (action_dim,).
-    :param high: a_max, shape (action_dim,).
-    """
-
-    weight: np.ndarray
-    bias: np.ndarray
-    low: np.ndarray
-    high: np.ndarray
-
-    def __post_init__(self) -> None:
-        self.weight = np.array(self.weight, dtype=np.float64)
-        self.bias = np.array(self.bias, dtype=np.float64).reshape(-1)
-        self.low = np.array(self.low, dtype=np.float64).reshape(-1)
-        self.high = np.array(self.high, dtype=np.float64).reshape(-1)
-        da = self.bias.shape[0]
-        if (
-            self.weight.ndim != 2
-            or self.weight.shape[0] != da
-            or self.low.shape != (da,)
-            or self.high.shape != (da,)
-        ):
-            raise ValueError(
-                f"inconsistent policy shapes: W {self.weight.shape}, b {self.bias.shape}, "
-                f"low {self.low.shape}, high {self.high.shape}"
-            )
-
-    @property
-    def params(self) -> np.ndarray:
-        """w_a = [vec(W), b] as one flat vector."""
-        return np.concatenate([self.weight.ravel(), self.bias])
-
-    def with_params(self, params: np.ndarray) -> LinearTanhPolicy:
-        """A copy with w_a replaced.
-
-        :param params: flat vector as returned by :attr:`params`.
-        """
-        n_w = self.weight.size
-        return LinearTanhPolicy(params[:n_w].reshape(self.weight.shape), params[n_w:], self.low, self.high)
-
-    def __call__(self, e: np.ndarray) -> np.ndarray:
-        """π(e), vectorised over leading axes of ``e`` (shape (..., obs_dim)).
-
-        :param e: tracking error(s).
-        """
-        pre = np.asarray(e) @ self.weight.T + self.bias
-        return 0.5 * (np.tanh(pre) + 1.0) * (self.high - self.low) + self.low
+from sb3_twinning.common.twin_policies import TwinPolicy
 
 
 @dataclass
@@ -95,10 +39,6 @@ class OptimizationReport:
     diverged: bool = False
 
 
-#: Names of :class:`OptimizationReport` kept for twins written against sb3-twinning 0.1.
-FitReport = PolicyReport = OptimizationReport
-
-
 class DigitalTwin(ABC):
     """A differentiable virtual environment that RT can assimilate and optimise a policy in."""
 
@@ -106,8 +46,8 @@ class DigitalTwin(ABC):
     state_dim: int
     #: Dimension of the action (3 for the drone).
     action_dim: int
-    #: Steps per episode N_c (flapping cycles for the drone).
-    n_steps: int
+    #: H, steps of a policy episode in the twin (the drone: N_c flapping cycles, the real episode's length).
+    horizon: int
 
     @abstractmethod
     def assimilation_cost(self, data: Trajectories) -> float:
@@ -125,13 +65,13 @@ class DigitalTwin(ABC):
         """
 
     @abstractmethod
-    def policy_cost(self, policy: LinearTanhPolicy) -> float:
+    def policy_cost(self, policy: TwinPolicy) -> float:
         """J_a of ``policy`` run closed-loop for one episode in the twin (inf if it diverges).
 
         :param policy: the policy to evaluate.
         """
 
-    def predict_episode_cost(self, policy: Any, episode: Trajectories) -> float:
+    def predict_episode_cost(self, policy: TwinPolicy, episode: Trajectories) -> float:
         """J_a the twin predicts for a real episode that ``policy`` flew: the paired cost of RVET (eq. 15).
 
         The referee compares the change of the real costs J̌ with the change of these predictions, so both
@@ -146,9 +86,7 @@ class DigitalTwin(ABC):
         return self.policy_cost(policy)
 
     @abstractmethod
-    def optimize_policy(
-        self, policy: LinearTanhPolicy, n_iter: int
-    ) -> tuple[LinearTanhPolicy, OptimizationReport]:
+    def optimize_policy(self, policy: TwinPolicy, n_iter: int) -> tuple[TwinPolicy, OptimizationReport]:
         """Run ``n_iter`` ADAM iterations on w_a with adjoint gradients of J_a (eqs. 13–14).
 
         :param policy: the starting policy (not modified).
@@ -179,16 +117,16 @@ class DigitalTwin(ABC):
         """
 
 
-def safe_policy_cost(twin: DigitalTwin, policy: Any) -> float:
+def safe_policy_cost(twin: DigitalTwin, policy: TwinPolicy) -> float:
     """J_a of ``policy`` in ``twin`` (eq. 13); inf on any arithmetic failure (treated as model failure).
 
     :param twin: the digital twin.
-    :param policy: a policy the twin accepts (a :class:`LinearTanhPolicy`).
+    :param policy: a policy the twin accepts.
     """
     return _finite_or_inf(lambda: twin.policy_cost(policy))
 
 
-def safe_predicted_cost(twin: DigitalTwin, policy: Any, episode: Trajectories) -> float:
+def safe_predicted_cost(twin: DigitalTwin, policy: TwinPolicy, episode: Trajectories) -> float:
     """:meth:`DigitalTwin.predict_episode_cost`; inf on any arithmetic failure.
 
     :param twin: the digital twin.

@@ -43,14 +43,17 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from sb3_twinning.callbacks import ModelBasedUpdateCallback, RefereeCallback, TwinAssimilationCallback
 from sb3_twinning.common import defaults
 from sb3_twinning.common.assimilation_buffer import AssimilationBuffer
+from sb3_twinning.common.bootstrap import BootstrapFn, bootstrap_sequences
 from sb3_twinning.common.critic_q import MeanQMonitor
-from sb3_twinning.common.defaults import BootstrapFn, rt_rngs
 from sb3_twinning.common.episode import EpisodeRecorder, PendingEpisode
+from sb3_twinning.common.noise import resolve_action_noise
 from sb3_twinning.common.policy_types import MODEL_BASED, POLICY_TYPES
 from sb3_twinning.common.referee import Referee, RefereeConfig
 from sb3_twinning.common.rt_env import check_rt_env, time_limit
+from sb3_twinning.common.seeding import rt_rngs
 from sb3_twinning.common.twin import DigitalTwin, safe_predicted_cost
 from sb3_twinning.common.twin_start import DefaultTwinProvider, resolve_twin
+from sb3_twinning.common.validation import check_ddpg_settings
 from sb3_twinning.rt.policies import MlpPolicy, RTPolicy
 from sb3_twinning.rt.save_file import capture_rng, check_save_file, restore_rng
 from sb3_twinning.twins.box import box_twin_factory
@@ -102,7 +105,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
         the model-free branch never updates; steps 1, 3–6). The model-free baseline is plain DDPG:
         :func:`~sb3_twinning.common.baseline.make_ddpg_baseline`.
     :param n_bootstrap_episodes: N_e, first episodes that act with GP action sequences (fill D_R and D_A).
-    :param bootstrap_actions: ``f(rng, n, n_steps, low, high) -> (n, n_steps, action_dim)`` physical actions;
+    :param bootstrap_actions: ``f(rng, n, episode_length, low, high) -> (n, episode_length, action_dim)`` physical actions;
         default :func:`sb3_twinning.common.gp_actions.gp_action_sequences`.
     :param assimilation_size: N_e, trajectories in the assimilation buffer.
     :param assimilation_strategy: ``"max_variance"`` (eq. 7) or ``"min_error"``.
@@ -150,8 +153,8 @@ class RTAlgorithm(OffPolicyAlgorithm):
         bootstrap_actions: BootstrapFn | None = None,
         assimilation_size: int = defaults.N_BOOTSTRAP,
         assimilation_strategy: str = "max_variance",
-        n_twin_iterations: int = 50,
-        n_mb_iterations: int = 30,
+        n_twin_iterations: int = defaults.N_TWIN_ITERATIONS,
+        n_mb_iterations: int = defaults.N_MB_ITERATIONS,
         referee: RefereeConfig | dict[str, Any] | None = None,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -166,7 +169,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
             policy, env = "RTPolicy", policy
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-        defaults.check_ddpg_settings(learning_rate, buffer_size, batch_size, tau, gamma, gradient_steps)
+        check_ddpg_settings(learning_rate, buffer_size, batch_size, tau, gamma, gradient_steps)
         for setting, value in (
             ("n_bootstrap_episodes", n_bootstrap_episodes),
             ("n_twin_iterations", n_twin_iterations),
@@ -244,7 +247,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
             )
         check_rt_env(self.env)
         action_dim = int(self.action_space.shape[0])
-        self.action_noise = defaults.resolve_action_noise(action_noise, action_dim)
+        self.action_noise = resolve_action_noise(action_noise, action_dim)
 
         rng_twin, rng_bootstrap = rt_rngs(self.seed)
         provides_twin = isinstance(self.env.get_attr("unwrapped")[0], DefaultTwinProvider)
@@ -258,10 +261,10 @@ class RTAlgorithm(OffPolicyAlgorithm):
         self.twin, self.twin_factory = resolve_twin(self.env, twin, twin_start, self.seed, rng_twin, fallback)
         if self.twin.action_dim != action_dim:
             raise ValueError(f"twin.action_dim = {self.twin.action_dim} but the env has {action_dim} actions")
-        self.episode_steps = steps if steps else int(self.twin.n_steps)
+        self.episode_steps = steps if steps else int(self.twin.horizon)
 
         if self.n_bootstrap_episodes > 0:
-            self._bootstrap_sequences = defaults.bootstrap_sequences(
+            self._bootstrap_sequences = bootstrap_sequences(
                 bootstrap_actions,
                 rng_bootstrap,
                 self.n_bootstrap_episodes,
@@ -490,5 +493,3 @@ class RTAlgorithm(OffPolicyAlgorithm):
             self.twin = self.twin_factory()
         self.twin.set_state(saved["twin_state"])
         restore_rng(saved["rng"])
-        if not self.episode_steps:  # a save of 0.1, before the episode length was its own attribute
-            self.episode_steps = int(self.twin.n_steps)

@@ -8,8 +8,8 @@
   travels with the policy's ``state_dict`` (``save``/``load``/``get_parameters``).
 
 The actors are SB3's squashed MLP actors of any ``net_arch["pi"]``: with ``pi=[]`` (the default) exactly the
-policy of eq. (6), which the twin evaluates as a :class:`~sb3_twinning.common.twin.LinearTanhPolicy`; with
-hidden layers an :class:`~sb3_twinning.common.mlp_policy.MLPPolicy` (:mod:`sb3_twinning.common.conversion`).
+policy of eq. (6), which the twin evaluates as a :class:`~sb3_twinning.common.twin_policies.LinearTanhPolicy`; with
+hidden layers an :class:`~sb3_twinning.common.twin_policies.SquashedMLP` (:mod:`sb3_twinning.common.conversion`).
 The referee's decisions (step 7: switch, clone, reset of the model-based actor) are applied with
 :meth:`RTPolicy.set_live` and :meth:`RTPolicy.clone`.
 """
@@ -35,7 +35,7 @@ class RTPolicy(TD3Policy):
 
     Takes the ``TD3Policy`` arguments; ``net_arch`` defaults to ``dict(pi=[], qf=[256, 256])`` (eq. 6 actor,
     §3.2 critic) and any ``pi`` is accepted whose hidden activation the twin implements
-    (``activation_fn`` in :data:`~sb3_twinning.common.mlp_policy.ACTIVATIONS`; checked at construction).
+    (``activation_fn`` in :data:`~sb3_twinning.common.twin_policies.ACTIVATIONS`; checked at construction).
     The model-based actor is a second ``make_actor()``: the same class and architecture, initialised
     independently (PyTorch's default ``Linear`` initialisation) and never touched by the model-free
     optimiser. The model-free actor is live at the start (paper §5.2).
@@ -106,8 +106,8 @@ class RTPolicy(TD3Policy):
     def get_twin_policy(self, which: str) -> TwinPolicy:
         """The actor ``which`` as the numpy policy the twin optimises and evaluates.
 
-        A :class:`~sb3_twinning.common.twin.LinearTanhPolicy` (eq. 6) for ``pi=[]``, else an
-        :class:`~sb3_twinning.common.mlp_policy.MLPPolicy`.
+        A :class:`~sb3_twinning.common.twin_policies.LinearTanhPolicy` (eq. 6) for ``pi=[]``, else an
+        :class:`~sb3_twinning.common.twin_policies.SquashedMLP`.
 
         :param which: policy type.
         """
@@ -144,7 +144,7 @@ class RTPolicy(TD3Policy):
         """w_a of actor ``which``: ``parameters_to_vector`` of its parameters, as float64.
 
         For the eq.-(6) actor this is [vec(W), b] (W row-major), the
-        :attr:`~sb3_twinning.common.twin.LinearTanhPolicy.params` order. Used for the referee's normalised
+        :attr:`~sb3_twinning.common.twin_policies.LinearTanhPolicy.params` order. Used for the referee's normalised
         update dw_a.
 
         :param which: policy type.

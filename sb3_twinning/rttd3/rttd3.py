@@ -14,6 +14,7 @@ from stable_baselines3 import TD3
 from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_twinning.common import defaults
+from sb3_twinning.common.validation import check_td3_settings
 from sb3_twinning.rt.algorithm import RTAlgorithm
 from sb3_twinning.rt.policies import RTPolicy
 
@@ -49,7 +50,7 @@ class RTTD3(RTAlgorithm, TD3):
         target_noise_clip: float = defaults.TD3_KWARGS["target_noise_clip"],
         **kwargs: Any,
     ) -> None:
-        defaults.check_td3_settings(policy_delay, target_policy_noise, target_noise_clip)
+        check_td3_settings(policy_delay, target_policy_noise, target_noise_clip)
         super().__init__(
             policy,
             env,

@@ -217,7 +217,7 @@ def box_twin(
     twin_reward = reward if reward is not None else PolynomialReward(y_ref, a_ref, degree)
     kwargs.setdefault("substeps", 2)
     return BoxTwin(
-        box_system(d, m, known_terms), box_model(d, m, degree), constants, dt=dt, n_steps=horizon,
+        box_system(d, m, known_terms), box_model(d, m, degree), constants, dt=dt, horizon=horizon,
         target=np.zeros(d), reward=twin_reward, max_abs_state=max_abs_state, reported="end",
         start_states="recorded", warm_start=warm_start, clip_bounds=bounds, **kwargs,
     )  # fmt: skip

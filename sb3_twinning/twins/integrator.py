@@ -327,11 +327,11 @@ def backward_closed(
     return w_bar, b_bar
 
 
-# -- any squashed MLP actor (common/mlp_policy.py) with a generated reward ---------------------------------
+# -- any squashed MLP actor (common/twin_policies.py) with a generated reward ---------------------------------
 
 
 def _activate(z, code):
-    """Hidden activation (``mlp_policy.ACTIVATIONS``): 0 identity, 1 ReLU, 2 tanh, 3 LeakyReLU(0.01), 4 ELU."""
+    """Hidden activation (``twin_policies.ACTIVATIONS``): 0 identity, 1 ReLU, 2 tanh, 3 LeakyReLU(0.01), 4 ELU."""
     if code == 1:
         return z if z > 0.0 else 0.0
     if code == 2:

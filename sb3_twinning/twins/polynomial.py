@@ -14,7 +14,7 @@ Gradients come from the adjoint of eqs. (11)–(12) and (14), exact for these di
 M1–M5 surrogate is one configuration (``sb3_twinning.envs.fwmav.twin.FWMAVTwin``).
 
 Policies: the eq.-(6) :class:`LinearTanhPolicy` with the tracking reward from the initial state runs the
-drone's compiled fast path; anything else (any squashed MLP actor, :class:`MLPPolicy`, a generated reward,
+drone's compiled fast path; anything else (any squashed MLP actor, :class:`SquashedMLP`, a generated reward,
 several recorded start states) runs the general compiled path, in which the twin's adjoint is composed
 with the MLP's reverse pass (``integrator.backward_closed_mlp``).
 """
@@ -26,10 +26,10 @@ import math
 import numpy as np
 
 from sb3_twinning.common.adam import Adam, descend
-from sb3_twinning.common.mlp_policy import MLPPolicy, TwinPolicy
 from sb3_twinning.common.reward import TrackingReward
 from sb3_twinning.common.trajectories import Trajectories
-from sb3_twinning.common.twin import DigitalTwin, LinearTanhPolicy, OptimizationReport
+from sb3_twinning.common.twin import DigitalTwin, OptimizationReport
+from sb3_twinning.common.twin_policies import LinearTanhPolicy, SquashedMLP, TwinPolicy
 from sb3_twinning.twins.codegen import compiled
 from sb3_twinning.twins.library import ClosureModel
 from sb3_twinning.twins.reward import PolynomialReward, SymbolicReward, tracking_reward
@@ -77,7 +77,7 @@ class PolynomialTwin(DigitalTwin):
     :param model: the closure model (its monomials, ``n_outputs == len(system.closure_rows)``).
     :param constants: c, the constants vector of the kernels (length ``system.n_constants``).
     :param dt: Δt, the duration of one env step.
-    :param n_steps: N, steps per episode.
+    :param horizon: H, steps of a policy episode (the drone: N_c, the real episode's length).
     :param target: s̃, the tracking target in the reported order (the policy sees e = ȳ − s̃).
     :param reward: the reward of J_a: a :class:`~sb3_twinning.common.reward.TrackingReward` (eqs. 2–3 on
         e_{k+1}; enables the eq.-(6) fast path), a :class:`~sb3_twinning.twins.reward.SymbolicReward` (exact,
@@ -98,7 +98,7 @@ class PolynomialTwin(DigitalTwin):
         (Y at the end of the step, what most gymnasium envs report).
     :param start_states: ``"initial"`` (every policy episode starts at ``initial_state``) or
         ``"recorded"`` (J_a is the mean over the start states of the trajectories last given to :meth:`fit`:
-        the horizon-``n_steps`` cost from where the real episodes start).
+        the horizon-H cost from where the real episodes start).
     :param fit_window: if set, J_p replays the recorded episodes in windows of this many steps, each from
         its recorded start (:meth:`Trajectories.windows`; multiple shooting, for long or chaotic episodes);
         None replays whole episodes (the paper's eq. 10).
@@ -115,7 +115,7 @@ class PolynomialTwin(DigitalTwin):
         constants: np.ndarray,
         *,
         dt: float,
-        n_steps: int,
+        horizon: int,
         target: np.ndarray,
         reward: TrackingReward | SymbolicReward | PolynomialReward,
         max_abs_state: float,
@@ -153,11 +153,11 @@ class PolynomialTwin(DigitalTwin):
         self.fit_window = None if fit_window is None else int(fit_window)
         self.substeps = int(substeps)
         self._quadrature = simpson_weights(substeps) if reported == "average" else end_weights(substeps)
-        if int(n_steps) != n_steps or n_steps < 1:
-            raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
+        if int(horizon) != horizon or horizon < 1:
+            raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be finite and > 0, got {dt!r}")
-        self.n_steps, self.dt = int(n_steps), float(dt)
+        self.horizon, self.dt = int(horizon), float(dt)
         self._substep = self.dt / self.substeps
         self._constants = np.asarray(constants, dtype=np.float64)
         if self._constants.shape != (system.n_constants,) or not np.all(np.isfinite(self._constants)):
@@ -212,7 +212,6 @@ class PolynomialTwin(DigitalTwin):
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self.__dict__.setdefault("clip_bounds", np.full(self.state_dim, np.inf))  # pickled before 0.2
         self._kernels = compiled(self.system, self.model, self._reward)
 
     @property
@@ -272,8 +271,8 @@ class PolynomialTwin(DigitalTwin):
             )
         self.set_weights(state["weights"])
         self._adam.load_state_dict(state["adam"])
-        self.policy_lr = float(state.get("policy_lr", self.policy_lr))  # absent in states of 0.1
-        params = np.asarray(state.get("reward_params", self._reward.params), dtype=np.float64)
+        self.policy_lr = float(state["policy_lr"])
+        params = np.asarray(state["reward_params"], dtype=np.float64)
         if params.shape != self._reward.params.shape:
             raise ValueError(
                 f"state has {params.size} reward parameters, this twin's reward has {self._reward.params.size}"
@@ -453,14 +452,14 @@ class PolynomialTwin(DigitalTwin):
             expected = (self.action_dim, self.state_dim)
             if policy.weight.shape != expected:
                 raise ValueError(f"policy weight must be {expected}, got {policy.weight.shape}")
-        elif isinstance(policy, MLPPolicy):
+        elif isinstance(policy, SquashedMLP):
             if policy.sizes[0] != self.state_dim or policy.sizes[-1] != self.action_dim:
                 raise ValueError(
                     f"an MLP policy for this twin maps {self.state_dim} inputs to {self.action_dim} actions, "
                     f"got sizes {policy.sizes}"
                 )
         else:
-            raise ValueError(f"the twin evaluates LinearTanhPolicy or MLPPolicy, got {type(policy).__name__}")
+            raise ValueError(f"the twin evaluates LinearTanhPolicy or SquashedMLP, got {type(policy).__name__}")
 
     def _fast_path(self, policy: TwinPolicy) -> bool:
         """The drone's compiled eq.-(6) kernels apply: linear policy, tracking reward, one start state."""
@@ -476,22 +475,22 @@ class PolynomialTwin(DigitalTwin):
         return self._initial_internal[None]
 
     @staticmethod
-    def _as_mlp(policy: TwinPolicy) -> MLPPolicy:
-        if isinstance(policy, MLPPolicy):
+    def _as_mlp(policy: TwinPolicy) -> SquashedMLP:
+        if isinstance(policy, SquashedMLP):
             return policy
         sizes = (policy.weight.shape[1], policy.weight.shape[0])
-        return MLPPolicy(sizes, "Identity", policy.params, policy.low, policy.high)
+        return SquashedMLP(sizes, "Identity", policy.params, policy.low, policy.high)
 
     def _forward_mlp(
-        self, policy: TwinPolicy, store: bool, starts: np.ndarray | None = None, n_steps: int | None = None
+        self, policy: TwinPolicy, store: bool, starts: np.ndarray | None = None, length: int | None = None
     ) -> tuple:
-        """The general closed loop from ``starts`` (default :meth:`_starts`) for ``n_steps`` (default H)."""
+        """The general closed loop from ``starts`` (default :meth:`_starts`) for ``length`` steps (default H)."""
         mlp = self._as_mlp(policy)
         starts = self._starts() if starts is None else starts
-        n_steps = self.n_steps if n_steps is None else n_steps
+        length = self.horizon if length is None else length
         return mlp, self._kernels.forward_closed_mlp(
             starts, mlp.flat_params, np.array(mlp.sizes, dtype=np.int64), mlp.activation_code, mlp.low, mlp.high,
-            self._target, n_steps, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
+            self._target, length, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
             self.max_abs_state, self._reward.params, store,
         )  # fmt: skip
 
@@ -512,7 +511,7 @@ class PolynomialTwin(DigitalTwin):
         self._check_policy(policy)
         return self._kernels.forward_closed(
             self._initial_internal, policy.weight, policy.bias, policy.low, policy.high, self._target,
-            self.n_steps, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
+            self.horizon, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
             self.max_abs_state, self._tracking.eta, self._tracking.inv_sigma2,
         )  # fmt: skip
 
@@ -555,7 +554,7 @@ class PolynomialTwin(DigitalTwin):
             return cost if math.isfinite(cost) else math.inf
         cost = self._kernels.closed_loop_cost(
             self._initial_internal, policy.weight, policy.bias, policy.low, policy.high, self._target,
-            self.n_steps, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
+            self.horizon, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
             self.max_abs_state, self._tracking.eta, self._tracking.inv_sigma2,
         )  # fmt: skip
         return cost if math.isfinite(cost) else math.inf

@@ -8,8 +8,8 @@ reward r = −‖e‖², ``info["state"] = s``, episodes of ``N_STEPS`` steps en
 Twin: the same model class with weights w = [vec(A), vec(B)]; J_p (eq. 10 without Δt and α_p) and J_a
 (eq. 13) are differentiated with torch autograd, and both loops run ADAM (eqs. 11–14 by autograd instead of
 an adjoint: fine for 6 weights and 10 steps). The policies it evaluates and optimises are eq. (6)
-(:class:`~sb3_twinning.common.twin.LinearTanhPolicy`) or a squashed MLP
-(:class:`~sb3_twinning.common.mlp_policy.MLPPolicy`), evaluated in torch layer by layer.
+(:class:`~sb3_twinning.common.twin_policies.LinearTanhPolicy`) or a squashed MLP
+(:class:`~sb3_twinning.common.twin_policies.SquashedMLP`), evaluated in torch layer by layer.
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 
-from sb3_twinning.common.mlp_policy import TwinPolicy
 from sb3_twinning.common.trajectories import Trajectories
-from sb3_twinning.common.twin import DigitalTwin, LinearTanhPolicy, OptimizationReport
+from sb3_twinning.common.twin import DigitalTwin, OptimizationReport
+from sb3_twinning.common.twin_policies import LinearTanhPolicy, TwinPolicy
 
 N_STEPS = 10
 A_TRUE = np.array([[1.0, 0.1], [0.0, 0.9]])
@@ -75,7 +75,7 @@ class ToyLinearEnv(gym.Env):
         return ToyTwin(), ToyTwin, False
 
 
-#: Hidden activations of :data:`~sb3_twinning.common.mlp_policy.ACTIVATIONS` in torch (torch's defaults).
+#: Hidden activations of :data:`~sb3_twinning.common.twin_policies.ACTIVATIONS` in torch (torch's defaults).
 _TORCH_ACTIVATIONS: dict[str, Callable[[th.Tensor], th.Tensor]] = {
     "Identity": lambda z: z,
     "ReLU": th.relu,
@@ -86,7 +86,7 @@ _TORCH_ACTIVATIONS: dict[str, Callable[[th.Tensor], th.Tensor]] = {
 
 
 def torch_policy(policy: TwinPolicy, params: th.Tensor, e: th.Tensor) -> th.Tensor:
-    """π(e; w_a) of eq. (6) or its MLP form (``MLPPolicy``) in torch, with the flat parameters ``params``
+    """π(e; w_a) of eq. (6) or its MLP form (``SquashedMLP``) in torch, with the flat parameters ``params``
     (differentiable in them: a twin written in torch gets its policy gradient by autograd).
 
     Both forms store W_0, b_0, W_1, b_1, … flat (for eq. 6 that is [vec(W), b]).
@@ -123,7 +123,7 @@ class ToyTwin(DigitalTwin):
 
     state_dim = 2
     action_dim = 1
-    n_steps = N_STEPS
+    horizon = N_STEPS
 
     def __init__(self, weights: np.ndarray | None = None, lr: float = 0.01, policy_lr: float = 0.05) -> None:
         true = np.concatenate([A_TRUE.ravel(), B_TRUE.ravel()])

@@ -105,7 +105,7 @@ class FWMAVTwin(PolynomialTwin):
             get_model(model),
             self.scaling.kernel_constants(self.config.gravity),
             dt=self.config.dt,
-            n_steps=self.config.n_cycles,
+            horizon=self.config.n_cycles,
             target=np.array(self.config.target, dtype=np.float64),
             reward=TrackingReward(self.config.reward_eta, self.config.reward_sigma),
             max_abs_state=self.config.max_abs_state if max_abs_state is None else max_abs_state,

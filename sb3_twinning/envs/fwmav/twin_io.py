@@ -1,9 +1,8 @@
 """Save and load fitted twin weights as plain JSON (so case 1 of the paper can start from an offline M3).
 
-File format ``sb3_twinning.twin/polynomial`` version 1 (the name predates the package layout and is kept so
-that files written by 0.1 load), one JSON object:
+File format ``sb3_twinning/fwmav-twin`` version 1, one JSON object:
 
-- ``format``: ``"sb3_twinning.twin/polynomial"``, ``version``: 1
+- ``format``: ``"sb3_twinning/fwmav-twin"``, ``version``: 1
 - ``model``: model-set name, one of M1–M5 (a file is data: the name and monomials must be a known model
   set, nothing from the file reaches generated code), ``variables``: the closure variables ``[A_phi, beta, A_off, u, w, q]``
 - ``features``: feature names, ``monomials``: their exponent lists over ``variables``
@@ -26,7 +25,7 @@ from sb3_twinning.envs.fwmav.closure import MODEL_SETS, OUTPUTS, VARIABLES, Feat
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.twin import FWMAVTwin
 
-FORMAT = "sb3_twinning.twin/polynomial"
+FORMAT = "sb3_twinning/fwmav-twin"
 VERSION = 1
 #: Entries every twin file must have.
 REQUIRED_KEYS = ("format", "version", "model", "variables", "features", "monomials", "weights", "scaling",

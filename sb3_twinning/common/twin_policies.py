@@ -1,11 +1,12 @@
-"""Any SB3 deterministic actor as a numpy policy the twin can evaluate and differentiate (eq. 6 generalised).
+"""The policies a twin evaluates and differentiates, in numpy: eq. (6) and any squashed MLP actor.
 
 SB3's DDPG/TD3 actor is ``mu = Sequential(Linear, act, …, Linear, Tanh)`` (``create_mlp`` with
 ``squash_output=True``) followed by ``unscale_action``: a = a_min + (tanh(z_L) + 1)/2 (a_max − a_min) with
-z_{l+1} = W_l h_l + b_l, h_0 = e, h_l = act(z_l). With no hidden layer it is exactly eq. (6)
-(:class:`~sb3_twinning.common.twin.LinearTanhPolicy`). The parameters are stored flat in the order of
-``torch.nn.utils.parameters_to_vector(mu.parameters())`` (W_0 row-major, b_0, W_1, b_1, …), so copying to
-and from the actor is one vector.
+z_{l+1} = W_l h_l + b_l, h_0 = e, h_l = act(z_l); SAC's deterministic action (tanh of the mean) is the same
+function of its ``latent_pi`` and ``mu`` layers. With no hidden layer it is exactly eq. (6)
+(:class:`LinearTanhPolicy`, the drone's fast path); otherwise a :class:`SquashedMLP`, whose parameters are
+stored flat in the order of ``torch.nn.utils.parameters_to_vector`` (W_0 row-major, b_0, W_1, b_1, …), so
+copying to and from the actor is one vector (:mod:`sb3_twinning.common.conversion`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,63 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sb3_twinning.common.twin import LinearTanhPolicy
+
+@dataclass
+class LinearTanhPolicy:
+    """The policy of eq. (6): a = (tanh(W e + b) + 1) / 2 · (a_max − a_min) + a_min.
+
+    Identical to SB3's ``Actor`` with ``net_arch=[]`` followed by ``unscale_action``.
+
+    :param weight: W, shape (action_dim, obs_dim).
+    :param bias: b, shape (action_dim,).
+    :param low: a_min, shape (action_dim,).
+    :param high: a_max, shape (action_dim,).
+    """
+
+    weight: np.ndarray
+    bias: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.weight = np.array(self.weight, dtype=np.float64)
+        self.bias = np.array(self.bias, dtype=np.float64).reshape(-1)
+        self.low = np.array(self.low, dtype=np.float64).reshape(-1)
+        self.high = np.array(self.high, dtype=np.float64).reshape(-1)
+        da = self.bias.shape[0]
+        if (
+            self.weight.ndim != 2
+            or self.weight.shape[0] != da
+            or self.low.shape != (da,)
+            or self.high.shape != (da,)
+        ):
+            raise ValueError(
+                f"inconsistent policy shapes: W {self.weight.shape}, b {self.bias.shape}, "
+                f"low {self.low.shape}, high {self.high.shape}"
+            )
+
+    @property
+    def params(self) -> np.ndarray:
+        """w_a = [vec(W), b] as one flat vector."""
+        return np.concatenate([self.weight.ravel(), self.bias])
+
+    def with_params(self, params: np.ndarray) -> LinearTanhPolicy:
+        """A copy with w_a replaced.
+
+        :param params: flat vector as returned by :attr:`params`.
+        """
+        n_w = self.weight.size
+        return LinearTanhPolicy(params[:n_w].reshape(self.weight.shape), params[n_w:], self.low, self.high)
+
+    def __call__(self, e: np.ndarray) -> np.ndarray:
+        """π(e), vectorised over leading axes of ``e`` (shape (..., obs_dim)).
+
+        :param e: tracking error(s).
+        """
+        pre = np.asarray(e) @ self.weight.T + self.bias
+        return 0.5 * (np.tanh(pre) + 1.0) * (self.high - self.low) + self.low
+
+
 
 #: Hidden activations the twin's compiled kernels implement, by name → code (``integrator._activate``).
 ACTIVATIONS: dict[str, int] = {"Identity": 0, "ReLU": 1, "Tanh": 2, "LeakyReLU": 3, "ELU": 4}
@@ -33,7 +90,7 @@ def _activate(z: np.ndarray, code: int) -> np.ndarray:
 
 
 @dataclass
-class MLPPolicy:
+class SquashedMLP:
     """A squashed MLP actor: sizes (obs_dim, h_1, …, action_dim), one hidden activation, flat parameters.
 
     :param sizes: layer widths, input first, action dimension last (two entries = eq. 6).
@@ -52,7 +109,7 @@ class MLPPolicy:
     def __post_init__(self) -> None:
         self.sizes = tuple(int(s) for s in self.sizes)
         if len(self.sizes) < 2 or min(self.sizes) < 1:
-            raise ValueError(f"MLPPolicy needs >= 2 positive layer sizes, got {self.sizes}")
+            raise ValueError(f"SquashedMLP needs >= 2 positive layer sizes, got {self.sizes}")
         if self.activation not in ACTIVATIONS:
             raise ValueError(
                 f"the twin implements the hidden activations {sorted(ACTIVATIONS)}, got {self.activation!r}"
@@ -88,12 +145,12 @@ class MLPPolicy:
         """w_a as one flat vector (a copy)."""
         return self.flat_params.copy()
 
-    def with_params(self, params: np.ndarray) -> MLPPolicy:
+    def with_params(self, params: np.ndarray) -> SquashedMLP:
         """A copy with w_a replaced.
 
         :param params: flat vector as returned by :attr:`params`.
         """
-        return MLPPolicy(self.sizes, self.activation, params, self.low, self.high)
+        return SquashedMLP(self.sizes, self.activation, params, self.low, self.high)
 
     def layers(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """(W_l, b_l) of every layer, views into the flat parameters."""
@@ -120,4 +177,4 @@ class MLPPolicy:
 
 
 #: A policy a twin evaluates and optimises: eq. (6), or any squashed MLP actor.
-TwinPolicy = LinearTanhPolicy | MLPPolicy
+TwinPolicy = LinearTanhPolicy | SquashedMLP

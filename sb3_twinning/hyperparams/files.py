@@ -1,5 +1,4 @@
-"""rl-zoo3-style hyperparameter YAML files for ``sb3-twinning train``: read, checked, and turned into
-constructor arguments.
+"""rl-zoo3-style hyperparameter YAML files: read, checked, and turned into constructor arguments.
 
 A ``policy_kwargs`` string such as ``"dict(net_arch=dict(pi=[], qf=[256, 256]), n_critics=1)"`` (rl-zoo3's
 format) is evaluated by :func:`parse_policy_kwargs`, which accepts literals, ``dict(...)`` with keyword
@@ -14,10 +13,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
-from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
 from torch import nn
+
+from sb3_twinning.common.noise import ACTION_NOISES, make_action_noise
 
 _ACTIVATIONS: dict[str, type[nn.Module]] = {
     "ReLU": nn.ReLU,
@@ -37,11 +36,6 @@ _ALLOWED = (
 )
 
 
-#: rl-zoo3's ``noise_type`` values → SB3's action noise.
-NOISE_TYPES: dict[str, type[ActionNoise]] = {
-    "normal": NormalActionNoise,
-    "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise,
-}
 #: The DDPG settings a tuned settings file replaces (:func:`ddpg_settings`); the network, the replay
 #: buffer and the once-per-episode schedule stay the compared method's.
 DDPG_SETTINGS = ("learning_rate", "batch_size", "tau", "gamma", "gradient_steps", "action_noise")
@@ -154,7 +148,7 @@ def load_hyperparams(path: Path, env_id: str, action_dim: int) -> dict[str, Any]
     """Constructor arguments from an rl-zoo3-style YAML file (``n_timesteps`` and ``policy`` included).
 
     ``policy_kwargs`` may be a ``"dict(...)"`` string as in rl-zoo3 (:func:`parse_policy_kwargs`);
-    ``noise_type`` (:data:`NOISE_TYPES`) with ``noise_std`` becomes SB3's ``NormalActionNoise`` or
+    ``noise_type`` (:data:`~sb3_twinning.common.noise.ACTION_NOISES`) with ``noise_std`` becomes SB3's ``NormalActionNoise`` or
     ``OrnsteinUhlenbeckActionNoise``, as in rl-zoo3; a ``train_freq`` list becomes a tuple.
 
     :param path: YAML file keyed by env id.
@@ -179,16 +173,14 @@ def load_hyperparams(path: Path, env_id: str, action_dim: int) -> dict[str, Any]
         except ValueError as exc:
             raise ValueError(f"{path} [{env_id}]: {exc}") from exc
     noise_type, noise_std = params.pop("noise_type", None), params.pop("noise_std", None)
-    if noise_type is not None and noise_type not in NOISE_TYPES:
+    if noise_type is not None and (not isinstance(noise_type, str) or noise_type not in ACTION_NOISES):
         raise ValueError(
-            f"{path}: noise_type {noise_type!r} is not supported; use one of {', '.join(NOISE_TYPES)}"
+            f"{path}: noise_type {noise_type!r} is not supported; use one of {', '.join(ACTION_NOISES)}"
         )
     if noise_type is not None:
         if noise_std is None:
             raise ValueError(f"{path}: noise_type {noise_type!r} needs noise_std")
-        params["action_noise"] = NOISE_TYPES[noise_type](
-            mean=np.zeros(action_dim), sigma=float(noise_std) * np.ones(action_dim)
-        )
+        params["action_noise"] = make_action_noise(noise_type, float(noise_std), action_dim)
     if "train_freq" in params and isinstance(params["train_freq"], list):
         params["train_freq"] = tuple(params["train_freq"])
     return params
