@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 import torch as th
-from rt_toy import ToyLinearEnv, make_toy_rt
+from rt_toy import N_STEPS, ToyLinearEnv, make_toy_rt
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack, VecMonitor, VecNormalize
 
@@ -82,6 +82,67 @@ def test_corrupt_save_files_raise_one_error_naming_the_file(tmp_path):
     ):
         RTDDPG.load(tmp_path / "partial.zip", twin=model.twin)
     assert RTDDPG.load(tmp_path / "good", twin=model.twin).n_real_episodes == model.n_real_episodes
+
+
+
+def _rewrite_member(source, target, name, content):
+    import zipfile
+
+    with zipfile.ZipFile(source) as src, zipfile.ZipFile(target, "w") as dst:
+        for item in src.namelist():
+            dst.writestr(item, content if item == name else src.read(item))
+
+
+def test_a_save_whose_data_is_not_json_or_not_rt_is_named(tmp_path):
+    from stable_baselines3 import DDPG
+
+    model = make_toy_rt()
+    model.save(tmp_path / "good")
+    _rewrite_member(tmp_path / "good.zip", tmp_path / "nojson.zip", "data", b"{not json")
+    with pytest.raises(ValueError, match=r"nojson.zip: its 'data' member is not JSON"):
+        RTDDPG.load(tmp_path / "nojson.zip", twin=model.twin)
+    DDPG("MlpPolicy", ToyLinearEnv()).save(tmp_path / "plain")
+    with pytest.raises(ValueError, match=r"plain.zip is not a complete RTDDPG save: it has no \['rt_state.pth'\]"):
+        RTDDPG.load(tmp_path / "plain")
+
+
+def test_load_does_not_hide_programming_errors(tmp_path, monkeypatch):
+    """A bug inside loading (here a KeyError planted in the twin's set_state) is not reported as a bad file."""
+    model = make_toy_rt()
+    model.learn(2 * N_STEPS)
+    model.save(tmp_path / "good")
+
+    def broken(self, state):
+        raise KeyError("planted")
+
+    monkeypatch.setattr(type(model.twin), "set_state", broken)
+    with pytest.raises(KeyError, match="planted"):
+        RTDDPG.load(tmp_path / "good")
+
+
+def test_the_rt_state_goes_through_sb3s_save_hooks(tmp_path):
+    import json
+    import zipfile
+
+    from rt_toy import ToyTwin
+
+    model = make_toy_rt(twin=ToyTwin)  # a factory: the twin is rebuilt at load, its state saved apart
+    model.learn(2 * N_STEPS)
+    assert "rt_state" in model._get_torch_save_params()[0]
+    assert "twin" in model._excluded_save_params()  # rebuilt from its factory at load
+    model.save(tmp_path / "m")
+    with zipfile.ZipFile(tmp_path / "m.zip") as archive:
+        assert "rt_state.pth" in archive.namelist()
+        data = json.loads(archive.read("data"))
+    assert "twin" not in data and "_rt_saved" not in data and "twin_factory" in data
+    assert not hasattr(model, "_rt_saved")
+
+
+def test_a_twin_state_that_a_save_cannot_hold_is_named(tmp_path):
+    model = make_toy_rt()
+    model.twin.get_state = lambda: {"w": object()}
+    with pytest.raises(TypeError, match=r"\['w'\] is a object"):
+        model.save(tmp_path / "m")
 
 
 @pytest.mark.parametrize(

@@ -1,7 +1,11 @@
-"""SB3 deterministic ``Actor`` ⇄ the numpy policy the twin evaluates (eq. 6 and its MLP generalisation).
+"""SB3 actor ⇄ the numpy policy the twin evaluates (eq. 6 and its MLP generalisation).
 
 An SB3 TD3/DDPG ``Actor`` is ``mu = Sequential(Linear, act, …, Linear, Tanh)`` (``create_mlp`` with
 ``squash_output=True``) followed by ``unscale_action``: a = a_min + (tanh(z_L) + 1) / 2 · (a_max − a_min).
+SAC's stochastic ``Actor`` (without gSDE) acts deterministically (``deterministic=True``) with the tanh of
+its mean, ``tanh(mu(latent_pi(e)))`` with ``latent_pi = Sequential(Linear, act, …)`` and ``mu`` a ``Linear``:
+the same function, so the twin evaluates and optimises that deterministic action and leaves the log-std
+head alone.
 
 - No hidden layer (``net_arch=[]``): ``mu = Sequential(Linear(obs_dim, action_dim), Tanh())`` is exactly the
   policy of eq. (6) with the same W and b, read into a :class:`~sb3_twinning.common.twin_policies.LinearTanhPolicy`
@@ -18,12 +22,11 @@ from __future__ import annotations
 import numpy as np
 import torch as th
 from gymnasium import spaces
+from stable_baselines3.sac.policies import Actor as SACActor
 from stable_baselines3.td3.policies import Actor
 from torch import nn
 
 from sb3_twinning.common.twin_policies import ACTIVATIONS, LinearTanhPolicy, SquashedMLP, TwinPolicy
-
-#: The policies a twin evaluates and optimises: eq. (6), or a squashed MLP.
 
 #: Parameters of the hidden activations the numpy/compiled twin policies implement (torch's defaults).
 _ACTIVATION_SETTINGS: dict[str, dict[str, float]] = {
@@ -48,16 +51,31 @@ def _check_activation(module: nn.Module) -> str:
     return name
 
 
-def actor_layers(actor: Actor) -> tuple[list[nn.Linear], str | None]:
+def squashed_modules(actor: nn.Module) -> list[nn.Module]:
+    """The modules of an SB3 actor's deterministic action in order, ``Linear, act, …, Linear, Tanh``.
+
+    :param actor: a TD3/DDPG ``Actor`` (its ``mu``) or a SAC ``Actor`` without gSDE (``latent_pi``, ``mu``
+        and the tanh its distribution squashes with).
+    """
+    if isinstance(actor, SACActor):
+        if actor.use_sde:
+            raise ValueError("the twin evaluates SAC's deterministic action tanh(mu); gSDE actors (use_sde=True) are not supported")
+        return [*actor.latent_pi, actor.mu, nn.Tanh()]
+    if isinstance(actor, Actor):
+        return list(actor.mu)
+    raise ValueError(f"the twin reads SB3's TD3/DDPG and SAC actors, got {type(actor).__module__}.{type(actor).__qualname__}")
+
+
+def actor_layers(actor: nn.Module) -> tuple[list[nn.Linear], str | None]:
     """The ``Linear`` layers of a squashed SB3 actor and its hidden activation (None without hidden layer).
 
-    ValueError unless ``actor.mu`` is ``Linear, act, Linear, act, …, Linear, Tanh`` with one activation
-    class of :data:`~sb3_twinning.common.twin_policies.ACTIVATIONS` (LeakyReLU with slope 0.01, ELU with
-    α = 1) and biases on every layer.
+    ValueError unless the actor's :func:`squashed_modules` are ``Linear, act, Linear, act, …, Linear, Tanh``
+    with one activation class of :data:`~sb3_twinning.common.twin_policies.ACTIVATIONS` (LeakyReLU with slope
+    0.01, ELU with α = 1) and biases on every layer.
 
-    :param actor: an SB3 TD3/DDPG actor (any ``net_arch``).
+    :param actor: an SB3 TD3/DDPG or SAC actor (any ``net_arch``).
     """
-    modules = list(actor.mu)
+    modules = squashed_modules(actor)
     shape = [type(m).__name__ for m in modules]
     if not modules or len(modules) % 2 or not isinstance(modules[-1], nn.Tanh):
         raise ValueError(
@@ -80,11 +98,11 @@ def _to_numpy(tensor: th.Tensor) -> np.ndarray:
     return tensor.detach().cpu().numpy().astype(np.float64)
 
 
-def actor_to_policy(actor: Actor, action_space: spaces.Box) -> TwinPolicy:
+def actor_to_policy(actor: nn.Module, action_space: spaces.Box) -> TwinPolicy:
     """The actor as a numpy policy: a :class:`LinearTanhPolicy` (eq. 6) without hidden layer, else an
     :class:`SquashedMLP`.
 
-    :param actor: the SB3 TD3/DDPG actor.
+    :param actor: the SB3 TD3/DDPG or SAC actor.
     :param action_space: its Box action space (a_min = ``low``, a_max = ``high``).
     """
     linears, activation = actor_layers(actor)
@@ -109,14 +127,14 @@ def _layer_values(policy: TwinPolicy) -> tuple[tuple[int, ...], list[tuple[np.nd
     raise TypeError(f"expected a LinearTanhPolicy or an SquashedMLP, got {type(policy).__name__}")
 
 
-def policy_to_actor(policy: TwinPolicy, actor: Actor) -> None:
+def policy_to_actor(policy: TwinPolicy, actor: nn.Module) -> None:
     """Write the weights of ``policy`` into ``actor`` in place (same parameter objects: optimisers stay valid).
 
     ValueError, leaving the actor untouched, if the policy has another layer structure (sizes or hidden
     activation) than the actor or non-finite weights.
 
     :param policy: a :class:`LinearTanhPolicy` or an :class:`SquashedMLP` of the actor's architecture.
-    :param actor: the destination SB3 TD3/DDPG actor.
+    :param actor: the destination SB3 TD3/DDPG or SAC actor (SAC's log-std head is left as it is).
     """
     linears, activation = actor_layers(actor)
     sizes, values = _layer_values(policy)

@@ -55,7 +55,7 @@ from sb3_twinning.common.twin import DigitalTwin, safe_predicted_cost
 from sb3_twinning.common.twin_start import DefaultTwinProvider, resolve_twin
 from sb3_twinning.common.validation import check_ddpg_settings
 from sb3_twinning.rt.policies import MlpPolicy, RTPolicy
-from sb3_twinning.rt.save_file import capture_rng, check_save_file, restore_rng
+from sb3_twinning.rt.save_file import RTState, check_save_file
 from sb3_twinning.twins.box import box_twin_factory
 
 SelfRTAlgorithm = TypeVar("SelfRTAlgorithm", bound="RTAlgorithm")
@@ -423,20 +423,20 @@ class RTAlgorithm(OffPolicyAlgorithm):
         return result
 
     # -- save / load ------------------------------------------------------------------------------------
-    def save(self, path: Any, exclude: Any = None, include: Any = None) -> None:
-        """SB3's ``save`` plus the twin state (and the twin itself unless it came from a factory) and RNGs.
+    @property
+    def rt_state(self) -> RTState:
+        """The twin's state and the global RNG states as one state dict (saved in ``rt_state.pth``)."""
+        return RTState(self)
 
-        :param path: destination (as in SB3).
-        :param exclude: extra attributes not to save.
-        :param include: attributes to save although excluded by default.
-        """
-        assert self.twin is not None
-        self._rt_saved = {"twin_state": self.twin.get_state(), "rng": capture_rng()}
-        extra = ["twin"] if self.twin_factory is not None else []
-        try:
-            super().save(path, exclude=[*(exclude or []), *extra], include=include)
-        finally:
-            del self._rt_saved
+    def _excluded_save_params(self) -> list[str]:
+        """SB3's exclusions, and the twin when its factory rebuilds it at load (its state is in
+        :attr:`rt_state`)."""
+        return [*super()._excluded_save_params(), *(["twin"] if self.twin_factory is not None else [])]
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        """SB3's state dicts (policy, optimisers) and :attr:`rt_state`."""
+        state_dicts, variables = super()._get_torch_save_params()
+        return [*state_dicts, "rt_state"], variables
 
     def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
         """SB3's ``set_env``, refusing environments RT cannot train on (:func:`~sb3_twinning.common.rt_env.check_rt_env`).
@@ -468,10 +468,8 @@ class RTAlgorithm(OffPolicyAlgorithm):
         referee = kwargs.pop("referee", None)
         try:
             model = super().load(path, env=env, **kwargs)
-        except (zipfile.BadZipFile, EOFError, pickle.UnpicklingError, AssertionError, KeyError) as exc:
-            raise ValueError(
-                f"{path!s} is not a complete {cls.__name__} save file ({type(exc).__name__}: {exc})"
-            ) from exc
+        except (zipfile.BadZipFile, EOFError, pickle.UnpicklingError) as exc:  # the bytes, not our code
+            raise ValueError(f"{path!s} is not a readable {cls.__name__} save file ({type(exc).__name__}: {exc})") from exc
         if referee is not None:
             config = RefereeConfig.of(referee)
             if config != model.referee.config:
@@ -479,17 +477,12 @@ class RTAlgorithm(OffPolicyAlgorithm):
         return model
 
     def _setup_model(self) -> None:
+        """SB3's set-up; when ``load`` rebuilds a model whose twin came from a factory, the twin is built again
+        (its saved state arrives with :attr:`rt_state`)."""
         super()._setup_model()
         if self.env is not None:
             check_rt_env(self.env)
-        saved = self.__dict__.pop("_rt_saved", None)
-        if saved is None:
-            return
         if self.twin is None:
             if self.twin_factory is None:
-                raise ValueError(
-                    "the saved model has neither a twin nor a twin factory; pass twin=... to load()"
-                )
+                raise ValueError("the model has neither a twin nor a twin factory; pass twin=... to load()")
             self.twin = self.twin_factory()
-        self.twin.set_state(saved["twin_state"])
-        restore_rng(saved["rng"])
