@@ -26,7 +26,7 @@ from sb3_twinning import RTDDPG, make_ddpg_baseline
 from sb3_twinning.experiments.pendulum import ENV_ID, evaluate, first_crossing
 from sb3_twinning.experiments.recorder import RowCapture
 from sb3_twinning.hyperparams import default_path
-from sb3_twinning.hyperparams.files import load_hyperparams
+from sb3_twinning.hyperparams.reader import load_hyperparams
 
 EVERY = 600
 #: RT-only settings the model-free baseline does not take.

@@ -1,5 +1,4 @@
-"""rl-zoo3 entry point with ``rtddpg``, ``rttd3`` and ``ddpg_bootstrap`` registered:
-``python -m sb3_twinning.zoo {train,enjoy} ...``.
+"""rl-zoo3 entry point with sb3-twinning's algorithms registered: ``python -m sb3_twinning.zoo {train,enjoy} ...``.
 
 Examples::
 
@@ -12,86 +11,46 @@ Examples::
         --storage sqlite:///tune.db --study-name ddpg-fwmav --no-optim-plots
 
 All other arguments are rl-zoo3's own (``python -m sb3_twinning.zoo train --help`` lists them).
-``--gym-packages sb3_twinning`` is added so the zoo's subprocesses can make ``FWMAV-v0``. ``ddpg_bootstrap``
-is the paper's DDPG baseline (:class:`~sb3_twinning.common.baseline.BootstrappedDDPG`: plain DDPG that starts
-from the N_e GP bootstrap episodes, as RT does; rl-zoo3's own ``ddpg`` starts from nothing). The shipped
-hyperparameter files are ``sb3_twinning/hyperparams/*.yml`` (``hyperparams/`` in a checkout); ``train
---algo rtddpg`` (or ``rttd3``, ``ddpg_bootstrap``) without ``-conf`` uses the shipped one. Needs the optional
-extra ``pip install 'sb3-twinning[zoo]'``.
+``--gym-packages sb3_twinning`` is added so the zoo's subprocesses can make ``FWMAV-v0``. The algorithms
+added to rl-zoo3 are the registry's entries with ``in_zoo`` (:data:`sb3_twinning.algorithms.ALGORITHMS`:
+``rtddpg``, ``rttd3`` and ``ddpg_bootstrap``, the paper's DDPG baseline that starts from the N_e GP
+bootstrap episodes, as RT does; rl-zoo3's own ``ddpg`` starts from nothing). ``train --algo <one of them>``
+without ``-conf`` uses its shipped hyperparameter file (``sb3_twinning/hyperparams/*.yml``, ``hyperparams/``
+in a checkout). Needs the optional extra ``pip install 'sb3-twinning[zoo]'``.
 
 Hyperparameter tuning (``-optimize``, rl-zoo3's Optuna integration; ``docs/tuning.md``): rl-zoo3 samples
-with :func:`sample_rtddpg_params` / :func:`sample_rttd3_params` (DDPG's or TD3's settings next to RT's own)
-and builds :class:`TunableRTDDPG` / :class:`TunableRTTD3`, which take three kinds of keys besides RTDDPG's
-and RTTD3's arguments (also in a YAML file or ``--hyperparams``): ``twin_lr`` and ``twin_policy_lr``, the
-twin's ADAM rates of the fit (n_G loop) and of the model-based policy (n_mb loop), set on whichever twin
-the model uses (the drone's own twin has no constructor argument for them); and ``referee_<field>``, one
-field of :class:`~sb3_twinning.common.referee.RefereeConfig` that replaces that field of ``referee`` and
-keeps the others. ``ddpg_bootstrap`` is tuned with :func:`sample_ddpg_bootstrap_params` (DDPG's settings of
-:data:`DDPG_SEARCH_SPACE` only: the comparison's network stays the paper's).
+each registered algorithm's search space (:attr:`~sb3_twinning.algorithms.Algorithm.search_space`: DDPG's
+settings, TD3's additions, RT's own) with :func:`make_sampler` and builds :func:`tunable` classes, which
+take two kinds of keys besides the algorithm's arguments (also in a YAML file or ``--hyperparams``):
+``twin_lr`` and ``twin_policy_lr``, the twin's ADAM rates of the fit (n_G loop) and of the model-based
+policy (n_mb loop), set on whichever twin the model uses (the drone's own twin has no constructor argument
+for them); and ``referee_<field>``, one field of :class:`~sb3_twinning.common.referee.RefereeConfig` that
+replaces that field of ``referee`` and keeps the others.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
+from collections.abc import Callable
 from typing import Any, ClassVar
 
-import numpy as np
-
-from sb3_twinning import RTDDPG, RTTD3
-from sb3_twinning.common.baseline import BootstrappedDDPG
+from sb3_twinning.algorithms import ALGORITHMS, INT_PARAMS, Algorithm, SearchSpace
+from sb3_twinning.common.noise import ACTION_NOISES, make_action_noise
 from sb3_twinning.common.referee import RefereeConfig
+from sb3_twinning.rt.algorithm import RTAlgorithm
 
 COMMANDS = ("train", "enjoy")
 USAGE = f"usage: python -m sb3_twinning.zoo {{{','.join(COMMANDS)}}} [rl-zoo3 arguments]"
 MISSING = "rl-zoo3 is an optional extra: pip install 'sb3-twinning[zoo]'"
-#: The RT algorithms this module adds to rl-zoo3.
-RT_ALGOS = ("rtddpg", "rttd3")
-#: The paper's DDPG baseline (GP bootstrap episodes included) as an rl-zoo3 algorithm.
-BASELINE_ALGO = "ddpg_bootstrap"
-#: Every algorithm this module adds; each has a shipped hyperparameter file, ``train``'s default ``-conf``.
-SHIPPED_ALGOS = (*RT_ALGOS, BASELINE_ALGO)
+#: The registry entries this module adds to rl-zoo3.
+ZOO_ALGORITHMS: dict[str, Algorithm] = {name: entry for name, entry in ALGORITHMS.items() if entry.in_zoo}
 
 #: Keys of the tunable algorithms that set the twin's ADAM rates (``twin.lr``, ``twin.policy_lr``).
 TWIN_RATES = {"twin_lr": "lr", "twin_policy_lr": "policy_lr"}
 #: Prefix of the tunable algorithms' keys that replace one field of the referee configuration.
 REFEREE_PREFIX = "referee_"
-
-# -- the search space ---------------------------------------------------------------------------------
-#: Optuna parameter -> (low, high, log) of DDPG's settings, in every sampler (the DDPG baseline's and both
-#: RT samplers). They keep rl-zoo3's names (``one_minus_gamma``, ``batch_size_pow``, ...; its
-#: ``train_freq`` is not sampled: the paper trains once per episode). Each range contains the shipped value.
-DDPG_SEARCH_SPACE: dict[str, tuple[float, float, bool]] = {
-    "one_minus_gamma": (1e-3, 0.1, True),  # gamma in [0.9, 0.999]; 0.99 shipped
-    "learning_rate": (1e-4, 1e-2, True),  # actor and critic; 1e-3
-    "batch_size_pow": (5, 9, False),  # 32 ... 512; 128
-    "tau": (1e-3, 0.1, True),  # 0.01
-    "gradient_steps": (1, 100, True),  # n_a = n_q per episode; 30
-    "noise_std": (0.0, 0.5, False),  # on the scaled action; 0.1 (0: no exploration noise)
-}
-#: Optuna parameter -> (low, high, log) of both RT samplers: DDPG's and RT's own, keys of
-#: :class:`TunableRTDDPG`.
-SEARCH_SPACE: dict[str, tuple[float, float, bool]] = {
-    **DDPG_SEARCH_SPACE,
-    "n_twin_iterations": (5, 100, True),  # n_G; 50
-    "n_mb_iterations": (5, 100, True),  # n_mb; 30
-    "twin_lr": (1e-3, 0.1, True),  # the twins' default 0.02
-    "twin_policy_lr": (1e-3, 0.1, True),  # 0.02
-    "referee_t_j": (1.0, 1.5, False),  # T_J, switch when J_live > T_J J_idle; 1.0
-    "referee_t_ji": (0.5, 0.95, False),  # T_Ji, clone when J_live < T_Ji J_idle; 0.8 (below T_J: never both)
-    "referee_t_w": (5e-3, 0.5, True),  # T_w; 0.05
-}
-#: TD3's additions (:func:`sample_rttd3_params`); the target noise clip stays at the configured value.
-TD3_SEARCH_SPACE: dict[str, tuple[float, float, bool]] = {
-    "policy_delay": (1, 4, False),  # 2
-    "target_policy_noise": (0.0, 0.5, False),  # 0.2
-}
-#: Parameters sampled as integers.
-INT_PARAMS = frozenset(
-    {"batch_size_pow", "gradient_steps", "n_twin_iterations", "n_mb_iterations", "policy_delay"}
-)
-#: Choices of the exploration noise (a standard deviation of 0 is "no noise").
-NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
 
 
 def _suggest(trial: Any, space: dict[str, tuple[float, float, bool]]) -> dict[str, Any]:
@@ -104,15 +63,14 @@ def _suggest(trial: Any, space: dict[str, tuple[float, float, bool]]) -> dict[st
     return params
 
 
-def convert_rt_params(params: dict[str, Any]) -> dict[str, Any]:
-    """Optuna parameters of an RT or DDPG-baseline trial -> hyperparameters as a YAML file would hold them.
+def convert_params(params: dict[str, Any]) -> dict[str, Any]:
+    """Optuna parameters of a trial -> hyperparameters as a YAML file would hold them.
 
     rl-zoo3's ``HYPERPARAMS_CONVERTER`` entry (``--storage ... --study-name ... --trial-id N`` retrains with
     trial N's values): ``gamma = 1 - one_minus_gamma``, ``batch_size = 2 ** batch_size_pow``, everything
     else unchanged (``noise_type``/``noise_std`` are the YAML keys rl-zoo3 turns into the action noise).
 
-    :param params: ``trial.params`` of a trial of :func:`sample_rtddpg_params`, :func:`sample_rttd3_params` or
-        :func:`sample_ddpg_bootstrap_params`.
+    :param params: ``trial.params`` of a trial of a :func:`make_sampler` sampler.
     """
     hyperparams = dict(params)
     hyperparams["gamma"] = 1.0 - hyperparams.pop("one_minus_gamma")
@@ -120,75 +78,51 @@ def convert_rt_params(params: dict[str, Any]) -> dict[str, Any]:
     return hyperparams
 
 
-def _sample(
-    trial: Any, n_actions: int, n_envs: int, space: dict[str, tuple[float, float, bool]]
-) -> dict[str, Any]:
-    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+def sample_params(trial: Any, n_actions: int, n_envs: int, space: SearchSpace) -> dict[str, Any]:
+    """One trial's constructor arguments: the noise type and every parameter of ``space``.
 
+    DDPG's settings as rl-zoo3's ``sample_ddpg_params`` samples them, but ``train_freq`` stays one episode
+    and ``gradient_steps`` (n_a = n_q per episode) is sampled instead; the network (``policy_kwargs``: the
+    eq. 6 actor the twin optimises, the critic(s)) and the parameters not in ``space`` stay as configured.
+
+    :param trial: the Optuna trial.
+    :param n_actions: action dimension (for the noise).
+    :param n_envs: training environments; RT and the bootstrapped baseline need 1.
+    :param space: the algorithm's search space.
+    """
     if n_envs != 1:
         raise ValueError(
             f"RT and its baseline train on one environment (whole real episodes): set n_envs: 1, got {n_envs}"
         )
-    params = {
-        "noise_type": trial.suggest_categorical("noise_type", list(NOISE_TYPES)),
-        **_suggest(trial, space),
-    }
-    hyperparams = convert_rt_params(params)
+    params = {"noise_type": trial.suggest_categorical("noise_type", list(ACTION_NOISES)), **_suggest(trial, space)}
+    hyperparams = convert_params(params)
     trial.set_user_attr("gamma", hyperparams["gamma"])
     trial.set_user_attr("batch_size", hyperparams["batch_size"])
-    noise = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}[
-        hyperparams.pop("noise_type")
-    ]
-    std = hyperparams.pop("noise_std")
-    hyperparams["action_noise"] = noise(mean=np.zeros(n_actions), sigma=std * np.ones(n_actions))
+    noise_type, std = hyperparams.pop("noise_type"), hyperparams.pop("noise_std")
+    hyperparams["action_noise"] = make_action_noise(noise_type, std, n_actions)
     return hyperparams
 
 
-def sample_rtddpg_params(trial: Any, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
-    """rl-zoo3 sampler of RTDDPG: DDPG's hyperparameters and RT's (:data:`SEARCH_SPACE`).
+Sampler = Callable[[Any, int, int, dict], dict[str, Any]]
 
-    DDPG: gamma, learning rate, mini-batch, tau, exploration noise (type and σ) as rl-zoo3's
-    ``sample_ddpg_params`` does, but ``train_freq`` stays one episode and ``gradient_steps`` (n_a = n_q per
-    episode) is sampled instead, and the network (``policy_kwargs``: the eq. 6 actor the twin optimises, the
-    critic(s)) stays as configured. RT: n_G, n_mb, the twin's two ADAM rates and the referee thresholds
-    T_J, T_Ji, T_w (other referee fields, the bootstrap and the twin start stay as configured).
 
-    :param trial: the Optuna trial.
-    :param n_actions: action dimension (for the noise).
-    :param n_envs: training environments; RT needs 1.
-    :param additional_args: rl-zoo3's (HER settings); unused, RT has no goal-conditioned variant.
-    :return: keyword arguments of :class:`TunableRTDDPG` (they override the configured ones).
+@functools.cache
+def make_sampler(name: str) -> Sampler:
+    """The rl-zoo3 sampler ``(trial, n_actions, n_envs, additional_args) -> kwargs`` of a registered
+    algorithm: :func:`sample_params` on its search space (``additional_args``, rl-zoo3's HER settings, are
+    unused: RT has no goal-conditioned variant).
+
+    :param name: a key of :data:`ZOO_ALGORITHMS` with a search space.
     """
-    return _sample(trial, n_actions, n_envs, SEARCH_SPACE)
+    space = ZOO_ALGORITHMS[name].search_space
+    if space is None:
+        raise ValueError(f"{name} has no search space")
 
+    def sampler(trial: Any, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
+        return sample_params(trial, n_actions, n_envs, space)
 
-def sample_ddpg_bootstrap_params(
-    trial: Any, n_actions: int, n_envs: int, additional_args: dict
-) -> dict[str, Any]:
-    """rl-zoo3 sampler of the DDPG baseline (``ddpg_bootstrap``): DDPG's settings of
-    :data:`DDPG_SEARCH_SPACE` (gamma, learning rate, mini-batch, tau, gradient steps per episode,
-    exploration noise type and σ), as :func:`sample_rtddpg_params` samples them; the network stays the
-    configured one (the paper's eq. 6 actor, which RT's model-free branch shares).
-
-    :param trial: the Optuna trial.
-    :param n_actions: action dimension (for the noise).
-    :param n_envs: training environments; must be 1.
-    :param additional_args: rl-zoo3's (HER settings); unused.
-    :return: keyword arguments of :class:`~sb3_twinning.common.baseline.BootstrappedDDPG`.
-    """
-    return _sample(trial, n_actions, n_envs, DDPG_SEARCH_SPACE)
-
-
-def sample_rttd3_params(trial: Any, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
-    """rl-zoo3 sampler of RTTD3: :func:`sample_rtddpg_params` plus TD3's policy delay and target noise σ.
-
-    :param trial: the Optuna trial.
-    :param n_actions: action dimension (for the noise).
-    :param n_envs: training environments; RT needs 1.
-    :param additional_args: rl-zoo3's (HER settings); unused.
-    :return: keyword arguments of :class:`TunableRTTD3`.
-    """
-    return _sample(trial, n_actions, n_envs, {**SEARCH_SPACE, **TD3_SEARCH_SPACE})
+    sampler.__name__ = sampler.__qualname__ = f"sample_{name}_params"
+    return sampler
 
 
 # -- the algorithms the samplers' keys reach -------------------------------------------------------------
@@ -236,49 +170,45 @@ class _Tunable:
         return cls.plain.__name__
 
 
-class TunableRTDDPG(_Tunable, RTDDPG):
-    """:class:`~sb3_twinning.RTDDPG` that also takes the tuning keys (module docstring); its saves are
-    RTDDPG saves (``RTDDPG.load`` reads them)."""
+@functools.cache
+def tunable(cls: type) -> type:
+    """``cls`` with the tuning keys (module docstring) if it is an RT algorithm, else ``cls`` itself. The
+    class is named ``Tunable<cls>`` and its saves are plain ``cls`` saves (``cls.load`` reads them).
 
-    plain = RTDDPG
+    :param cls: a registered algorithm's class.
+    """
+    if not issubclass(cls, RTAlgorithm):
+        return cls
+    doc = f":class:`{cls.__module__}.{cls.__name__}` that also takes the tuning keys (module docstring)."
+    return type(f"Tunable{cls.__name__}", (_Tunable, cls), {"plain": cls, "__module__": __name__, "__doc__": doc})
 
 
-class TunableRTTD3(_Tunable, RTTD3):
-    """:class:`~sb3_twinning.RTTD3` that also takes the tuning keys (module docstring)."""
-
-    plain = RTTD3
-
-
-#: What rl-zoo3 builds for each RT algorithm when :func:`register_algorithms` registers the tuning.
-TUNABLE: dict[str, type] = {"rtddpg": TunableRTDDPG, "rttd3": TunableRTTD3}
+def __getattr__(name: str) -> type:
+    """``sb3_twinning.zoo.Tunable<cls>`` (what pickle looks up for a :func:`tunable` class)."""
+    for entry in ZOO_ALGORITHMS.values():
+        if name == f"Tunable{entry.cls.__name__}" and issubclass(entry.cls, RTAlgorithm):
+            return tunable(entry.cls)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def register_algorithms(tunable_classes: bool = False) -> None:
-    """Add ``rtddpg``, ``rttd3`` and ``ddpg_bootstrap`` to rl-zoo3's algorithm table (``rl_zoo3.ALGOS``).
+    """Add :data:`ZOO_ALGORITHMS` to rl-zoo3's algorithm table (``rl_zoo3.ALGOS``).
 
-    :param tunable_classes: register :data:`TUNABLE` classes (RTDDPG/RTTD3 + the tuning keys) and the Optuna
-        samplers (:func:`sample_rtddpg_params`, :func:`sample_rttd3_params`,
-        :func:`sample_ddpg_bootstrap_params`) and :func:`convert_rt_params` in rl-zoo3's
+    :param tunable_classes: register the :func:`tunable` classes and each algorithm's Optuna sampler
+        (:func:`make_sampler`) and :func:`convert_params` in rl-zoo3's
         ``HYPERPARAMS_SAMPLER``/``HYPERPARAMS_CONVERTER`` (the dicts ``ExperimentManager`` looks them up
-        in), as :func:`main` does; False: the plain :class:`~sb3_twinning.RTDDPG` and
-        :class:`~sb3_twinning.RTTD3`, no samplers. ``ddpg_bootstrap`` is
-        :class:`~sb3_twinning.common.baseline.BootstrappedDDPG` either way.
+        in), as :func:`main` does; False: the plain classes, no samplers.
     """
     try:
         from rl_zoo3.hyperparams_opt import HYPERPARAMS_CONVERTER, HYPERPARAMS_SAMPLER
         from rl_zoo3.utils import ALGOS
     except ImportError as exc:
         raise ImportError(MISSING) from exc
-    ALGOS[BASELINE_ALGO] = BootstrappedDDPG
-    if not tunable_classes:
-        ALGOS["rtddpg"] = RTDDPG
-        ALGOS["rttd3"] = RTTD3
-        return
-    ALGOS.update(TUNABLE)
-    HYPERPARAMS_SAMPLER["rtddpg"], HYPERPARAMS_SAMPLER["rttd3"] = sample_rtddpg_params, sample_rttd3_params
-    HYPERPARAMS_SAMPLER[BASELINE_ALGO] = sample_ddpg_bootstrap_params
-    for algo in SHIPPED_ALGOS:
-        HYPERPARAMS_CONVERTER[algo] = convert_rt_params
+    for name, entry in ZOO_ALGORITHMS.items():
+        ALGOS[name] = tunable(entry.cls) if tunable_classes else entry.cls
+        if tunable_classes and entry.search_space is not None:
+            HYPERPARAMS_SAMPLER[name] = make_sampler(name)
+            HYPERPARAMS_CONVERTER[name] = convert_params
 
 
 def _zoo_available() -> bool:
@@ -300,8 +230,7 @@ def _option(args: list[str], name: str) -> str | None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Run rl-zoo3's ``train`` or ``enjoy`` with RTDDPG, RTTD3 (the tunable classes) and the DDPG baseline
-    registered.
+    """Run rl-zoo3's ``train`` or ``enjoy`` with :data:`ZOO_ALGORITHMS` registered (the tunable classes).
 
     :param argv: ``[command, *zoo_arguments]``; defaults to ``sys.argv[1:]``. ``-h``/``--help`` alone prints
         this module's help and exits 0.
@@ -323,10 +252,10 @@ def main(argv: list[str] | None = None) -> None:
         rest += ["--gym-packages", "sb3_twinning"]
     algo = _option(rest, "--algo")
     has_conf = any(a == "-conf" or a.startswith("--conf") for a in rest)
-    if command == "train" and algo in SHIPPED_ALGOS and not has_conf:
+    if command == "train" and algo in ZOO_ALGORITHMS and not has_conf:
         from sb3_twinning.hyperparams import default_path
 
-        rest += ["-conf", str(default_path(algo))]
+        rest += ["-conf", str(default_path(ZOO_ALGORITHMS[algo].hyperparams))]
     sys.argv = [f"rl_zoo3 {command}", *rest]
     if command == "train":
         from rl_zoo3.train import train

@@ -8,7 +8,7 @@ from stable_baselines3.common.noise import NormalActionNoise
 from torch import nn
 
 from sb3_twinning.hyperparams import default_path
-from sb3_twinning.hyperparams.files import load_hyperparams, parse_policy_kwargs
+from sb3_twinning.hyperparams.reader import load_hyperparams, parse_policy_kwargs
 
 DDPG_BLOCK = {
     "n_timesteps": 7500,

@@ -14,7 +14,7 @@ from sb3_twinning.experiments.cli import main
 from sb3_twinning.experiments.records import EPISODE_FIELDS, load_case
 from sb3_twinning.experiments.runner import Job
 from sb3_twinning.hyperparams import default_path
-from sb3_twinning.hyperparams.files import load_hyperparams
+from sb3_twinning.hyperparams.reader import load_hyperparams
 
 EPISODES = 7  # 5 GP bootstrap episodes + 2 learned ones
 

@@ -16,7 +16,7 @@ from sb3_twinning.experiments.cases import CASES, TUNED_SETTINGS, build_model, c
 from sb3_twinning.experiments.report import case_rows, retuned_pairs, tuned_settings_check
 from sb3_twinning.experiments.runner import Job
 from sb3_twinning.hyperparams import default_path
-from sb3_twinning.hyperparams.files import DDPG_SETTINGS, ddpg_settings, load_hyperparams
+from sb3_twinning.hyperparams.reader import DDPG_SETTINGS, ddpg_settings, load_hyperparams
 
 PAIRS = {
     "case1": {"ddpg_tuned": "ddpg", "rt_tuned": "rt"},

@@ -10,35 +10,50 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "sb3_twinning"
 
+def _algorithm_packages() -> set[str]:
+    """The packages of the RT algorithms, read from the registry (a new algorithm needs no entry here)."""
+    from sb3_twinning.algorithms import ALGORITHMS
+
+    return {e.cls.__module__.split(".")[1] for e in ALGORITHMS.values() if e.is_rt}
+
+
+#: The RT algorithm packages (``rtddpg``, ``rttd3``, ...): each stands on the shared RT algorithm.
+ALGORITHM_PACKAGES = _algorithm_packages()
 #: Layer of a module → the layers it may import (function-local imports included).
 ALLOWED: dict[str, set[str]] = {
     "common": {"common"},
     "twins": {"common", "twins"},
     "callbacks": {"common", "callbacks"},
-    # the RT algorithm RTDDPG and RTTD3 share; twins: the generic twin of envs without one of their own
+    # the RT algorithm every RT<algo> shares; twins: the generic twin of envs without one of their own
     "rt": {"common", "callbacks", "twins", "rt"},
-    "rtddpg": {"common", "callbacks", "rt", "rtddpg"},
-    "rttd3": {"common", "callbacks", "rt", "rttd3"},
+    **{name: {"common", "callbacks", "rt", name} for name in ALGORITHM_PACKAGES},
+    "algorithms": {"common", "rt", "algorithms", *ALGORITHM_PACKAGES},  # the registry
     "envs": {"common", "twins", "envs"},
-    "twin": {"common", "twins", "envs"},  # 0.1 import paths, re-exported (CHANGELOG)
-    "root": {"common", "rtddpg", "rttd3"},  # sb3_twinning/__init__.py: exports and the FWMAV-v0 registration
-    "hyperparams": set(),
+    "root": {"common", *ALGORITHM_PACKAGES},  # sb3_twinning/__init__.py: exports and the FWMAV-v0 registration
+    "hyperparams": {"common", "hyperparams"},  # the files and their reader (the noise registry)
     "experiments": {
         "common",
         "twins",
         "callbacks",
         "rt",
-        "rtddpg",
-        "rttd3",
+        *ALGORITHM_PACKAGES,
+        "algorithms",
         "envs",
         "root",
         "hyperparams",
         "experiments",
     },
-    "zoo": {"root", "rtddpg", "rttd3", "hyperparams", "common"},
+    "zoo": {"root", "algorithms", "rt", "hyperparams", "common"},
 }
 #: Layers allowed to import the drone (``sb3_twinning.envs``).
-DRONE_USERS = {"envs", "twin", "experiments"}
+DRONE_USERS = {"envs", "experiments"}
+
+
+def test_every_package_has_a_layer():
+    layers = {p.parent.name if p.name == "__init__.py" else p.stem for p in PACKAGE.glob("*/__init__.py")}
+    layers |= {p.stem for p in PACKAGE.glob("*.py") if p.name != "__init__.py"}
+    assert layers <= set(ALLOWED), sorted(layers - set(ALLOWED))
+    assert {"rtddpg", "rttd3"} <= ALGORITHM_PACKAGES
 
 
 def _module_name(path: Path) -> str:

@@ -139,9 +139,9 @@ def test_default_path_resolves_in_the_installed_wheel(wheel: Path, tmp_path: Pat
     )
     probe = (
         "import json, sb3_twinning\n"
-        "from sb3_twinning.hyperparams import ALGORITHMS, default_path\n"
+        "from sb3_twinning.hyperparams import default_path, shipped_files\n"
         "print(json.dumps({'package': sb3_twinning.__file__,\n"
-        "                  'files': {a: str(default_path(a)) for a in ALGORITHMS}}))\n"
+        "                  'files': {a: str(default_path(a)) for a in shipped_files()}}))\n"
     )
     found = json.loads(run([sys.executable, "-c", probe], cwd=work, PYTHONPATH=str(target)).splitlines()[-1])
     assert Path(found["package"]).resolve().is_relative_to(target.resolve())  # the wheel, not the checkout
@@ -153,15 +153,18 @@ def test_default_path_resolves_in_the_installed_wheel(wheel: Path, tmp_path: Pat
 
 
 def test_default_path_of_the_checkout() -> None:
-    from sb3_twinning.hyperparams import ALGORITHMS, default_path
+    from sb3_twinning.algorithms import ALGORITHMS
+    from sb3_twinning.hyperparams import default_path, shipped_files
 
-    for algo in ALGORITHMS:
+    assert shipped_files() == ("ddpg", "ddpg_bootstrap", "ddpg_tuned", "rtddpg", "rttd3")
+    assert {a.hyperparams for a in ALGORITHMS.values()} - {None} <= set(shipped_files())
+    for algo in shipped_files():
         assert (
             default_path(algo).resolve() == (ROOT / "sb3_twinning" / "hyperparams" / f"{algo}.yml").resolve()
         )
     # the top-level hyperparams/ of a checkout is the same folder (the README's -conf hyperparams/...)
     assert (ROOT / "hyperparams").resolve() == (ROOT / "sb3_twinning" / "hyperparams").resolve()
-    with pytest.raises(ValueError, match=r"'td3'.*rtddpg, rttd3, ddpg"):
+    with pytest.raises(ValueError, match=r"no shipped hyperparameter file 'td3'; shipped: ddpg, ddpg_bootstrap"):
         default_path("td3")
 
 

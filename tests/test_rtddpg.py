@@ -287,6 +287,22 @@ def test_hyperparam_files_match_the_defaults():
     assert model.referee.config == RefereeConfig()
 
 
+def test_log_rows_follow_log_interval_one_row_per_logged_episode():
+    """RT writes SB3's row (rollout/ and time/ with rt/, twin/, train/) every log_interval episodes, once
+    each is closed, at the step where it ended; None writes none (SB3's cadence)."""
+    model = make_toy_rt()
+    rows = with_rows(model)
+    model.learn(7 * N_STEPS, log_interval=3)
+    assert [r["rt/episode"] for r in rows.rows] == [3, 6]  # every row is an RT episode row
+    assert [r["_step"] for r in rows.rows] == [3 * N_STEPS, 6 * N_STEPS]
+    assert all("rollout/ep_rew_mean" in r and "twin/j_live" in r and "train/critic_loss" in r for r in rows.rows)
+    quiet = make_toy_rt()
+    silent = with_rows(quiet)
+    quiet.learn(3 * N_STEPS, log_interval=None)
+    assert silent.rows == []
+    with pytest.raises(ValueError, match="log_interval must be an integer >= 1 or None, got 0"):
+        quiet.learn(N_STEPS, log_interval=0)
+
 def test_tensorboard_has_one_point_per_episode(tmp_path):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 

@@ -76,10 +76,11 @@ RT_KEYS = {"n_twin_iterations", "n_mb_iterations", "twin_lr", "twin_policy_lr", 
 
 def _check_in_space(params, space):
     """Every declared parameter was sampled, as an int where declared, inside its [low, high]."""
-    from sb3_twinning.zoo import INT_PARAMS, NOISE_TYPES
+    from sb3_twinning.algorithms import INT_PARAMS
+    from sb3_twinning.common.noise import ACTION_NOISES
 
     assert set(space) | {"noise_type"} == set(params)
-    assert params["noise_type"] in NOISE_TYPES
+    assert params["noise_type"] in ACTION_NOISES
     for name, (low, high, _log) in space.items():
         assert low <= params[name] <= high, (name, params[name], low, high)
         assert isinstance(params[name], int) == (name in INT_PARAMS), name
@@ -91,7 +92,7 @@ def test_zoo_optimize_two_trials_into_a_sqlite_study(tmp_path):
     bootstrap + 2), one 1-episode evaluation each; the study in the sqlite file has both, with RT's
     parameters in the declared ranges."""
     optuna = pytest.importorskip("optuna")
-    from sb3_twinning.zoo import SEARCH_SPACE
+    from sb3_twinning.algorithms import ALGORITHMS
 
     out = zoo("train", "--algo", "rtddpg", "--env", "FWMAV-v0", "-optimize", "--n-trials", "2",
               "--n-timesteps", "210", "--storage", f"sqlite:///{tmp_path}/tune.db", "--study-name", "t",
@@ -103,7 +104,7 @@ def test_zoo_optimize_two_trials_into_a_sqlite_study(tmp_path):
     assert len(study.trials) == 2 and len(complete) == 2, [t.state for t in study.trials]
     for trial in complete:
         assert RT_KEYS <= set(trial.params)
-        _check_in_space(trial.params, SEARCH_SPACE)
+        _check_in_space(trial.params, ALGORITHMS["rtddpg"].search_space)
         assert trial.value is not None and trial.value > -1e6  # a real evaluation, not SB3's -inf
     assert list((tmp_path / "logs" / "rtddpg").glob("report_FWMAV-v0_2-trials-210-*.csv"))
 
@@ -113,7 +114,7 @@ def test_zoo_optimize_the_ddpg_baseline(tmp_path):
     """``--algo ddpg_bootstrap`` (the shipped ddpg_bootstrap.yml): 2 trials of 2 DDPG episodes after the 5
     bootstrap ones; DDPG's parameters only, in their ranges; the trial's Monitor flew the bootstrap."""
     optuna = pytest.importorskip("optuna")
-    from sb3_twinning.zoo import DDPG_SEARCH_SPACE
+    from sb3_twinning.algorithms import DDPG_SEARCH_SPACE
 
     out = zoo("train", "--algo", "ddpg_bootstrap", "--env", "FWMAV-v0", "-optimize", "--n-trials", "2",
               "--n-timesteps", "60", "--storage", f"sqlite:///{tmp_path}/tune.db", "--study-name", "d",
@@ -143,27 +144,22 @@ def zoo_tables():
 
 
 def test_register_puts_the_samplers_where_the_experiment_manager_looks(zoo_tables):
+    import pickle
+
     import rl_zoo3.exp_manager as exp_manager
 
     from sb3_twinning import RTDDPG, RTTD3
     from sb3_twinning.common.baseline import BootstrappedDDPG
-    from sb3_twinning.zoo import (
-        TunableRTDDPG,
-        TunableRTTD3,
-        convert_rt_params,
-        register_algorithms,
-        sample_ddpg_bootstrap_params,
-        sample_rtddpg_params,
-        sample_rttd3_params,
-    )
+    from sb3_twinning.zoo import ZOO_ALGORITHMS, convert_params, make_sampler, register_algorithms, tunable
 
+    assert sorted(ZOO_ALGORITHMS) == ["ddpg_bootstrap", "rtddpg", "rttd3"]  # what the registry marks in_zoo
     register_algorithms(tunable_classes=True)
-    assert exp_manager.HYPERPARAMS_SAMPLER["ddpg_bootstrap"] is sample_ddpg_bootstrap_params
-    assert exp_manager.ALGOS["ddpg_bootstrap"] is BootstrappedDDPG
-    assert exp_manager.HYPERPARAMS_SAMPLER["rtddpg"] is sample_rtddpg_params
-    assert exp_manager.HYPERPARAMS_SAMPLER["rttd3"] is sample_rttd3_params
-    assert exp_manager.HYPERPARAMS_CONVERTER["rtddpg"] is convert_rt_params
-    assert exp_manager.ALGOS["rtddpg"] is TunableRTDDPG and exp_manager.ALGOS["rttd3"] is TunableRTTD3
+    for name in ZOO_ALGORITHMS:
+        assert exp_manager.HYPERPARAMS_SAMPLER[name] is make_sampler(name)
+        assert exp_manager.HYPERPARAMS_CONVERTER[name] is convert_params
+    assert exp_manager.ALGOS["ddpg_bootstrap"] is BootstrappedDDPG  # not an RT algorithm: no tuning keys
+    assert exp_manager.ALGOS["rtddpg"] is tunable(RTDDPG) and exp_manager.ALGOS["rttd3"] is tunable(RTTD3)
+    assert tunable(RTDDPG).__name__ == "TunableRTDDPG" and pickle.loads(pickle.dumps(tunable(RTTD3))) is tunable(RTTD3)
     register_algorithms()
     assert exp_manager.ALGOS["rtddpg"] is RTDDPG and exp_manager.ALGOS["rttd3"] is RTTD3
 
@@ -174,9 +170,9 @@ def test_sampled_values_are_in_range_and_reach_the_model(algo):
     constructed model uses; the referee fields that were not sampled stay as configured."""
     optuna = pytest.importorskip("optuna")
     from sb3_twinning import zoo as zoo_module
+    from sb3_twinning.algorithms import ALGORITHMS
 
-    sampler = {"rtddpg": zoo_module.sample_rtddpg_params, "rttd3": zoo_module.sample_rttd3_params}[algo]
-    space = zoo_module.SEARCH_SPACE | (zoo_module.TD3_SEARCH_SPACE if algo == "rttd3" else {})
+    sampler, space = zoo_module.make_sampler(algo), ALGORITHMS[algo].search_space
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=1))
     for _ in range(3):
@@ -184,7 +180,7 @@ def test_sampled_values_are_in_range_and_reach_the_model(algo):
         hp = sampler(trial, 3, 1, {})
         p = trial.params
         _check_in_space(p, space)
-        model = zoo_module.TUNABLE[algo](env="FWMAV-v0", referee={"c_pi": 7, "t_j": 9.0}, **hp)
+        model = zoo_module.tunable(ALGORITHMS[algo].cls)(env="FWMAV-v0", referee={"c_pi": 7, "t_j": 9.0}, **hp)
         assert model.gamma == pytest.approx(1 - p["one_minus_gamma"]) == trial.user_attrs["gamma"]
         assert model.batch_size == 2 ** p["batch_size_pow"] == trial.user_attrs["batch_size"]
         assert model.learning_rate == p["learning_rate"] and model.tau == p["tau"]
@@ -206,20 +202,20 @@ def test_sampled_values_are_in_range_and_reach_the_model(algo):
 
 
 def test_converter_gives_yaml_hyperparameters():
-    from sb3_twinning.zoo import convert_rt_params
+    from sb3_twinning.zoo import convert_params
 
     params = {"one_minus_gamma": 0.01, "batch_size_pow": 7, "noise_type": "normal", "noise_std": 0.2,
               "n_mb_iterations": 12, "referee_t_j": 1.1}  # fmt: skip
-    assert convert_rt_params(params) == {"gamma": 0.99, "batch_size": 128, "noise_type": "normal",
+    assert convert_params(params) == {"gamma": 0.99, "batch_size": 128, "noise_type": "normal",
                                          "noise_std": 0.2, "n_mb_iterations": 12, "referee_t_j": 1.1}  # fmt: skip
 
 
 def test_rt_refuses_a_sampler_call_with_several_envs():
     optuna = pytest.importorskip("optuna")
-    from sb3_twinning.zoo import sample_rtddpg_params
+    from sb3_twinning.zoo import make_sampler
 
     with pytest.raises(ValueError, match="n_envs: 1"):
-        sample_rtddpg_params(optuna.trial.FixedTrial({}), 3, 4, {})
+        make_sampler("rtddpg")(optuna.trial.FixedTrial({}), 3, 4, {})
 
 
 def test_twin_rates_are_checked():
@@ -239,9 +235,9 @@ def test_twin_rates_are_checked():
 
 def test_the_tunable_class_logs_and_saves_as_the_plain_algorithm(tmp_path):
     from sb3_twinning import RTDDPG
-    from sb3_twinning.zoo import TunableRTDDPG
+    from sb3_twinning.zoo import tunable
 
-    model = TunableRTDDPG(
+    model = tunable(RTDDPG)(
         "FWMAV-v0", n_bootstrap_episodes=1, tensorboard_log=str(tmp_path), twin_policy_lr=0.5
     )
     model.learn(30)  # one (bootstrap) episode

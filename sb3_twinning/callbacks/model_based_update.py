@@ -2,33 +2,29 @@
 
 Runs after the twin assimilation: the model-based actor π_mb is rolled out in the twin and updated with
 n_mb ADAM iterations on the adjoint gradient of J_a (eqs. 13–14). Paused while the referee's RVET fail is
-active (§3.4) and after a failed twin fit; a model-based policy whose twin cost is non-finite is reset to
-the model-free weights by the referee (mechanism 0), so that the fail can clear and the pause end. A result with non-finite weights or a diverged report is
-discarded, so the actor's weights are never corrupted. Logs ``twin/mb_cost`` (J_a after the update),
-``twin/mb_paused`` and ``twin/mb_rejected``.
+active (§3.4), after a failed twin fit of this episode (``pending.assimilation``) and while D_A is empty; a
+model-based policy whose twin cost is non-finite is reset to the model-free weights by the referee
+(mechanism 0), so that the fail can clear and the pause end. A result with non-finite weights or a diverged
+report is discarded, so the actor's weights are never corrupted. Logs ``twin/mb_cost`` (J_a after the
+update), ``twin/mb_paused`` and ``twin/mb_rejected``.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_twinning.callbacks.base import RTStepCallback
 from sb3_twinning.common.policy_types import MODEL_BASED
-from sb3_twinning.common.rt_model import as_rt_model
 
 
-class ModelBasedUpdateCallback(BaseCallback):
+class ModelBasedUpdateCallback(RTStepCallback):
     """Steps 5–6 of Algorithm 1 for an RT model (:class:`~sb3_twinning.common.rt_model.RTModel`).
 
     :param verbose: SB3 verbosity.
     """
 
-    def _on_step(self) -> bool:
-        return True
-
     def _on_rollout_end(self) -> None:
-        model = as_rt_model(self.model)
-        pending = model.pending_episode
+        pending, model = self.pending, self.rt
         if pending is None:
             return
         paused = model.referee.rvet_fail or pending.twin_failed or len(model.assimilation_buffer) == 0

@@ -6,8 +6,9 @@ actors for one twin episode (J_a,live, J_a,idle, eq. 13), computes the idle acto
 dw_a = ‖w_after − w_before‖ / max(‖w_before‖, 1e-12) over the episode, feeds the referee
 (:class:`~sb3_twinning.common.referee.Referee`), applies its switch, clone (from the policy with the lower
 twin cost into the other) and model-based reset (model-free → model-based) through the
-dual-actor policy (:class:`~sb3_twinning.common.rt_model.DualActorPolicy`), and writes one TensorBoard row (step = ``num_timesteps``).
-In ``mode="model_based"`` it only evaluates and logs (the model-based actor stays live).
+dual-actor policy (:class:`~sb3_twinning.common.rt_model.DualActorPolicy`), and writes SB3's log row of the
+episode (``dump_logs``, step = ``num_timesteps`` at the episode's end) every ``log_interval`` episodes of
+``learn``. In ``mode="model_based"`` it only evaluates and logs (the model-based actor stays live).
 
 Tags: ``rt/live_model_based``, ``rt/switch``, ``rt/clone``, ``rt/clone_into_model_based``, ``rt/mb_reset``,
 ``rt/rvet`` (only when defined), ``rt/rvet_fail``, ``rt/model_failure``, ``rt/real_cost``, ``rt/bootstrap``,
@@ -19,10 +20,9 @@ Tags: ``rt/live_model_based``, ``rt/switch``, ``rt/clone``, ``rt/clone_into_mode
 from __future__ import annotations
 
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_twinning.callbacks.base import RTStepCallback
 from sb3_twinning.common.policy_types import MODEL_BASED, MODEL_FREE, POLICY_TYPES, counterpart
-from sb3_twinning.common.rt_model import as_rt_model
 from sb3_twinning.common.twin import safe_policy_cost
 
 
@@ -35,14 +35,11 @@ def normalised_update(before: np.ndarray, after: np.ndarray) -> float:
     return float(np.linalg.norm(after - before) / max(float(np.linalg.norm(before)), 1e-12))
 
 
-class RefereeCallback(BaseCallback):
+class RefereeCallback(RTStepCallback):
     """Step 7 of Algorithm 1 for an RT model (:class:`~sb3_twinning.common.rt_model.RTModel`).
 
     :param verbose: SB3 verbosity.
     """
-
-    def _on_step(self) -> bool:
-        return True
 
     def _on_rollout_start(self) -> None:
         self._close_episode()
@@ -51,8 +48,7 @@ class RefereeCallback(BaseCallback):
         self._close_episode()
 
     def _close_episode(self) -> None:
-        model = as_rt_model(self.model)
-        pending = model.pending_episode
+        pending, model = self.pending, self.rt
         if pending is None:
             return
         model.pending_episode = None
@@ -73,9 +69,14 @@ class RefereeCallback(BaseCallback):
         if model.mode == "rt":
             dw_idle = normalised_update(pending.weights_before[idle], policy.flat_weights(idle))
             decision = model.referee.step(
-                live, real, costs[live], costs[idle], dw_idle, pending.twin_failed,
+                live,
+                real,
+                costs[live],
+                costs[idle],
+                dw_idle,
+                pending.twin_failed,
                 predicted_cost=pending.predicted_cost,
-            )  # fmt: skip
+            )
             if decision.reset_model_based:
                 policy.clone(source=MODEL_FREE)
             if decision.live != live:
@@ -95,4 +96,5 @@ class RefereeCallback(BaseCallback):
             log("rt/clone_count", decision.clone_count)
         log("rt/live_model_based", float(policy.live == MODEL_BASED))
         log("rt/episode", model.n_real_episodes)
-        self.logger.dump(step=model.num_timesteps)
+        if model.log_interval is not None and model.n_real_episodes % model.log_interval == 0:
+            model.dump_logs()

@@ -4,50 +4,46 @@ Step 3 offers the finished episode to the assimilation buffer D_A (max-variance 
 step 4 runs n_G ADAM iterations of the twin's closure weights w_p on D_A (adjoint gradient, eqs. 10–12).
 A fit that diverges or leaves non-finite weights is undone (the twin's state before the fit is restored)
 and flagged as a model failure for the referee. An episode shorter than the env's episode length (terminated
-early, e.g. diverged) is not offered to D_A. Logs ``twin/assimilation_cost``, ``twin/buffer_changed``,
-``twin/buffer_size``, ``twin/episode_skipped``, ``twin/fit_rejected`` and ``twin/fit_diverged``.
+early, e.g. diverged) is not offered to D_A. Writes ``pending.assimilation``
+(:class:`~sb3_twinning.common.episode.AssimilationOutcome`); logs ``twin/assimilation_cost``,
+``twin/buffer_changed``, ``twin/buffer_size``, ``twin/episode_skipped``, ``twin/fit_rejected`` and
+``twin/fit_diverged``.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback
 
-from sb3_twinning.common.rt_model import as_rt_model
+from sb3_twinning.callbacks.base import RTStepCallback
+from sb3_twinning.common.episode import AssimilationOutcome
 
 
-class TwinAssimilationCallback(BaseCallback):
+class TwinAssimilationCallback(RTStepCallback):
     """Steps 3–4 of Algorithm 1 for an RT model (:class:`~sb3_twinning.common.rt_model.RTModel`).
 
     :param verbose: SB3 verbosity.
     """
 
-    def _on_step(self) -> bool:
-        return True
-
     def _on_rollout_end(self) -> None:
-        model = as_rt_model(self.model)
-        pending = model.pending_episode
+        pending, model = self.pending, self.rt
         if pending is None or pending.record is None:
             return
         record, buffer, twin = pending.record, model.assimilation_buffer, model.twin
-        full_length = (
-            record.trajectory.actions.shape[1] == model.episode_steps
-        )  # early-ended ones are skipped
-        changed = buffer.add(record.trajectory, record.cost) if full_length else False
-        self.logger.record("twin/episode_skipped", float(not full_length))
+        offered = record.trajectory.actions.shape[1] == model.episode_steps  # early-ended ones are skipped
+        changed = buffer.add(record.trajectory, record.cost) if offered else False
+        self.logger.record("twin/episode_skipped", float(not offered))
         self.logger.record("twin/buffer_changed", float(changed))
         self.logger.record("twin/buffer_size", len(buffer))
         if len(buffer) == 0:
+            pending.assimilation = AssimilationOutcome(offered, changed, fitted=False, fit_failed=False)
             return
         data = buffer.trajectories()
         before = twin.get_state()
         report = twin.fit(data, model.n_twin_iterations)
-        weights = twin.get_weights()
-        failed = bool(report.diverged) or not np.all(np.isfinite(weights))
+        failed = bool(report.diverged) or not np.all(np.isfinite(twin.get_weights()))
         if failed:
             twin.set_state(before)
-        pending.twin_failed = failed
+        pending.assimilation = AssimilationOutcome(offered, changed, fitted=True, fit_failed=failed)
         cost = float(report.costs[-1]) if len(report.costs) else twin.assimilation_cost(data)
         self.logger.record(
             "twin/assimilation_cost", cost if np.isfinite(cost) and not failed else float("inf")

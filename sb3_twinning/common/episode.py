@@ -74,19 +74,42 @@ class EpisodeRecorder:
         )
 
 
+@dataclass(frozen=True)
+class AssimilationOutcome:
+    """What steps 3–4 (the twin assimilation) did with a pending episode.
+
+    :param offered: the episode was offered to D_A (it has the full episode length).
+    :param buffer_changed: D_A changed.
+    :param fitted: the twin was fitted (D_A was not empty).
+    :param fit_failed: the fit diverged and was undone (a model failure for the referee).
+    """
+
+    offered: bool
+    buffer_changed: bool
+    fitted: bool
+    fit_failed: bool
+
+
 @dataclass
 class PendingEpisode:
-    """A finished real episode whose RT steps 3–7 are not complete yet.
+    """A finished real episode whose RT steps 3–7 are not complete yet; each step writes its own part
+    (the contract is in :mod:`sb3_twinning.callbacks`).
 
-    :param record: the episode (None if its data were not finite).
-    :param weights_before: w_a of both actors at the end of the episode, before any update.
+    :param record: the episode (None if its data were not finite); written by the rollout.
+    :param weights_before: w_a of both actors at the end of the episode, before any update; by the rollout.
     :param predicted_cost: the twin's prediction of this episode's cost, made before the twin learned from
         it (:meth:`~sb3_twinning.common.twin.DigitalTwin.predict_episode_cost`; RVET's pair of the real
-        cost); None for a bootstrap or invalid episode, inf if the twin diverged.
-    :param twin_failed: the twin fit diverged (set by the assimilation step).
+        cost); None for a bootstrap or invalid episode, inf if the twin diverged; by the rollout.
+    :param assimilation: what the twin assimilation did (steps 3–4), None until it ran (and for an invalid
+        episode, which it skips).
     """
 
     record: EpisodeRecord | None
     weights_before: dict[str, np.ndarray]
     predicted_cost: float | None = None
-    twin_failed: bool = False
+    assimilation: AssimilationOutcome | None = None
+
+    @property
+    def twin_failed(self) -> bool:
+        """The twin fit of this episode diverged (read by the model-based update and the referee)."""
+        return self.assimilation is not None and self.assimilation.fit_failed

@@ -1,7 +1,7 @@
 """Exploration noise: the named noise types (rl-zoo3's ``noise_type`` values) and RT's default.
 
 One registry, :data:`ACTION_NOISES`, is what every consumer reads: the YAML reader
-(:mod:`sb3_twinning.hyperparams.files`), the rl-zoo3 samplers (:mod:`sb3_twinning.zoo`) and the
+(:mod:`sb3_twinning.hyperparams.reader`), the rl-zoo3 samplers (:mod:`sb3_twinning.zoo`) and the
 constructors' ``action_noise="default"`` (N(0, :data:`NOISE_STD`²) per entry of the scaled action).
 """
 

@@ -60,6 +60,7 @@ class RTModel(Protocol):
     :ivar n_real_episodes: real episodes finished so far.
     :ivar episode_steps: steps of a full real episode (shorter ones are not assimilated).
     :ivar num_timesteps: SB3's step counter (the TensorBoard step).
+    :ivar log_interval: episodes between two log rows of the running ``learn`` (None: no rows).
     """
 
     policy: DualActorPolicy
@@ -73,10 +74,14 @@ class RTModel(Protocol):
     n_real_episodes: int
     episode_steps: int
     num_timesteps: int
+    log_interval: int | None
+
+    def dump_logs(self) -> None:
+        """Write SB3's log row (rollout/ and time/ values and everything recorded since the last row)."""
 
 
 #: Attributes :func:`as_rt_model` checks.
-RT_ATTRIBUTES = tuple(RTModel.__annotations__)
+RT_ATTRIBUTES = (*RTModel.__annotations__, "dump_logs")
 
 
 def as_rt_model(model: object) -> RTModel:

@@ -376,7 +376,7 @@ def build_model(spec: MethodSpec, seed: int, twin_file: Path | None, **kwargs: A
     env = Monitor(gym.make("FWMAV-v0", **spec.env_kwargs))
     if spec.hyperparams is not None:
         from sb3_twinning.hyperparams import default_path
-        from sb3_twinning.hyperparams.files import ddpg_settings
+        from sb3_twinning.hyperparams.reader import ddpg_settings
 
         if spec.kind not in ("ddpg", "rt"):
             raise ValueError(f"hyperparams sets DDPG settings: kind 'ddpg' or 'rt', got {spec.kind!r}")

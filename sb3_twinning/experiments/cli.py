@@ -47,7 +47,7 @@ def train(args: argparse.Namespace) -> None:
     from sb3_twinning import RTDDPG
     from sb3_twinning.common.baseline import baseline_timesteps, make_ddpg_baseline
     from sb3_twinning.common.defaults import N_BOOTSTRAP
-    from sb3_twinning.hyperparams.files import load_hyperparams
+    from sb3_twinning.hyperparams.reader import load_hyperparams
 
     if args.conf is None:
         from sb3_twinning.hyperparams import default_path

@@ -24,7 +24,7 @@ import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from sb3_twinning.experiments.runner import Job, ProgressSink
-from sb3_twinning.hyperparams.files import load_hyperparams
+from sb3_twinning.hyperparams.reader import load_hyperparams
 
 ENV_ID = "Pendulum-v1"
 #: Env steps between two evaluations, and deterministic episodes per evaluation.

@@ -226,6 +226,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
         self._bootstrap_sequences: np.ndarray | None = None
         self.twin_kwargs = dict(twin_kwargs or {})
         self.episode_steps = 0
+        self.log_interval: int | None = 1
         if _init_setup_model:
             self._init_rt(action_noise, twin, twin_start, bootstrap_actions)
             self._setup_model()
@@ -377,8 +378,10 @@ class RTAlgorithm(OffPolicyAlgorithm):
 
         :param total_timesteps: environment steps; default N_ep = 250 episodes of ``episode_steps``.
         :param callback: SB3 callback(s) (a callback, a list, or a function ``f(locals, globals) -> bool``).
-        :param log_interval: episodes between SB3's ``rollout/`` log rows (the ``rt/``, ``twin/`` rows are
-            written every episode).
+        :param log_interval: episodes between two log rows (SB3's ``dump_logs``: ``rollout/``, ``time/``,
+            ``train/``, ``rt/``, ``twin/``), each written when its episode is closed (after the model-free
+            update and the referee) at the step where the episode ended; None: no rows. The default is 1
+            (SB3's off-policy default is 4) because the paper's signals (switch, clone, RVET) are per episode.
         :param tb_log_name: TensorBoard run name; default :meth:`run_name`.
         :param reset_num_timesteps: as in SB3 (the bootstrap and RT state are never reset).
         :param progress_bar: show a progress bar.
@@ -388,10 +391,13 @@ class RTAlgorithm(OffPolicyAlgorithm):
             total_timesteps = defaults.N_EPISODES * self.episode_steps
         user = callback if isinstance(callback, list) else ([] if callback is None else [callback])
         user = [c if isinstance(c, BaseCallback) else ConvertCallback(c) for c in user]
+        if log_interval is not None and (isinstance(log_interval, bool) or int(log_interval) != log_interval or log_interval < 1):
+            raise ValueError(f"log_interval must be an integer >= 1 or None, got {log_interval!r}")
+        self.log_interval = log_interval
         return super().learn(
             total_timesteps=total_timesteps,
             callback=CallbackList(self.rt_callbacks() + user),
-            log_interval=log_interval,
+            log_interval=None,  # the referee writes the rows (callbacks module docstring)
             tb_log_name=self.run_name() if tb_log_name is None else tb_log_name,
             reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,

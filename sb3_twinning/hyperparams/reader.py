@@ -1,4 +1,4 @@
-"""rl-zoo3-style hyperparameter YAML files: read, checked, and turned into constructor arguments.
+"""The reader of rl-zoo3-style hyperparameter YAML files: read, checked, and turned into constructor arguments.
 
 A ``policy_kwargs`` string such as ``"dict(net_arch=dict(pi=[], qf=[256, 256]), n_critics=1)"`` (rl-zoo3's
 format) is evaluated by :func:`parse_policy_kwargs`, which accepts literals, ``dict(...)`` with keyword
