@@ -26,6 +26,7 @@ def torch_cost(twin, policy: SquashedMLP, params: th.Tensor, starts: np.ndarray)
     d, m = twin.state_dim, twin.action_dim
     weights = th.as_tensor(twin.get_weights()).reshape(d, -1)
     exps = th.as_tensor(np.array(twin.model.monomials), dtype=th.float64)
+
     def rhs(s: th.Tensor, a: th.Tensor) -> th.Tensor:
         z = th.cat([s * c[:d], a * c[d : d + m]], dim=1)
         phi = th.prod(z[:, None, :] ** exps[None], dim=2)
@@ -51,8 +52,15 @@ def torch_cost(twin, policy: SquashedMLP, params: th.Tensor, starts: np.ndarray)
 def main() -> None:
     th.set_num_threads(1)
     env = gym.make("Pendulum-v1")
-    twin = box_twin(env.observation_space, env.action_space, dt=0.05, horizon=50,
-                    reward=user_reward("pendulum", pendulum_reward), seed=0, init_scale=0.05)  # fmt: skip
+    twin = box_twin(
+        env.observation_space,
+        env.action_space,
+        dt=0.05,
+        horizon=50,
+        reward=user_reward("pendulum", pendulum_reward),
+        seed=0,
+        init_scale=0.05,
+    )
     rng = np.random.default_rng(0)
     theta = rng.uniform(-np.pi, np.pi, 5)
     twin._recorded_starts = np.stack([np.cos(theta), np.sin(theta), rng.uniform(-1, 1, 5)], axis=1)
@@ -73,8 +81,10 @@ def main() -> None:
     print(
         f"gradient max relative difference: {np.max(np.abs(grad - torch_grad)) / np.max(np.abs(torch_grad)):.2e}"
     )
-    print(f"one J_a gradient, actor {sizes}, H = 50, 5 starts: compiled adjoint {1e3 * t_adjoint:.2f} ms, "
-          f"torch autograd {1e3 * t_autograd:.1f} ms, ratio {t_autograd / t_adjoint:.0f}x")  # fmt: skip
+    print(
+        f"one J_a gradient, actor {sizes}, H = 50, 5 starts: compiled adjoint {1e3 * t_adjoint:.2f} ms, "
+        f"torch autograd {1e3 * t_autograd:.1f} ms, ratio {t_autograd / t_adjoint:.0f}x"
+    )
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ settings (``hyperparams/rtddpg.yml``) it trains, per seed and side by side:
 - ``model_based``: RTDDPG with ``mode="model_based"`` (the twin-optimised actor always live);
 
 evaluating every 600 steps on the study's fixed deterministic episodes
-(:func:`sb3_twinning.experiments.pendulum.evaluate`), and for ``rt`` counts the referee's switches and
+(the study's protocol, :data:`sb3_twinning.experiments.comparison.PENDULUM`), and for ``rt`` counts the referee's switches and
 RVET fails. Prints the seed-mean curves and the steps at which each first reaches −200.
 """
 
@@ -23,11 +23,12 @@ import torch as th
 from stable_baselines3.common.logger import Logger
 
 from sb3_twinning import RTDDPG, make_ddpg_baseline
-from sb3_twinning.experiments.pendulum import ENV_ID, evaluate, first_crossing
-from sb3_twinning.experiments.recorder import RowCapture
+from sb3_twinning.experiments.comparison import PENDULUM, first_crossing
+from sb3_twinning.experiments.episode_stats import RowCapture
 from sb3_twinning.hyperparams import default_path
 from sb3_twinning.hyperparams.reader import load_hyperparams
 
+ENV_ID = "Pendulum-v1"
 EVERY = 600
 #: RT-only settings the model-free baseline does not take.
 RT_ONLY = ("n_twin_iterations", "n_mb_iterations", "twin_kwargs", "assimilation_size", "n_bootstrap_episodes")
@@ -70,12 +71,17 @@ def main() -> None:
             curve = []
             while model.num_timesteps < args.steps:
                 model.learn(EVERY, reset_num_timesteps=False)
-                curve.append(evaluate(model, env)[0])
+                curve.append(PENDULUM.protocol.evaluate(model, env)[0])
             curves[method].append(curve)
             if capture is not None and method == "rt":
                 rows = capture.rows
-                events.append((sum(r.get("rt/switch", 0) for r in rows), sum(r.get("rt/rvet_fail", 0) for r in rows),
-                               sum(r.get("rt/live_model_based", 0) for r in rows) / max(len(rows), 1)))  # fmt: skip
+                events.append(
+                    (
+                        sum(r.get("rt/switch", 0) for r in rows),
+                        sum(r.get("rt/rvet_fail", 0) for r in rows),
+                        sum(r.get("rt/live_model_based", 0) for r in rows) / max(len(rows), 1),
+                    )
+                )
             print(f"seed {seed} {method:<12} " + " ".join(f"{v:6.0f}" for v in curve), flush=True)
     steps = np.arange(1, len(curves["rt"][0]) + 1) * EVERY
     print(f"\nsteps        {' '.join(f'{s:6d}' for s in steps)}")
@@ -85,8 +91,10 @@ def main() -> None:
             f"{method:<12} {' '.join(f'{v:6.0f}' for v in mean)}   -200 first at {first_crossing(steps, mean, -200.0)}"
         )
     switches, fails, live = np.mean(events, axis=0)
-    print(f"rt referee per run: {switches:.1f} switches, {fails:.1f} episodes in RVET fail, model-based live "
-          f"{100 * live:.0f} % of the episodes")  # fmt: skip
+    print(
+        f"rt referee per run: {switches:.1f} switches, {fails:.1f} episodes in RVET fail, model-based live "
+        f"{100 * live:.0f} % of the episodes"
+    )
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ coefficients), so twin accuracy plays no part. Per seed, the shipped 64×64 acto
 initialises it, is optimised in that twin by the model-based update (:meth:`PolynomialTwin.optimize_policy`,
 adjoint gradients, ADAM at ``--policy-lr``), and every ``--every`` iterations the actor is
 evaluated in the real env on the study's 10 fixed-seed deterministic episodes
-(:func:`sb3_twinning.experiments.pendulum.evaluate`'s seeds). Variants of what J_a averages over:
+(the seeds of :data:`sb3_twinning.experiments.comparison.PENDULUM`'s evaluation). Variants of what J_a averages over:
 
 - ``starts-5 H50``: the shipped setting, the start states of 5 recorded episodes (the env's reset
   distribution), H = 50 steps;
@@ -29,12 +29,18 @@ from stable_baselines3 import DDPG
 
 from sb3_twinning.common.conversion import actor_to_policy
 from sb3_twinning.common.gp_actions import gp_action_sequences
-from sb3_twinning.experiments.pendulum import ENV_ID, EVAL_EPISODES, EVAL_SEED
+from sb3_twinning.experiments.comparison import PENDULUM
 from sb3_twinning.twins.box import PENDULUM_ODE, box_twin, closure_weights
 from sb3_twinning.twins.reward import pendulum_reward, user_reward
 
+ENV_ID = "Pendulum-v1"
+EVAL_EPISODES, EVAL_SEED = PENDULUM.protocol.episodes, PENDULUM.protocol.seed
 #: variant name -> (start-state source, states taken per episode, horizon H)
-VARIANTS = {"starts-5 H50": ("starts", 1, 50), "starts-5 H100": ("starts", 1, 100), "visited-40 H50": ("visited", 8, 50)}
+VARIANTS = {
+    "starts-5 H50": ("starts", 1, 50),
+    "starts-5 H100": ("starts", 1, 100),
+    "visited-40 H50": ("visited", 8, 50),
+}
 
 
 def exact_twin(horizon: int, policy_lr: float):
@@ -45,9 +51,13 @@ def exact_twin(horizon: int, policy_lr: float):
     """
     env = gym.make(ENV_ID)
     twin = box_twin(
-        env.observation_space, env.action_space, dt=0.05, horizon=horizon, policy_lr=policy_lr,
+        env.observation_space,
+        env.action_space,
+        dt=0.05,
+        horizon=horizon,
+        policy_lr=policy_lr,
         reward=user_reward("pendulum", pendulum_reward),
-    )  # fmt: skip
+    )
     twin.set_weights(closure_weights(twin, PENDULUM_ODE))
     return twin
 
@@ -61,7 +71,9 @@ def recorded_starts(seed: int, source: str, per_episode: int) -> np.ndarray:
     """
     env = gym.make(ENV_ID)
     rng = np.random.default_rng(seed)
-    actions = gp_action_sequences(rng, 5, 200, env.action_space.low.astype(float), env.action_space.high.astype(float))
+    actions = gp_action_sequences(
+        rng, 5, 200, env.action_space.low.astype(float), env.action_space.high.astype(float)
+    )
     states = []
     for i, sequence in enumerate(actions):
         obs, _ = env.reset(seed=seed * 100 + i)
@@ -85,14 +97,18 @@ def evaluate(policy, env: gym.Env) -> float:
         obs, _ = env.reset(seed=EVAL_SEED + i)
         total, done = 0.0, False
         while not done:
-            obs, reward, terminated, truncated, _ = env.step(policy(obs.astype(np.float64)).astype(np.float32))
+            obs, reward, terminated, truncated, _ = env.step(
+                policy(obs.astype(np.float64)).astype(np.float32)
+            )
             total, done = total + float(reward), terminated or truncated
         returns.append(total)
     return float(np.mean(returns))
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--iterations", type=int, default=1500)
     parser.add_argument("--every", type=int, default=100)
@@ -107,7 +123,9 @@ def main() -> None:
         twin = exact_twin(horizon, args.policy_lr)
         curves, seconds = [], []
         for seed in range(args.seeds):
-            actor = DDPG("MlpPolicy", env, policy_kwargs={"net_arch": [64, 64]}, seed=seed, device="cpu").actor
+            actor = DDPG(
+                "MlpPolicy", env, policy_kwargs={"net_arch": [64, 64]}, seed=seed, device="cpu"
+            ).actor
             policy = actor_to_policy(actor, env.action_space)
             twin._recorded_starts = np.ascontiguousarray(recorded_starts(seed, source, per_episode))
             curve = []
@@ -119,10 +137,16 @@ def main() -> None:
             curves.append(curve)
             print(f"{name:<15} seed {seed} " + " ".join(f"{v:6.0f}" for v in curve), flush=True)
         mean = np.mean(curves, axis=0)
-        firsts = [next((int(n) for n, v in zip(checkpoints, mean, strict=True) if v >= t), None) for t in (-400, -200)]
+        firsts = [
+            next((int(n) for n, v in zip(checkpoints, mean, strict=True) if v >= t), None)
+            for t in (-400, -200)
+        ]
         print(f"{name:<15} mean   " + " ".join(f"{v:6.0f}" for v in mean))
-        print(f"{name:<15} iterations to -400: {firsts[0]}, to -200: {firsts[1]}; "
-              f"{1e3 * float(np.median(seconds)):.1f} ms per iteration\n", flush=True)  # fmt: skip
+        print(
+            f"{name:<15} iterations to -400: {firsts[0]}, to -200: {firsts[1]}; "
+            f"{1e3 * float(np.median(seconds)):.1f} ms per iteration\n",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -4,9 +4,9 @@ Run: ``python benchmarks/bench_time_breakdown.py --episodes 250 --out out/time_b
 (``--one-per-kind``: one method of each kind, see below).
 
 Every distinct method of ``reproduce all`` (the jobs ``reproduce`` trains once: case 2's model-free baseline
-is case 1's DDPG) runs one seed through the experiments' own job function
-(:func:`sb3_twinning.experiments.cases.run_job`), one after the other in this process, with one torch and
-one numba thread (as the runner's workers). Its wall time is split into:
+is case 1's DDPG) runs one seed as the experiments' own job does (:func:`~sb3_twinning.experiments.study.build_model`,
+then the paper's protocol, :data:`~sb3_twinning.experiments.paper.PAPER_PROTOCOL`), one after the other in this
+process, with one torch and one numba thread (as the runner's workers). Its wall time is split into:
 
 - ``sb3_updates``: the SB3 algorithm's ``train`` (DDPG/TD3/SAC gradient steps: the critic and actor losses,
   the optimiser steps, the target updates);
@@ -31,6 +31,7 @@ buffer strategies — and the totals weight each kind by its number of methods.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import tempfile
 import time
@@ -41,9 +42,12 @@ from pathlib import Path
 from typing import Any
 
 import sb3_twinning  # noqa: F401  (registers FWMAV-v0)
-from sb3_twinning.experiments import cases
-from sb3_twinning.experiments.cases import CASES, canonical_jobs
+from sb3_twinning.experiments.paper import BUFFER, CASES, FLIGHT, PAPER_PROTOCOL
+from sb3_twinning.experiments.protocols import FinalRecord
 from sb3_twinning.experiments.runner import Job, write_npz_atomic
+from sb3_twinning.experiments.study import Budget, build_model, canonical_jobs
+
+STUDIES = {name: case.study for name, case in CASES.items()}
 
 PARTS = ("sb3_updates", "twin", "env", "setup", "records", "io", "other")
 #: The twin's methods that do work (the interface of :class:`~sb3_twinning.common.twin.DigitalTwin`).
@@ -97,7 +101,7 @@ def instrument(model: Any, clock: PartClock) -> None:
     """Time the model's SB3 updates, its twin's work and its env's steps (instance attributes shadow the
     class methods, so SB3's and the callbacks' own calls go through the timers).
 
-    :param model: a model built by :func:`~sb3_twinning.experiments.cases.build_model`.
+    :param model: a model built by :func:`~sb3_twinning.experiments.study.build_model`.
     :param clock: the clock.
     """
     model.train = clock.wrap("sb3_updates", model.train)
@@ -115,36 +119,28 @@ def kind(job: Job) -> tuple[str, str, str | None]:
 
     :param job: the job.
     """
-    spec = CASES[job.case].methods[job.method]
-    return spec.kind, spec.mode, spec.hyperparams
+    method = STUDIES[job.study].method_of(job)
+    settings = None if method.hyperparams_file is None else method.hyperparams_file.name
+    return method.algorithm, method.hyperparams.get("mode", "rt"), settings
 
 
-def time_job(job: Job, twin_file: Path) -> dict[str, float]:
+def time_job(job: Job) -> dict[str, float]:
     """Run one job as ``reproduce`` does, timed by part.
 
     :param job: the job.
-    :param twin_file: the offline twin file (:func:`~sb3_twinning.experiments.cases.write_offline_twin`).
     :return: part → seconds, and ``total``.
     """
     clock = PartClock()
-    build = cases.build_model
-
-    def timed_build(*args: Any, **kwargs: Any) -> Any:
-        with clock.part("setup"):
-            model = build(*args, **kwargs)
-        instrument(model, clock)
-        return model
-
-    flight = cases.evaluation_flight
-    cases.build_model = timed_build  # run_job looks them up in the module
-    cases.evaluation_flight = clock.wrap("records", flight)
+    method = STUDIES[job.study].method_of(job)
+    timed_flight = FinalRecord(FLIGHT.fields, clock.wrap("records", FLIGHT.record))
+    protocol = dataclasses.replace(PAPER_PROTOCOL, final=(timed_flight, BUFFER))
     start = time.perf_counter()
-    try:
-        arrays = cases.run_job(job, None, twin_file=twin_file)
-        with tempfile.TemporaryDirectory() as folder, clock.part("io"):
-            write_npz_atomic(Path(folder) / "result.npz", arrays)
-    finally:
-        cases.build_model, cases.evaluation_flight = build, flight
+    with clock.part("setup"):
+        model = build_model(method, job.seed)
+    instrument(model, clock)
+    arrays = protocol.train(model, method, Budget(job.budget), None)
+    with tempfile.TemporaryDirectory() as folder, clock.part("io"):
+        write_npz_atomic(Path(folder) / "result.npz", arrays)
     total = time.perf_counter() - start
     seconds = {part: clock.seconds.get(part, 0.0) for part in PARTS if part != "other"}
     seconds["other"] = total - sum(seconds.values())
@@ -170,22 +166,20 @@ def main() -> None:
     numba.set_num_threads(1)
     torch.set_num_threads(1)
     jobs = [Job(c.name, m, args.seed, args.episodes) for c in CASES.values() for m in c.run_methods(True)]
-    unique, _ = canonical_jobs(jobs)
+    unique, _ = canonical_jobs(jobs, STUDIES)
     count = {k: sum(kind(j) == k for j in unique) for k in {kind(j) for j in unique}}
     timed = (
         [j for i, j in enumerate(unique) if kind(j) not in map(kind, unique[:i])]
         if args.one_per_kind
         else unique
     )
-    with tempfile.TemporaryDirectory() as folder:
-        twin_file = cases.write_offline_twin(Path(folder))
-        results, weights = {}, {}
-        for job in timed:
-            name = f"{job.case}/{job.method}"
-            results[name] = seconds = time_job(job, twin_file)
-            weights[name] = count[kind(job)] if args.one_per_kind else 1
-            shares = "  ".join(f"{p} {100 * seconds[p] / seconds['total']:4.1f}%" for p in PARTS)
-            print(f"{name:<34} {seconds['total']:7.1f} s   {shares}   (x{weights[name]})", flush=True)
+    results, weights = {}, {}
+    for job in timed:
+        name = f"{job.study}/{job.method}"
+        results[name] = seconds = time_job(job)
+        weights[name] = count[kind(job)] if args.one_per_kind else 1
+        shares = "  ".join(f"{p} {100 * seconds[p] / seconds['total']:4.1f}%" for p in PARTS)
+        print(f"{name:<34} {seconds['total']:7.1f} s   {shares}   (x{weights[name]})", flush=True)
     total = {p: float(sum(weights[m] * r[p] for m, r in results.items())) for p in (*PARTS, "total")}
     print(
         f"\nall {len(unique)} methods ({len(timed)} timed), one seed of {args.episodes} episodes each: "

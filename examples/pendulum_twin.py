@@ -110,12 +110,16 @@ def main() -> None:
             f"{key[0] + ' ' + key[1]:<18} {TRUE_TERMS.get(key, 0.0):7.2f} {regression[key]:11.3f} {fitted[key]:8.3f}"
         )
     one, whole, diverged = errors(twin, test)
-    print(f"fitted twin   one-step RMS (cos, sin, θ̇) {np.array2string(one, precision=4)}, "
-          f"whole-episode RMS {np.array2string(whole, precision=3)}, diverged {diverged}/{len(test)}")  # fmt: skip
+    print(
+        f"fitted twin   one-step RMS (cos, sin, θ̇) {np.array2string(one, precision=4)}, "
+        f"whole-episode RMS {np.array2string(whole, precision=3)}, diverged {diverged}/{len(test)}"
+    )
     twin.set_weights(closure_weights(twin, PENDULUM_ODE))
     one, whole, diverged = errors(twin, test)
-    print(f"true ODE, RK4 one-step RMS (cos, sin, θ̇) {np.array2string(one, precision=4)}, "
-          f"whole-episode RMS {np.array2string(whole, precision=3)}, diverged {diverged}/{len(test)}")  # fmt: skip
+    print(
+        f"true ODE, RK4 one-step RMS (cos, sin, θ̇) {np.array2string(one, precision=4)}, "
+        f"whole-episode RMS {np.array2string(whole, precision=3)}, diverged {diverged}/{len(test)}"
+    )
     clipped = float(np.mean(np.abs(test.states[..., 2]) > 7.99))
     print(f"test states at the env's velocity clip |θ̇| = 8: {100 * clipped:.1f} %")
 

@@ -49,7 +49,11 @@ RT_SEARCH_SPACE: SearchSpace = MappingProxyType(
         "twin_lr": (1e-3, 0.1, True),  # the twins' default 0.02
         "twin_policy_lr": (1e-3, 0.1, True),  # 0.02
         "referee_t_j": (1.0, 1.5, False),  # T_J, switch when J_live > T_J J_idle; 1.0
-        "referee_t_ji": (0.5, 0.95, False),  # T_Ji, clone when J_live < T_Ji J_idle; 0.8 (below T_J: never both)
+        "referee_t_ji": (
+            0.5,
+            0.95,
+            False,
+        ),  # T_Ji, clone when J_live < T_Ji J_idle; 0.8 (below T_J: never both)
         "referee_t_w": (5e-3, 0.5, True),  # T_w; 0.05
     }
 )
@@ -104,9 +108,7 @@ def _entries(*algorithms: Algorithm) -> dict[str, Algorithm]:
 #: Every algorithm, by name.
 ALGORITHMS: Mapping[str, Algorithm] = MappingProxyType(
     _entries(
-        Algorithm(
-            "rtddpg", RTDDPG, "ddpg", "rtddpg", {**DDPG_SEARCH_SPACE, **RT_SEARCH_SPACE}, in_zoo=True
-        ),
+        Algorithm("rtddpg", RTDDPG, "ddpg", "rtddpg", {**DDPG_SEARCH_SPACE, **RT_SEARCH_SPACE}, in_zoo=True),
         Algorithm(
             "rttd3",
             RTTD3,

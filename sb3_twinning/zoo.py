@@ -94,7 +94,10 @@ def sample_params(trial: Any, n_actions: int, n_envs: int, space: SearchSpace) -
         raise ValueError(
             f"RT and its baseline train on one environment (whole real episodes): set n_envs: 1, got {n_envs}"
         )
-    params = {"noise_type": trial.suggest_categorical("noise_type", list(ACTION_NOISES)), **_suggest(trial, space)}
+    params = {
+        "noise_type": trial.suggest_categorical("noise_type", list(ACTION_NOISES)),
+        **_suggest(trial, space),
+    }
     hyperparams = convert_params(params)
     trial.set_user_attr("gamma", hyperparams["gamma"])
     trial.set_user_attr("batch_size", hyperparams["batch_size"])
@@ -180,7 +183,9 @@ def tunable(cls: type) -> type:
     if not issubclass(cls, RTAlgorithm):
         return cls
     doc = f":class:`{cls.__module__}.{cls.__name__}` that also takes the tuning keys (module docstring)."
-    return type(f"Tunable{cls.__name__}", (_Tunable, cls), {"plain": cls, "__module__": __name__, "__doc__": doc})
+    return type(
+        f"Tunable{cls.__name__}", (_Tunable, cls), {"plain": cls, "__module__": __name__, "__doc__": doc}
+    )
 
 
 def __getattr__(name: str) -> type:

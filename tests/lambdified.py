@@ -31,8 +31,12 @@ def _lambdify(rows: tuple, system: PolynomialSystem, n_weights: int) -> Callable
     is_matrix = isinstance(rows[0], tuple)
     matrix = [list(r) for r in rows] if is_matrix else [list(rows)]
     shape = (len(matrix), len(matrix[0]))
-    sizes = ((S, "s", system.state_dim), (A, "a", system.action_dim), (WP, "wp", n_weights),
-             (C, "c", system.n_constants))  # fmt: skip
+    sizes = (
+        (S, "s", system.state_dim),
+        (A, "a", system.action_dim),
+        (WP, "wp", n_weights),
+        (C, "c", system.n_constants),
+    )
     plain = {base[k]: sp.Symbol(f"{name}{k}") for base, name, size in sizes for k in range(size)}
     args = [[plain[base[k]] for k in range(size)] for base, _, size in sizes]
     fn = sp.lambdify(args, [sp.sympify(e).xreplace(plain) for row in matrix for e in row], modules="numpy")

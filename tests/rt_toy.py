@@ -41,10 +41,18 @@ def make_toy_rt(seed: int = 0, algorithm=None, **kwargs):
 
     algorithm = RTDDPG if algorithm is None else algorithm
     settings = dict(
-        twin=ToyTwin(), bootstrap_actions=toy_bootstrap, n_bootstrap_episodes=2, assimilation_size=3,
-        n_twin_iterations=5, n_mb_iterations=5, gradient_steps=5, batch_size=16, seed=seed, device="cpu",
+        twin=ToyTwin(),
+        bootstrap_actions=toy_bootstrap,
+        n_bootstrap_episodes=2,
+        assimilation_size=3,
+        n_twin_iterations=5,
+        n_mb_iterations=5,
+        gradient_steps=5,
+        batch_size=16,
+        seed=seed,
+        device="cpu",
         policy_kwargs=dict(net_arch=dict(pi=[], qf=[32, 32]), n_critics=algorithm.default_n_critics),
-    )  # fmt: skip
+    )
     settings.update(kwargs)
     policy = settings.pop("policy", "RTPolicy")
     env = settings.pop("env", None)

@@ -1,7 +1,7 @@
 """Tiny picklable job functions for the runner tests, importable by spawned workers (no RT training).
 
 Every function returns complete records (:func:`records`): all per-episode fields with one value per
-episode and every end-of-training field, so they pass ``cases.check_result`` for any method.
+episode and every end-of-training field, so they pass the paper's check (``PAPER_JOBS.check``) for any method.
 """
 
 from __future__ import annotations
@@ -28,14 +28,14 @@ def records(job: Job, sink: ProgressSink | None = None) -> dict[str, np.ndarray]
     :param job: the job.
     :param sink: progress sink (one ``put(1)`` per episode).
     """
-    for _ in range(job.episodes):
+    for _ in range(job.budget):
         if sink is not None:
             sink.put(1)
     rng = np.random.default_rng(job.seed)
-    arrays = {key: np.zeros(job.episodes) for key in EPISODE_FIELDS}
-    arrays["reward"] = -10.0 + np.arange(job.episodes) + rng.normal(0, 0.1, job.episodes)
-    arrays["wall_time"] = np.full(job.episodes, EPISODE_SECONDS)
-    arrays["live_model_free"] = np.ones(job.episodes)
+    arrays = {key: np.zeros(job.budget) for key in EPISODE_FIELDS}
+    arrays["reward"] = -10.0 + np.arange(job.budget) + rng.normal(0, 0.1, job.budget)
+    arrays["wall_time"] = np.full(job.budget, EPISODE_SECONDS)
+    arrays["live_model_free"] = np.ones(job.budget)
     state = np.zeros((31, 6))
     arrays.update(
         flight_time=np.linspace(0, 1.5, 31),
@@ -60,9 +60,13 @@ def only_seed_zero_is_fast(job: Job, sink: ProgressSink | None) -> dict[str, np.
 
 
 def dies_or_raises(
-    job: Job, sink: ProgressSink | None, marker_dir: str, kill_once: int = -1, kill_always: int = -1,
+    job: Job,
+    sink: ProgressSink | None,
+    marker_dir: str,
+    kill_once: int = -1,
+    kill_always: int = -1,
     raise_for: int = -1,
-) -> dict[str, np.ndarray]:  # fmt: skip
+) -> dict[str, np.ndarray]:
     """Records, except that one seed's worker process is SIGKILLed the first time it runs (a marker file
     remembers it), one seed's is killed every time, and one seed raises.
 
@@ -90,7 +94,7 @@ def wrong_length(job: Job, sink: ProgressSink | None) -> dict[str, np.ndarray]:
     :param sink: progress sink.
     """
     if job.seed == 1:
-        return records(Job(job.case, job.method, job.seed, job.episodes - 1), sink)
+        return records(Job(job.study, job.method, job.seed, job.budget - 1), sink)
     return records(job, sink)
 
 

@@ -108,9 +108,12 @@ def test_the_prediction_of_a_real_episode_flies_from_its_start_for_its_length():
     semi-implicit Euler step against the twin's RK4), which the horizon-H cost from other starts does not."""
     env = gym.make("Pendulum-v1")
     twin = box_twin(
-        env.observation_space, env.action_space, dt=0.05, horizon=50,
+        env.observation_space,
+        env.action_space,
+        dt=0.05,
+        horizon=50,
         reward=user_reward("pendulum", pendulum_reward),
-    )  # fmt: skip
+    )
     twin.set_weights(closure_weights(twin, PENDULUM_ODE))
     twin.fit(_pendulum_like_data(twin, n=2), 0)  # J_a's start states: two other episodes'
     policy = SquashedMLP((3, 4, 1), "Tanh", np.zeros(SquashedMLP.n_params((3, 4, 1))), ACT.low, ACT.high)
@@ -153,7 +156,9 @@ def test_windows_where_the_env_clips_are_left_out_of_the_fit():
     kept = ~np.any(aware.clipped(clipped.windows(10).states), axis=(1, 2))
     assert 0 < kept.sum() < kept.size
     assert aware.assimilation_cost(clipped) < 1e-12 < 1e-3 < naive.assimilation_cost(clipped)
-    error = {t: np.max(np.abs(least_squares_weights(t, clipped) - truth.get_weights())) for t in (aware, naive)}
+    error = {
+        t: np.max(np.abs(least_squares_weights(t, clipped) - truth.get_weights())) for t in (aware, naive)
+    }
     assert error[aware] < 0.1 < error[naive]
 
 
@@ -179,8 +184,14 @@ def test_pendulum_reward_kernel_equals_the_envs_reward():
     out = np.zeros(1)
     for action in np.linspace(-2, 2, 9):
         next_obs, reward, *_ = env.step(np.array([action], dtype=np.float32))
-        twin._kernels.reward_value(obs.astype(float), np.array([action]), next_obs.astype(float),
-                                   twin.reward.params, twin._constants, out)  # fmt: skip
+        twin._kernels.reward_value(
+            obs.astype(float),
+            np.array([action]),
+            next_obs.astype(float),
+            twin.reward.params,
+            twin._constants,
+            out,
+        )
         assert out[0] == pytest.approx(reward, rel=1e-5)
         obs = next_obs
 

@@ -90,8 +90,23 @@ def test_symmetric_kinematics_drift_is_bounded():
     peak = np.zeros(3)
     for t in np.linspace(0, cfg.dt, 201):
         phi, phi_dot, alpha = flapping_angles(t, omega, amp, 0.0, cfg.pitch_amplitude)
-        loads = wing_loads(0.0, 0.0, 0.0, phi, phi_dot, alpha, 0.0, p.radii, p.weights, 0.5 * cfg.air_density,
-                           cfg.lift_slope, cfg.drag_base, cfg.drag_slope, cfg.r2, 0.0)  # fmt: skip
+        loads = wing_loads(
+            0.0,
+            0.0,
+            0.0,
+            phi,
+            phi_dot,
+            alpha,
+            0.0,
+            p.radii,
+            p.weights,
+            0.5 * cfg.air_density,
+            cfg.lift_slope,
+            cfg.drag_base,
+            cfg.drag_slope,
+            cfg.r2,
+            0.0,
+        )
         peak = np.maximum(peak, np.abs(loads))
     t0 = cfg.episode_duration
     x_bound = t0 * peak[0] / cfg.mass / omega
@@ -151,8 +166,22 @@ def test_cop_shift_is_a_wing_frame_point():
     rng = np.random.default_rng(1)
     scale = np.array([2, 2, 20, 1.5, 100, 0.8, 0.5])  # u, w [m/s], q [rad/s], φ [rad], φ̇ [rad/s], α, β [rad]
     for u, w, q, phi, phi_dot, alpha, beta in rng.uniform(-1, 1, size=(50, 7)) * scale:
-        args = (u, w, q, phi, phi_dot, alpha, beta, p.radii, p.weights, 0.5 * CFG.air_density,
-                CFG.lift_slope, CFG.drag_base, CFG.drag_slope, CFG.r2)  # fmt: skip
+        args = (
+            u,
+            w,
+            q,
+            phi,
+            phi_dot,
+            alpha,
+            beta,
+            p.radii,
+            p.weights,
+            0.5 * CFG.air_density,
+            CFG.lift_slope,
+            CFG.drag_base,
+            CFG.drag_slope,
+            CFG.r2,
+        )
         fx, fz, moment = wing_loads(*args, 0.0)
         shifted = wing_loads(*args, delta)
         point = rot_y(-beta) @ rot_z(-phi) @ rot_y(alpha) @ np.array([delta, CFG.r2, 0.0])
@@ -259,8 +288,9 @@ def test_cycle_average_is_time_average_of_trajectory():
 def test_single_cycle_kernel_records_trace():
     p = PhysicsParams(CFG)
     trace = np.zeros((CFG.substeps + 1, 6))
-    end, avg = integrate_cycle(np.zeros(6), np.array([70 * DEG, 0.0, 0.0]), p.vector, p.radii, p.weights,
-                               CFG.substeps, trace)  # fmt: skip
+    end, avg = integrate_cycle(
+        np.zeros(6), np.array([70 * DEG, 0.0, 0.0]), p.vector, p.radii, p.weights, CFG.substeps, trace
+    )
     assert np.all(trace[0] == 0) and trace[-1, 4] == pytest.approx(end[4])
     assert np.all(np.isfinite(avg))
 

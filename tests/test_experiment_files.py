@@ -9,11 +9,12 @@ from pathlib import Path
 import numpy as np
 
 import sb3_twinning.envs.fwmav.default_twin as default_twin
-import sb3_twinning.envs.fwmav.twin_io as twin_io
+from sb3_twinning.common.twin import OptimizationReport
+from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.twin import FWMAVTwin
-from sb3_twinning.experiments import cases
+from sb3_twinning.experiments import paper
 
-EXPERIMENTS = Path(cases.__file__).parent
+EXPERIMENTS = Path(paper.__file__).parent
 
 
 def direct_writes(source: str) -> list[str]:
@@ -60,38 +61,38 @@ def test_the_check_sees_direct_writes():
     assert len(direct_writes(source)) == 6
 
 
-def test_concurrent_offline_twin_writers_do_not_collide(tmp_path, monkeypatch):
-    weights = FWMAVTwin(default_twin.DEFAULT_MODEL_SET).get_weights()
+def test_concurrent_offline_cache_writers_do_not_collide(tmp_path, monkeypatch):
+    """Two runs that find no cached offline twin calibrate at the same time and both write the cache."""
+    monkeypatch.setenv("SB3_TWINNING_CACHE_DIR", str(tmp_path))
+    weights = FWMAVTwin(default_twin.DEFAULT_MODEL_SET, seed=1).get_weights()
     calibrated = threading.Barrier(2, timeout=10)
-    saved = threading.Barrier(2, timeout=10)
-    real_save = twin_io.save_twin
 
-    def fake_calibration(config, model_set):
-        calibrated.wait()  # both runs found no twin file and calibrate at the same time
-        return weights
+    def fake_calibration(twin, data, n_iter, progress):
+        calibrated.wait()  # both are past the cache lookup
+        twin.set_weights(weights)
+        return OptimizationReport(np.zeros(1))
 
-    def save_then_wait(twin, path):
-        real_save(twin, path)
-        saved.wait()  # both have written before either goes on (e.g. renames a temporary file)
-
-    monkeypatch.setattr(default_twin, "offline_weights", fake_calibration)
-    monkeypatch.setattr(twin_io, "save_twin", save_then_wait)
+    monkeypatch.setattr(default_twin, "calibrate", fake_calibration)
+    monkeypatch.setattr(default_twin, "generate_database", lambda n, seed, config: None)
     errors: list[BaseException] = []
+    results: list[tuple[float, ...]] = []
 
     def write() -> None:
         try:
-            cases.write_offline_twin(tmp_path)
+            results.append(
+                default_twin.offline_weights.__wrapped__(FWMAVConfig(), default_twin.DEFAULT_MODEL_SET)
+            )
         except BaseException as exc:  # collected: an exception in a thread does not fail the test
             errors.append(exc)
 
-    target = tmp_path / cases.OFFLINE_TWIN
-    for _ in range(30):
-        target.unlink(missing_ok=True)
+    cache = default_twin.offline_cache_path(FWMAVConfig())
+    for _ in range(10):
+        cache.unlink(missing_ok=True)
         threads = [threading.Thread(target=write) for _ in range(2)]
         for thread in threads:
             thread.start()
         for thread in threads:
             thread.join()
         assert errors == []
-        np.testing.assert_array_equal(twin_io.load_twin(target).get_weights(), weights)
-    assert sorted(p.name for p in tmp_path.iterdir()) == [cases.OFFLINE_TWIN]
+        assert default_twin._read_cached(cache, weights.size) == tuple(weights)
+    assert sorted(p.name for p in cache.parent.iterdir()) == [cache.name]  # no temporary file left

@@ -7,7 +7,7 @@ import pytest
 
 from sb3_twinning.common.defaults import N_BOOTSTRAP
 from sb3_twinning.experiments import figures
-from sb3_twinning.experiments.cases import CASES
+from sb3_twinning.experiments.paper import CASES
 from sb3_twinning.experiments.records import (
     EPISODE_FIELDS,
     episode_reaching,

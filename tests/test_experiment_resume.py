@@ -16,8 +16,9 @@ import numpy as np
 import pytest
 import runner_jobs
 
-from sb3_twinning.experiments import cases, figures
+from sb3_twinning.experiments import cli, figures
 from sb3_twinning.experiments.cli import copy_shared, main
+from sb3_twinning.experiments.paper import CASES, PAPER_JOBS
 from sb3_twinning.experiments.records import check_record, load_method
 from sb3_twinning.experiments.runner import InvalidResult, Job, read_result, write_npz_atomic
 
@@ -70,18 +71,17 @@ def test_which_fields_must_be_finite():
 def test_the_final_fields_depend_on_the_method():
     arrays = runner_jobs.records(Job("case2", "model_free", 0, EPISODES))
     del arrays["buffer_real"], arrays["buffer_virtual"]
-    cases.check_result(Job("case2", "model_free", 0, EPISODES), arrays)  # plain DDPG has no buffer
+    PAPER_JOBS.check(Job("case2", "model_free", 0, EPISODES), arrays)  # plain DDPG has no buffer
     with pytest.raises(ValueError, match="buffer_real"):
-        cases.check_result(Job("case2", "rt_min_error", 0, EPISODES), arrays)
+        PAPER_JOBS.check(Job("case2", "rt_min_error", 0, EPISODES), arrays)
     with pytest.raises(ValueError, match="expected \\(7,\\)"):
-        cases.check_result(Job("case2", "model_free", 0, 7), arrays)
+        PAPER_JOBS.check(Job("case2", "model_free", 0, 7), arrays)
 
 
 @pytest.fixture()
 def fake_training(monkeypatch):
-    """``reproduce`` with :func:`runner_jobs.records` instead of RT training and no offline calibration."""
-    monkeypatch.setattr(cases, "job_function", lambda twin_file: runner_jobs.records)
-    monkeypatch.setattr(cases, "write_offline_twin", lambda out: Path(out) / cases.OFFLINE_TWIN)
+    """``reproduce`` with :func:`runner_jobs.records` instead of RT training."""
+    monkeypatch.setattr(cli, "JOB_FUNCTION", runner_jobs.records)
 
 
 def reproduce_case2(out: Path) -> list[str]:
@@ -91,7 +91,7 @@ def reproduce_case2(out: Path) -> list[str]:
 def test_resume_redoes_invalid_files_and_reports_the_training_time(tmp_path, fake_training, capsys):
     argv = reproduce_case2(tmp_path)
     main(argv)
-    minutes = len(cases.CASES["case2"].methods) * EPISODES * runner_jobs.EPISODE_SECONDS / 60  # 1.2 min
+    minutes = len(CASES["case2"].methods) * EPISODES * runner_jobs.EPISODE_SECONDS / 60  # 1.2 min
     assert f"Training time of these results: {minutes:.1f} min" in (tmp_path / "report.md").read_text()
     corrupt = Job("case2", "model_free", 0, EPISODES).path(tmp_path)
     short = Job("case2", "rt_min_error", 0, EPISODES).path(tmp_path)
@@ -132,12 +132,12 @@ def test_a_failed_seed_exits_1_saying_what_was_written(tmp_path, fake_training, 
             raise RuntimeError("diverged")
         return runner_jobs.records(job, sink)
 
-    monkeypatch.setattr(cases, "job_function", lambda twin_file: fail_model_based)
+    monkeypatch.setattr(cli, "JOB_FUNCTION", fail_model_based)
     with pytest.raises(SystemExit) as caught:
         main(reproduce_case2(tmp_path))
     err = capsys.readouterr().err
     assert caught.value.code == 1
-    n = len(cases.CASES["case2"].run_methods(side_studies=True))  # reproduce runs the side studies by default
+    n = len(CASES["case2"].run_methods(side_studies=True))  # reproduce runs the side studies by default
     assert (
         f"{n - 1} of {n} results written; 1 failed:\ncase2/model_based/seed 0: RuntimeError: diverged" in err
     )
@@ -148,9 +148,8 @@ REPRODUCE_SLEEPY = """
 import sys
 from pathlib import Path
 import runner_jobs
-from sb3_twinning.experiments import cases, cli
-cases.job_function = lambda twin_file: runner_jobs.only_seed_zero_is_fast
-cases.write_offline_twin = lambda out: Path(out) / cases.OFFLINE_TWIN
+from sb3_twinning.experiments import cli
+cli.JOB_FUNCTION = runner_jobs.only_seed_zero_is_fast
 cli.main(f"reproduce case1 --seeds 2 --episodes 6 --out {sys.argv[1]} --workers 1".split())
 """
 
@@ -159,8 +158,12 @@ def test_ctrl_c_in_reproduce_exits_130_with_one_line(tmp_path):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.Popen(
         [sys.executable, "-c", REPRODUCE_SLEEPY, str(tmp_path)],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-    )  # fmt: skip
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     first = Job("case1", "rt", 0, 6).path(tmp_path)
     try:
         deadline = time.monotonic() + 60
@@ -177,7 +180,7 @@ def test_ctrl_c_in_reproduce_exits_130_with_one_line(tmp_path):
             proc.wait()
     assert proc.returncode == 130 and seconds < 5, err
     message = [line for line in err.splitlines() if "interrupted" in line or "Traceback" in line]
-    n = 2 * len(cases.CASES["case1"].run_methods(side_studies=True))  # two seeds, the side studies on
+    n = 2 * len(CASES["case1"].run_methods(side_studies=True))  # two seeds, the side studies on
     assert message == [f"interrupted: 1 of {n} seeds written; rerun the same command to resume"], err
     assert [p.name for p in tmp_path.rglob("*.npz")] == [first.name]
 
@@ -187,7 +190,7 @@ def test_a_shared_result_is_copied_and_an_invalid_copy_replaced(tmp_path):
     orphan = Job("case2", "model_free", 1, EPISODES)  # its source was not trained (yet)
     write_npz_atomic(source.path(tmp_path), runner_jobs.records(source))
     write_npz_atomic(copy.path(tmp_path), runner_jobs.records(Job("case2", "model_free", 0, 2)))  # too short
-    copy_shared({copy: source, orphan: Job("case1", "ddpg", 1, EPISODES)}, tmp_path)
+    copy_shared({copy: source, orphan: Job("case1", "ddpg", 1, EPISODES)}, tmp_path, PAPER_JOBS)
     assert copy.path(tmp_path).read_bytes() == source.path(tmp_path).read_bytes()
     assert copy.path(tmp_path).with_name(copy.path(tmp_path).name + ".invalid").exists()
     assert not orphan.path(tmp_path).exists()

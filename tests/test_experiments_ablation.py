@@ -3,8 +3,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 import runner_jobs
@@ -12,11 +10,12 @@ from test_experiment_outputs import table_column
 from test_experiments_cases import case_results
 
 from sb3_twinning.common.defaults import N_BOOTSTRAP
-from sb3_twinning.experiments import cases, figures
-from sb3_twinning.experiments.cases import CASES, NEAR_ZERO_TWIN_SCALE, build_model, run_job
+from sb3_twinning.experiments import cli, figures
 from sb3_twinning.experiments.cli import main
+from sb3_twinning.experiments.paper import CASES, NEAR_ZERO_TWIN_SCALE, PAPER_JOBS, rt
 from sb3_twinning.experiments.report import case_rows, write_report
 from sb3_twinning.experiments.runner import Job
+from sb3_twinning.experiments.study import build_model
 
 EPISODES = N_BOOTSTRAP + 2
 CASE2 = CASES["case2"]
@@ -29,17 +28,20 @@ ABLATION = CASE2.studies[0]
 def test_the_ablation_is_case2s_and_not_in_its_own_comparison():
     assert ABLATION.title == "ablation" and ABLATION.methods == ABLATIONS
     assert set(ABLATIONS) <= set(CASE2.side_methods)
-    assert all(CASE2.methods[m].kind == "rt" and CASE2.methods[m].mode == "model_based" for m in ABLATIONS)
+    assert all(
+        CASE2.methods[m].algorithm == "rtddpg" and CASE2.methods[m].hyperparams["mode"] == "model_based"
+        for m in ABLATIONS
+    )
     assert not set(ABLATIONS) & set(CASE2.run_methods()) and set(ABLATIONS) <= set(CASE2.run_methods(True))
     assert not set(ABLATIONS) & set(CASE2.paper_methods())
     assert all(s.title != "ablation" for name, case in CASES.items() if name != "case2" for s in case.studies)
 
 
 def test_model_based_without_bootstrap_flies_its_own_policy_from_the_first_episode():
-    model = build_model(CASE2.methods["model_based_no_bootstrap"], 0, None)
+    model = build_model(CASE2.methods["model_based_no_bootstrap"], 0)
     assert model.n_bootstrap_episodes == 0 and model._bootstrap_sequences is None and not model.in_bootstrap
-    arrays = run_job(Job("case2", "model_based_no_bootstrap", 0, EPISODES), None)
-    standard = run_job(Job("case2", "model_based", 0, EPISODES), None)
+    arrays = PAPER_JOBS(Job("case2", "model_based_no_bootstrap", 0, EPISODES), None)
+    standard = PAPER_JOBS(Job("case2", "model_based", 0, EPISODES), None)
     assert np.all(np.isfinite(arrays["reward"])) and np.all(arrays["live_model_free"] == 0)
     assert arrays["reward"][0] != standard["reward"][0]  # not the GP bootstrap episode
     assert np.all(np.isfinite(arrays["assimilation_cost"]))  # the twin is fitted from episode 1 on
@@ -48,14 +50,17 @@ def test_model_based_without_bootstrap_flies_its_own_policy_from_the_first_episo
 
 
 def test_the_wide_twin_start_is_the_default_draw_scaled():
-    spec = CASE2.methods["model_based_wide_twin"]
-    assert spec.twin_init_scale == pytest.approx(100 * NEAR_ZERO_TWIN_SCALE) and NEAR_ZERO_TWIN_SCALE == 1e-3
-    wide = build_model(spec, 3, None)
-    near_zero = build_model(CASE2.methods["model_based"], 3, None)
+    method = CASE2.methods["model_based_wide_twin"]
+    scale = method.hyperparams["twin_kwargs"]["init_scale"]
+    assert scale == pytest.approx(100 * NEAR_ZERO_TWIN_SCALE) and NEAR_ZERO_TWIN_SCALE == 1e-3
+    wide = build_model(method, 3)
+    near_zero = build_model(CASE2.methods["model_based"], 3)
     np.testing.assert_allclose(wide.twin.get_weights(), 100 * near_zero.twin.get_weights(), rtol=1e-12)
     assert wide.n_bootstrap_episodes == N_BOOTSTRAP
-    with pytest.raises(ValueError, match="twin_init_scale needs twin_start='as_given'"):
-        build_model(cases.MethodSpec("rt", twin_start="offline", twin_init_scale=0.1), 0, None)
+    with pytest.raises(ValueError, match=r"twin_kwargs \['init_scal'\]: .*unexpected keyword argument"):
+        build_model(
+            rt(twin_kwargs={"init_scal": 0.1}), 0
+        )  # the default twin's constructor checks its options
 
 
 def test_the_ablation_section_of_the_report(tmp_path):
@@ -113,8 +118,7 @@ def test_the_ablation_check_follows_the_data():
 
 @pytest.fixture()
 def fake_training(monkeypatch):
-    monkeypatch.setattr(cases, "job_function", lambda twin_file: runner_jobs.records)
-    monkeypatch.setattr(cases, "write_offline_twin", lambda out: Path(out) / cases.OFFLINE_TWIN)
+    monkeypatch.setattr(cli, "JOB_FUNCTION", runner_jobs.records)
 
 
 def test_reproduce_runs_the_ablation_unless_told_not_to(tmp_path, fake_training, capsys):

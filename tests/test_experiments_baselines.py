@@ -17,8 +17,9 @@ from sb3_twinning.common.critic_q import MeanQMonitor
 from sb3_twinning.common.defaults import N_BOOTSTRAP
 from sb3_twinning.common.envs.toy import N_STEPS, ToyLinearEnv
 from sb3_twinning.experiments import figures
-from sb3_twinning.experiments.cases import CASES, build_model, run_job
+from sb3_twinning.experiments.paper import CASES, PAPER_JOBS
 from sb3_twinning.experiments.runner import Job
+from sb3_twinning.experiments.study import build_model
 
 EPISODES = N_BOOTSTRAP + 2
 N_CYCLES = 30
@@ -31,14 +32,14 @@ def sb3_default(algorithm: type, name: str):
 @pytest.mark.parametrize("case", ["case1", "case2"])
 def test_cases_1_and_2_have_td3_and_sac_as_extra_baselines(case):
     assert CASES[case].extra_baselines == ("td3", "sac")
-    assert [CASES[case].methods[m].kind for m in ("td3", "sac")] == ["td3", "sac"]
+    assert [CASES[case].methods[m].algorithm for m in ("td3", "sac")] == ["td3", "sac"]
     for method in ("td3", "sac"):
         assert "SB3's defaults otherwise" in CASES[case].methods[method].description
     assert "td3" not in CASES[case].paper_methods() and CASES[case].baseline in CASES[case].paper_methods()
 
 
 def test_td3_and_sac_start_from_the_ddpg_baselines_bootstrap_with_sb3_defaults():
-    models = {m: build_model(CASES["case1"].methods[m], 3, None) for m in ("ddpg", "td3", "sac")}
+    models = {m: build_model(CASES["case1"].methods[m], 3) for m in ("ddpg", "td3", "sac")}
     assert type(models["td3"]) is TD3 and type(models["sac"]) is SAC and type(models["ddpg"]) is DDPG
     bootstrap = {m: np.array(model.env.envs[0].get_episode_rewards()) for m, model in models.items()}
     assert bootstrap["ddpg"].shape == (N_BOOTSTRAP,)
@@ -117,8 +118,8 @@ def test_mean_q_counts_the_critic_loss_passes_only(algorithm):
 @pytest.mark.parametrize("method", ["td3", "sac"])
 def test_job_of_an_extra_baseline(method):
     sink = TickSink()
-    arrays = run_job(Job("case1", method, 0, EPISODES), sink)
-    reference = run_job(Job("case1", "ddpg", 0, EPISODES), None)
+    arrays = PAPER_JOBS(Job("case1", method, 0, EPISODES), sink)
+    reference = PAPER_JOBS(Job("case1", "ddpg", 0, EPISODES), None)
     assert sum(sink.ticks) == EPISODES and arrays["reward"].shape == (EPISODES,)
     np.testing.assert_array_equal(arrays["reward"][:N_BOOTSTRAP], reference["reward"][:N_BOOTSTRAP])
     assert np.all(np.isnan(arrays["mean_q"][:N_BOOTSTRAP])) and np.isfinite(arrays["mean_q"][-1])
@@ -147,13 +148,25 @@ def test_the_extra_baselines_are_next_to_ddpg_in_the_reward_figures(tmp_path, mo
     assert drawn == {
         "case1: cumulative reward (Fig. 6a)": ["ddpg", "rt", "sac", "td3"],
         "case2: cumulative reward (Fig. 8a)": [
-            "model_based", "model_free", "rt_max_variance", "rt_min_error", "sac", "td3",
+            "model_based",
+            "model_free",
+            "rt_max_variance",
+            "rt_min_error",
+            "sac",
+            "td3",
         ],
         "case2 ablation: cumulative reward (Fig. 8a)": [
-            "model_based", "model_based_no_bootstrap", "model_based_wide_twin", "model_free",
+            "model_based",
+            "model_based_no_bootstrap",
+            "model_based_wide_twin",
+            "model_free",
         ],
         "case2 tuned DDPG settings: cumulative reward (Fig. 8a)": [
-            "model_free", "model_free_tuned", "rt_max_variance", "rt_max_variance_tuned", "rt_min_error",
+            "model_free",
+            "model_free_tuned",
+            "rt_max_variance",
+            "rt_max_variance_tuned",
+            "rt_min_error",
             "rt_min_error_tuned",
         ],
-    }  # fmt: skip
+    }

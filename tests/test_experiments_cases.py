@@ -10,11 +10,12 @@ import pytest
 from stable_baselines3.common.logger import Logger
 
 from sb3_twinning.experiments.case import Case, FigureKind
-from sb3_twinning.experiments.cases import CASES, build_model
+from sb3_twinning.experiments.episode_stats import EpisodeStatsCallback, RowCapture, episode_arrays
 from sb3_twinning.experiments.figures import CASE_FIGURES, case_figures
-from sb3_twinning.experiments.recorder import EpisodeStatsCallback, RowCapture, episode_arrays
+from sb3_twinning.experiments.paper import CASES
 from sb3_twinning.experiments.records import EPISODE_FIELDS, Results
 from sb3_twinning.experiments.report import write_report
+from sb3_twinning.experiments.study import build_model
 
 EPISODES, N_CYCLES = 60, 30
 
@@ -53,7 +54,7 @@ def records(final: float, twinned: bool, seeds: int = 2) -> dict[str, np.ndarray
 
 
 def case_results(case: Case, finals: dict[str, float]) -> Results:
-    return {m: records(finals[m], case.methods[m].kind == "rt") for m in sorted(finals)}
+    return {m: records(finals[m], case.methods[m].entry.is_rt) for m in sorted(finals)}
 
 
 def renamed(case: Case, names: dict[str, str]) -> Case:
@@ -69,7 +70,7 @@ def renamed(case: Case, names: dict[str, str]) -> Case:
     )
     return dataclasses.replace(
         case,
-        methods={names[m]: spec for m, spec in case.methods.items()},
+        study=dataclasses.replace(case.study, methods={names[m]: spec for m, spec in case.methods.items()}),
         baseline=names.get(case.baseline),
         model_based=names.get(case.model_based),
         rt_methods=tuple(names[m] for m in case.rt_methods),
@@ -84,9 +85,10 @@ def test_every_figure_kind_is_drawable_and_the_registry_is_consistent():
     assert set(CASE_FIGURES) == set(get_args(FigureKind))
     for name, case in CASES.items():
         assert case.name == name and case.figures[0] == "rewards" and case.paper
-        assert all(case.methods[m].kind == "rt" for m in case.rt_methods)
+        assert all(case.methods[m].algorithm == "rtddpg" for m in case.rt_methods)
+        assert case.study.name == name and all(m.env == "FWMAV-v0" for m in case.methods.values())
         if case.baseline is not None:
-            assert case.methods[case.baseline].kind == "ddpg"
+            assert case.methods[case.baseline].algorithm == "ddpg"
 
 
 @pytest.mark.parametrize(
@@ -168,20 +170,15 @@ def test_report_compares_case3_with_the_reference_of_case1(tmp_path):
     assert "unbiased RT final" not in alone and "matched to this drone" in alone
 
 
-def test_case1_notes_give_the_offline_twin_accuracy(tmp_path):
-    from sb3_twinning.envs.fwmav.config import FWMAVConfig
-    from sb3_twinning.envs.fwmav.twin import FWMAVTwin
-    from sb3_twinning.envs.fwmav.twin_io import save_twin
-
-    twin_file = tmp_path / "twin.json"
-    save_twin(FWMAVTwin("M3", FWMAVConfig(), seed=1), twin_file)
-    (note,) = CASES["case1"].notes(twin_file)
-    assert note.startswith("- Offline M3 twin (twin.json)") and "test error" in note
-    assert CASES["case2"].notes(twin_file) == []  # case 2 does not start from the offline twin
+def test_case1_notes_give_the_nominal_offline_twins_accuracy():
+    (note,) = CASES["case1"].notes()
+    assert note.startswith("- Offline M3 twin of the nominal drone (twin_start='offline_nominal')")
+    assert "test error" in note
+    assert CASES["case2"].notes() == []  # case 2 does not start from the offline twin
 
 
 def test_episode_stats_mean_q_is_rtddpgs_mean_q():
-    model = build_model(CASES["case2"].methods["rt_max_variance"], 0, None)
+    model = build_model(CASES["case2"].methods["rt_max_variance"], 0)
     capture = RowCapture()
     model.set_logger(Logger(folder=None, output_formats=[capture]))
     callback = EpisodeStatsCallback()

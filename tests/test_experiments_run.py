@@ -7,12 +7,12 @@ import pytest
 from runner_jobs import TickSink
 
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
-from sb3_twinning.envs.fwmav.twin import FWMAVTwin
-from sb3_twinning.envs.fwmav.twin_io import save_twin
-from sb3_twinning.experiments.cases import CASES, OFFLINE_TWIN, build_model, canonical_jobs, run_job
+from sb3_twinning.envs.fwmav.default_twin import nominal_offline_twin
 from sb3_twinning.experiments.cli import main
+from sb3_twinning.experiments.paper import CASES, PAPER_JOBS
 from sb3_twinning.experiments.records import EPISODE_FIELDS, load_case
 from sb3_twinning.experiments.runner import Job
+from sb3_twinning.experiments.study import build_model, canonical_jobs
 from sb3_twinning.hyperparams import default_path
 from sb3_twinning.hyperparams.reader import load_hyperparams
 
@@ -22,7 +22,7 @@ EPISODES = 7  # 5 GP bootstrap episodes + 2 learned ones
 @pytest.mark.parametrize("method", ["model_free", "model_based", "rt_max_variance"])
 def test_job_records_every_field(method):
     sink = TickSink()
-    arrays = run_job(Job("case2", method, 0, EPISODES), sink)
+    arrays = PAPER_JOBS(Job("case2", method, 0, EPISODES), sink)
     assert sum(sink.ticks) == EPISODES
     for key in EPISODE_FIELDS:
         assert arrays[key].shape == (EPISODES,), key
@@ -41,24 +41,25 @@ def test_job_records_every_field(method):
     assert arrays["flight_actions"].shape == (30, 3)
 
 
-def test_biased_case_uses_the_given_twin_and_biased_drone(tmp_path):
-    twin_file = tmp_path / OFFLINE_TWIN
-    given = FWMAVTwin("M3", FWMAVConfig(), seed=1)
-    save_twin(given, twin_file)
-    model = build_model(CASES["case3"].methods["rt_mass_bias"], 0, twin_file)
+def test_biased_case_starts_from_the_nominal_twin_on_the_biased_drone():
+    """twin_start='offline_nominal': the nominal drone's offline weights and feature scaling, the biased config."""
+    model = build_model(CASES["case3"].methods["rt_mass_bias"], 0)
     assert model.env.get_attr("config")[0].mass_scale == pytest.approx(1.33)
-    np.testing.assert_allclose(model.twin.get_weights(), given.get_weights())
-    arrays = run_job(Job("case3", "rt_mass_bias", 0, EPISODES), None, twin_file=twin_file)
-    assert np.all(np.isfinite(arrays["reward"]))
-    with pytest.raises(ValueError, match="offline twin file"):
-        run_job(Job("case3", "rt_cop_bias", 0, EPISODES), None, twin_file=None)
+    nominal = nominal_offline_twin()
+    np.testing.assert_array_equal(model.twin.get_weights(), np.ravel(nominal["weights"]))
+    assert list(model.twin.scaling.velocity) == nominal["scaling"]["velocity"]
+    assert model.twin.config.mass_scale == pytest.approx(1.33)
+    matched = build_model(CASES["case3"].methods["rt_mass_bias_matched_twin"], 0)
+    assert not np.array_equal(matched.twin.get_weights(), model.twin.get_weights())  # calibrated on its drone
 
 
 def test_unknown_job_and_budget():
     with pytest.raises(ValueError, match="unknown job"):
-        run_job(Job("case2", "nope", 0, EPISODES), None)
+        PAPER_JOBS(Job("case2", "nope", 0, EPISODES), None)
+    with pytest.raises(ValueError, match="unknown study"):
+        PAPER_JOBS(Job("case9", "rt", 0, EPISODES), None)
     with pytest.raises(ValueError, match="bootstrap"):
-        run_job(Job("case2", "model_free", 0, 5), None)
+        PAPER_JOBS(Job("case2", "model_free", 0, 5), None)
 
 
 def test_reproduce_writes_records_figures_and_report(tmp_path, capsys):
@@ -110,15 +111,17 @@ def test_bad_cli_arguments(capsys):
     assert caught.value.code == 2 and "--episodes 3" in capsys.readouterr().err
 
 
-def test_case_notes_explain_the_cop_bias():
-    (note,) = CASES["case3"].notes()
+def test_case_notes_explain_the_cop_bias_and_the_nominal_twin():
+    twin_note, note = CASES["case3"].notes()
     assert note.startswith("- rt_cop_bias") and "can trim it" in note and "A_off = -0.093°" in note
-    assert CASES["case1"].notes() == []
+    (case1_note,) = CASES["case1"].notes()
+    assert twin_note == case1_note and "ρ x/z/θ = 0.99" in case1_note
+    assert CASES["case2"].notes() == []  # no method starts from the nominal offline twin
 
 
 def test_identical_trainings_run_once():
     jobs = [Job(c, m, s, EPISODES) for c in CASES for m in CASES[c].methods for s in range(2)]
-    unique, alias = canonical_jobs(jobs)
+    unique, alias = canonical_jobs(jobs, {name: case.study for name, case in CASES.items()})
     # case 2's baselines are case 1's, the tuned DDPG baseline too
     shared = {"model_free": "ddpg", "td3": "td3", "sac": "sac", "model_free_tuned": "ddpg_tuned"}
     assert alias == {

@@ -12,9 +12,10 @@ from stable_baselines3.common.noise import OrnsteinUhlenbeckActionNoise
 from test_experiments_cases import case_results
 
 from sb3_twinning.common.defaults import N_BOOTSTRAP
-from sb3_twinning.experiments.cases import CASES, TUNED_SETTINGS, build_model, canonical_jobs
+from sb3_twinning.experiments.paper import CASES, TUNED_SETTINGS, tuned
 from sb3_twinning.experiments.report import case_rows, retuned_pairs, tuned_settings_check
 from sb3_twinning.experiments.runner import Job
+from sb3_twinning.experiments.study import build_model, canonical_jobs
 from sb3_twinning.hyperparams import default_path
 from sb3_twinning.hyperparams.reader import DDPG_SETTINGS, ddpg_settings, load_hyperparams
 
@@ -38,24 +39,23 @@ def test_the_tuned_methods_are_the_cases_methods_with_the_tuned_file(case):
     assert retuned_pairs(CASES[case], tuned) == PAIRS[case] and tuned.compared == tuple(PAIRS[case].values())
     for method, default in PAIRS[case].items():
         spec = CASES[case].methods[method]
-        assert spec.hyperparams == TUNED_SETTINGS
-        assert dataclasses.replace(spec, hyperparams=None) == CASES[case].methods[default]
+        assert spec.hyperparams_file == TUNED_SETTINGS
+        assert dataclasses.replace(spec, hyperparams_file=None) == CASES[case].methods[default]
     assert not set(PAIRS[case]) & set(CASES[case].paper_methods())  # never in the paper's comparison
     assert set(PAIRS[case]) <= set(CASES[case].run_methods(True)) - set(CASES[case].run_methods(False))
 
 
 def test_case2s_tuned_baseline_is_case1s_and_trains_once():
     jobs = [Job("case1", "ddpg_tuned", 0, 7), Job("case2", "model_free_tuned", 0, 7)]
-    unique, alias = canonical_jobs(jobs)
+    unique, alias = canonical_jobs(jobs, {name: case.study for name, case in CASES.items()})
     assert unique == jobs[:1] and alias == {jobs[1]: jobs[0]}
 
 
 def test_the_tuned_settings_reach_the_baseline_and_rts_model_free_branch():
-    settings = ddpg_settings(default_path(TUNED_SETTINGS), "FWMAV-v0", 3)
+    settings = ddpg_settings(default_path(TUNED_SETTINGS.name), "FWMAV-v0", 3)
     assert set(settings) == set(DDPG_SETTINGS)
     for method in ("ddpg_tuned", "rt_tuned"):
-        spec = dataclasses.replace(CASES["case1"].methods[method], twin_start="as_given")  # no twin file
-        model = build_model(spec, 0, None)
+        model = build_model(CASES["case1"].methods[method], 0)
         for key in ("learning_rate", "batch_size", "tau", "gamma", "gradient_steps"):
             assert getattr(model, key) == settings[key], (method, key)
         assert type(model.action_noise) is type(settings["action_noise"])
@@ -75,8 +75,13 @@ def test_a_settings_file_must_hold_every_ddpg_setting(tmp_path):
     path.write_text("FWMAV-v0:\n  noise_type: 'pink'\n  noise_std: 0.2\n")
     with pytest.raises(ValueError, match="noise_type 'pink' is not supported; use one of normal, ornstein"):
         load_hyperparams(path, "FWMAV-v0", 3)
-    with pytest.raises(ValueError, match="hyperparams sets DDPG settings: kind 'ddpg' or 'rt', got 'sac'"):
-        build_model(dataclasses.replace(CASES["case1"].methods["sac"], hyperparams=TUNED_SETTINGS), 0, None)
+    with pytest.raises(
+        ValueError, match="the tuned settings are DDPG's: algorithm 'ddpg' or 'rtddpg', got 'sac'"
+    ):
+        tuned(CASES["case1"].methods["sac"], "sac")
+    missing = dataclasses.replace(TUNED_SETTINGS, name="rttd3", keys=("learning_rate", "nope"))
+    with pytest.raises(ValueError, match=r"rttd3.yml \[FWMAV-v0\] has no nope"):
+        build_model(dataclasses.replace(CASES["case1"].methods["ddpg"], hyperparams_file=missing), 0)
 
 
 def test_the_tuned_check_follows_the_data():
@@ -113,4 +118,4 @@ def case_rows_final(finals):
 
 def test_bootstrap_episodes_are_the_papers_in_every_tuned_method():
     for case, pairs in PAIRS.items():
-        assert all(CASES[case].methods[m].n_bootstrap_episodes == N_BOOTSTRAP for m in pairs)
+        assert all(CASES[case].methods[m].bootstrap_episodes == N_BOOTSTRAP for m in pairs)

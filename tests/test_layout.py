@@ -10,6 +10,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "sb3_twinning"
 
+
 def _algorithm_packages() -> set[str]:
     """The packages of the RT algorithms, read from the registry (a new algorithm needs no entry here)."""
     from sb3_twinning.algorithms import ALGORITHMS
@@ -29,7 +30,10 @@ ALLOWED: dict[str, set[str]] = {
     **{name: {"common", "callbacks", "rt", name} for name in ALGORITHM_PACKAGES},
     "algorithms": {"common", "rt", "algorithms", *ALGORITHM_PACKAGES},  # the registry
     "envs": {"common", "twins", "envs"},
-    "root": {"common", *ALGORITHM_PACKAGES},  # sb3_twinning/__init__.py: exports and the FWMAV-v0 registration
+    "root": {
+        "common",
+        *ALGORITHM_PACKAGES,
+    },  # sb3_twinning/__init__.py: exports and the FWMAV-v0 registration
     "hyperparams": {"common", "hyperparams"},  # the files and their reader (the noise registry)
     "experiments": {
         "common",

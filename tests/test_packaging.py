@@ -164,7 +164,9 @@ def test_default_path_of_the_checkout() -> None:
         )
     # the top-level hyperparams/ of a checkout is the same folder (the README's -conf hyperparams/...)
     assert (ROOT / "hyperparams").resolve() == (ROOT / "sb3_twinning" / "hyperparams").resolve()
-    with pytest.raises(ValueError, match=r"no shipped hyperparameter file 'td3'; shipped: ddpg, ddpg_bootstrap"):
+    with pytest.raises(
+        ValueError, match=r"no shipped hyperparameter file 'td3'; shipped: ddpg, ddpg_bootstrap"
+    ):
         default_path("td3")
 
 

@@ -33,7 +33,12 @@ def test_public_names_import(module, names):
 
 @pytest.mark.parametrize(
     "module",
-    ["sb3_twinning.twin", "sb3_twinning.envs.database", "sb3_twinning.envs.analysis", "sb3_twinning.envs.gp_actions"],
+    [
+        "sb3_twinning.twin",
+        "sb3_twinning.envs.database",
+        "sb3_twinning.envs.analysis",
+        "sb3_twinning.envs.gp_actions",
+    ],
 )
 def test_the_unreleased_01_paths_are_gone(module):
     with pytest.raises(ModuleNotFoundError):

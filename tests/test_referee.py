@@ -166,7 +166,9 @@ def test_model_based_reset_when_only_its_twin_cost_is_non_finite(live, j_live, j
 def test_rvet_fail_after_a_model_based_reset_clears():
     referee = Referee(RefereeConfig(window=1))
     referee.step(MF, 10.0, 9.0, 10.0, 1.0, predicted_cost=10.0)
-    reset = referee.step(MF, 9.0, 8.0, math.inf, 1.0, predicted_cost=9.0)  # the MB policy diverges in the twin
+    reset = referee.step(
+        MF, 9.0, 8.0, math.inf, 1.0, predicted_cost=9.0
+    )  # the MB policy diverges in the twin
     assert reset.reset_model_based and reset.rvet_fail
     # the reset model-based policy (= model-free weights) is finite again; reality follows the twin
     decisions = [referee.step(MF, 8.0 - i, 7.0 - i, 7.5 - i, 1.0, predicted_cost=8.0 - i) for i in range(2)]

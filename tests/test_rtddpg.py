@@ -40,9 +40,18 @@ def test_smoke_rt_logs_every_episode():
     assert [r["rt/episode"] for r in episodes] == list(range(1, 9))
     assert [r["_step"] for r in episodes] == [N_STEPS * k for k in range(1, 9)]
     required = {
-        "rt/live_model_based", "rt/switch", "rt/clone", "rt/rvet_fail", "rt/model_failure", "rt/real_cost",
-        "twin/j_live", "twin/j_idle", "twin/assimilation_cost", "twin/buffer_changed", "twin/mb_cost",
-    }  # fmt: skip
+        "rt/live_model_based",
+        "rt/switch",
+        "rt/clone",
+        "rt/rvet_fail",
+        "rt/model_failure",
+        "rt/real_cost",
+        "twin/j_live",
+        "twin/j_idle",
+        "twin/assimilation_cost",
+        "twin/buffer_changed",
+        "twin/mb_cost",
+    }
     for row in episodes:
         assert required <= row.keys()
     assert "rt/mean_q" not in episodes[1] and "rt/mean_q" in episodes[3]  # DDPG starts after bootstrap + 1
@@ -162,9 +171,16 @@ def test_sb3_callbacks_and_functional_callback(tmp_path):
 @pytest.mark.filterwarnings("ignore:rich is experimental")
 def test_progress_bar_and_env_first_construction():
     model = RTDDPG(
-        ToyLinearEnv(), twin=ToyTwin, bootstrap_actions=toy_bootstrap, n_bootstrap_episodes=1,
-        n_twin_iterations=1, n_mb_iterations=1, gradient_steps=1, seed=0, device="cpu",
-    )  # fmt: skip
+        ToyLinearEnv(),
+        twin=ToyTwin,
+        bootstrap_actions=toy_bootstrap,
+        n_bootstrap_episodes=1,
+        n_twin_iterations=1,
+        n_mb_iterations=1,
+        gradient_steps=1,
+        seed=0,
+        device="cpu",
+    )
     # env first: the env went to the env slot and the policy is the default RTPolicy
     assert type(model.policy) is RTPolicy and isinstance(model.get_env().envs[0].unwrapped, ToyLinearEnv)
     assert model.twin_factory is ToyTwin
@@ -229,8 +245,12 @@ def test_an_env_without_a_twin_gets_the_generic_polynomial_twin():
     assert model.twin.dt == gym.make("Pendulum-v1").unwrapped.dt
     with pytest.raises(ValueError, match="unknown twin reward 'cartpole'"):
         RTDDPG("Pendulum-v1", twin_kwargs={"reward": "cartpole"})
-    with pytest.raises(ValueError, match="this env provides its own twin"):
+    with pytest.raises(
+        ValueError, match=r"twin_kwargs \['horizon'\]: .*unexpected keyword argument 'horizon'"
+    ):
         RTDDPG("RTPolicy", ToyLinearEnv(), bootstrap_actions=toy_bootstrap, twin_kwargs={"horizon": 5})
+    toy = RTDDPG("RTPolicy", ToyLinearEnv(), bootstrap_actions=toy_bootstrap, twin_kwargs={"policy_lr": 0.5})
+    assert toy.twin.policy_lr == 0.5  # the env's own twin takes its options too
 
 
 def test_an_env_that_provides_a_twin_gets_its_own():
@@ -244,9 +264,16 @@ def test_an_env_that_provides_a_twin_gets_its_own():
 def test_baseline_is_plain_ddpg_with_the_same_bootstrap():
     seed = 4
     baseline = make_ddpg_baseline(
-        ToyLinearEnv(), seed=seed, n_bootstrap_episodes=2, bootstrap_actions=toy_bootstrap,
-        episode_steps=N_STEPS, batch_size=16, gradient_steps=5, policy_kwargs=dict(net_arch=dict(pi=[], qf=[32, 32]), n_critics=1), device="cpu",
-    )  # fmt: skip
+        ToyLinearEnv(),
+        seed=seed,
+        n_bootstrap_episodes=2,
+        bootstrap_actions=toy_bootstrap,
+        episode_steps=N_STEPS,
+        batch_size=16,
+        gradient_steps=5,
+        policy_kwargs=dict(net_arch=dict(pi=[], qf=[32, 32]), n_critics=1),
+        device="cpu",
+    )
     assert type(baseline) is DDPG and baseline.replay_buffer.pos == 2 * N_STEPS
     rt = make_toy_rt(seed=seed, n_bootstrap_episodes=2)
     rt.learn(2 * N_STEPS)
@@ -295,13 +322,16 @@ def test_log_rows_follow_log_interval_one_row_per_logged_episode():
     model.learn(7 * N_STEPS, log_interval=3)
     assert [r["rt/episode"] for r in rows.rows] == [3, 6]  # every row is an RT episode row
     assert [r["_step"] for r in rows.rows] == [3 * N_STEPS, 6 * N_STEPS]
-    assert all("rollout/ep_rew_mean" in r and "twin/j_live" in r and "train/critic_loss" in r for r in rows.rows)
+    assert all(
+        "rollout/ep_rew_mean" in r and "twin/j_live" in r and "train/critic_loss" in r for r in rows.rows
+    )
     quiet = make_toy_rt()
     silent = with_rows(quiet)
     quiet.learn(3 * N_STEPS, log_interval=None)
     assert silent.rows == []
     with pytest.raises(ValueError, match="log_interval must be an integer >= 1 or None, got 0"):
         quiet.learn(N_STEPS, log_interval=0)
+
 
 def test_tensorboard_has_one_point_per_episode(tmp_path):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator

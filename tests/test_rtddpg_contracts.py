@@ -84,7 +84,6 @@ def test_corrupt_save_files_raise_one_error_naming_the_file(tmp_path):
     assert RTDDPG.load(tmp_path / "good", twin=model.twin).n_real_episodes == model.n_real_episodes
 
 
-
 def _rewrite_member(source, target, name, content):
     import zipfile
 
@@ -102,7 +101,9 @@ def test_a_save_whose_data_is_not_json_or_not_rt_is_named(tmp_path):
     with pytest.raises(ValueError, match=r"nojson.zip: its 'data' member is not JSON"):
         RTDDPG.load(tmp_path / "nojson.zip", twin=model.twin)
     DDPG("MlpPolicy", ToyLinearEnv()).save(tmp_path / "plain")
-    with pytest.raises(ValueError, match=r"plain.zip is not a complete RTDDPG save: it has no \['rt_state.pth'\]"):
+    with pytest.raises(
+        ValueError, match=r"plain.zip is not a complete RTDDPG save: it has no \['rt_state.pth'\]"
+    ):
         RTDDPG.load(tmp_path / "plain")
 
 

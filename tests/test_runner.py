@@ -10,10 +10,10 @@ from sb3_twinning.experiments.runner import Job, JobsFailed, pending_jobs, run_j
 
 def fake_training(job: Job, sink) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(job.seed)
-    for _ in range(job.episodes):
+    for _ in range(job.budget):
         if sink is not None:
             sink.put(1)
-    return {"reward": rng.normal(size=job.episodes), "seed": np.array(job.seed)}
+    return {"reward": rng.normal(size=job.budget), "seed": np.array(job.seed)}
 
 
 def failing_training(job: Job, sink) -> dict[str, np.ndarray]:
@@ -75,7 +75,7 @@ def test_bad_arguments(tmp_path):
 
 def test_budget_is_part_of_the_result(tmp_path):
     run_jobs(JOBS, fake_training, tmp_path, workers=1, backend="serial", progress=False)
-    longer = [Job(j.case, j.method, j.seed, 8) for j in JOBS]
+    longer = [Job(j.study, j.method, j.seed, 8) for j in JOBS]
     assert pending_jobs(longer, tmp_path) == longer  # a different budget is not a finished job
 
 

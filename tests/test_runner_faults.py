@@ -32,8 +32,8 @@ TESTS = Path(__file__).resolve().parent
 
 def check_episodes(job: Job, arrays) -> None:
     """A ResultCheck: the reward has one value per episode."""
-    if np.shape(arrays["reward"]) != (job.episodes,):
-        raise ValueError(f"reward has shape {np.shape(arrays['reward'])}, expected ({job.episodes},)")
+    if np.shape(arrays["reward"]) != (job.budget,):
+        raise ValueError(f"reward has shape {np.shape(arrays['reward'])}, expected ({job.budget},)")
 
 
 def temporary_files(folder: Path) -> list[Path]:
@@ -184,8 +184,9 @@ def test_serial_jobs_run_single_threaded_and_the_callers_threads_survive(tmp_pat
     before = torch.get_num_threads()
     torch.set_num_threads(2)
     try:
-        (path,) = run_jobs([Job("c", "m", 0, 2)], runner_jobs.thread_counts, tmp_path, backend="serial",
-                           progress=False)  # fmt: skip
+        (path,) = run_jobs(
+            [Job("c", "m", 0, 2)], runner_jobs.thread_counts, tmp_path, backend="serial", progress=False
+        )
         assert torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(before)

@@ -19,8 +19,9 @@ def test_local_instance_is_bound_to_loopback_with_token_auth(tmp_path, monkeypat
 
     cloudpickle.register_pickle_by_value(runner_jobs)  # tests/ is not on the Ray workers' path
     monkeypatch.delenv("RAY_AUTH_MODE", raising=False)
-    (path,) = run_jobs([Job("c", "m", 0, 2)], runner_jobs.ray_node, tmp_path, workers=1, backend="ray",
-                       progress=False)  # fmt: skip
+    (path,) = run_jobs(
+        [Job("c", "m", 0, 2)], runner_jobs.ray_node, tmp_path, workers=1, backend="ray", progress=False
+    )
     seen = read_result(path)
     assert str(seen["node_ip"]) == str(seen["node_manager_address"]) == "127.0.0.1"
     listening = [str(a) for a in seen["listening"]]

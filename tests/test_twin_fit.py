@@ -22,10 +22,8 @@ CFG = FWMAVConfig()
 LOW, HIGH = np.array(CFG.action_low), np.array(CFG.action_high)
 #: A synthetic M2 system: thrust −1.2 g â_φ with linear drag, β tilts forward, A_off pitches slowly.
 TRUE_M2 = np.array(
-    [[0.0, 0.3, 0.0, -0.4, 0.0, 0.0],
-     [-1.2, 0.0, 0.05, 0.0, -0.4, 0.0],
-     [0.0, 0.02, 0.1, 0.0, 0.0, -0.02]]
-).ravel()  # fmt: skip
+    [[0.0, 0.3, 0.0, -0.4, 0.0, 0.0], [-1.2, 0.0, 0.05, 0.0, -0.4, 0.0], [0.0, 0.02, 0.1, 0.0, 0.0, -0.02]]
+).ravel()
 
 
 def _synthetic_data(twin: FWMAVTwin, n: int, seed: int = 0) -> Trajectories:

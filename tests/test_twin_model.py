@@ -35,8 +35,13 @@ def test_feature_library_is_designs():
     assert len(set(m5)) == 28 and "A_phi*beta*A_off" in m5 and "A_off*q" in m5 and "q*w" not in m5
     assert set(get_model("M3").feature_names) == set(get_model("M1").feature_names) | {"u", "w", "q"}
     assert set(get_model("M4").feature_names) - set(get_model("M3").feature_names) == {
-        "u^2", "w^2", "q^2", "u*w", "u*q", "w*q"
-    }  # fmt: skip
+        "u^2",
+        "w^2",
+        "q^2",
+        "u*w",
+        "u*q",
+        "w*q",
+    }
 
 
 def test_derivation_is_cached_and_uses_the_shared_g2():

@@ -35,13 +35,42 @@ def zoo(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 )
 def test_zoo_train_and_enjoy(algo, env, steps, tmp_path):
     conf = str(HYPERPARAMS / f"{algo}.yml")
-    train = zoo("train", "--algo", algo, "--env", env, "-conf", conf, "-n", str(steps),
-                "--log-folder", "logs", "--eval-freq", "-1", "--seed", "0", cwd=tmp_path)  # fmt: skip
+    train = zoo(
+        "train",
+        "--algo",
+        algo,
+        "--env",
+        env,
+        "-conf",
+        conf,
+        "-n",
+        str(steps),
+        "--log-folder",
+        "logs",
+        "--eval-freq",
+        "-1",
+        "--seed",
+        "0",
+        cwd=tmp_path,
+    )
     assert train.returncode == 0, train.stderr[-3000:]
     assert (tmp_path / "logs" / algo / f"{env}_1" / f"{env}.zip").exists()
     if algo.startswith("rt"):
-        enjoy = zoo("enjoy", "--algo", algo, "--env", env, "-f", "logs", "--no-render", "-n", "60" if env == "FWMAV-v0" else "210",
-                    "--exp-id", "1", cwd=tmp_path)  # fmt: skip
+        enjoy = zoo(
+            "enjoy",
+            "--algo",
+            algo,
+            "--env",
+            env,
+            "-f",
+            "logs",
+            "--no-render",
+            "-n",
+            "60" if env == "FWMAV-v0" else "210",
+            "--exp-id",
+            "1",
+            cwd=tmp_path,
+        )
         assert enjoy.returncode == 0, enjoy.stderr[-3000:]
         assert "Mean reward" in enjoy.stdout
 
@@ -70,8 +99,16 @@ def test_missing_zoo_is_named(monkeypatch, capsys):
 
 
 # -- hyperparameter tuning (-optimize, docs/tuning.md) ----------------------------------------------------
-RT_KEYS = {"n_twin_iterations", "n_mb_iterations", "twin_lr", "twin_policy_lr", "referee_t_j", "referee_t_ji",
-           "referee_t_w", "gradient_steps"}  # fmt: skip
+RT_KEYS = {
+    "n_twin_iterations",
+    "n_mb_iterations",
+    "twin_lr",
+    "twin_policy_lr",
+    "referee_t_j",
+    "referee_t_ji",
+    "referee_t_w",
+    "gradient_steps",
+}
 
 
 def _check_in_space(params, space):
@@ -94,10 +131,32 @@ def test_zoo_optimize_two_trials_into_a_sqlite_study(tmp_path):
     optuna = pytest.importorskip("optuna")
     from sb3_twinning.algorithms import ALGORITHMS
 
-    out = zoo("train", "--algo", "rtddpg", "--env", "FWMAV-v0", "-optimize", "--n-trials", "2",
-              "--n-timesteps", "210", "--storage", f"sqlite:///{tmp_path}/tune.db", "--study-name", "t",
-              "--n-evaluations", "1", "--eval-episodes", "1", "--no-optim-plots", "--seed", "0",
-              "--log-folder", "logs", cwd=tmp_path)  # fmt: skip
+    out = zoo(
+        "train",
+        "--algo",
+        "rtddpg",
+        "--env",
+        "FWMAV-v0",
+        "-optimize",
+        "--n-trials",
+        "2",
+        "--n-timesteps",
+        "210",
+        "--storage",
+        f"sqlite:///{tmp_path}/tune.db",
+        "--study-name",
+        "t",
+        "--n-evaluations",
+        "1",
+        "--eval-episodes",
+        "1",
+        "--no-optim-plots",
+        "--seed",
+        "0",
+        "--log-folder",
+        "logs",
+        cwd=tmp_path,
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     study = optuna.load_study(study_name="t", storage=f"sqlite:///{tmp_path}/tune.db")
     complete = study.get_trials(states=[optuna.trial.TrialState.COMPLETE])
@@ -116,10 +175,30 @@ def test_zoo_optimize_the_ddpg_baseline(tmp_path):
     optuna = pytest.importorskip("optuna")
     from sb3_twinning.algorithms import DDPG_SEARCH_SPACE
 
-    out = zoo("train", "--algo", "ddpg_bootstrap", "--env", "FWMAV-v0", "-optimize", "--n-trials", "2",
-              "--n-timesteps", "60", "--storage", f"sqlite:///{tmp_path}/tune.db", "--study-name", "d",
-              "--n-evaluations", "1", "--eval-episodes", "1", "--no-optim-plots", "--log-folder", "logs",
-              cwd=tmp_path)  # fmt: skip
+    out = zoo(
+        "train",
+        "--algo",
+        "ddpg_bootstrap",
+        "--env",
+        "FWMAV-v0",
+        "-optimize",
+        "--n-trials",
+        "2",
+        "--n-timesteps",
+        "60",
+        "--storage",
+        f"sqlite:///{tmp_path}/tune.db",
+        "--study-name",
+        "d",
+        "--n-evaluations",
+        "1",
+        "--eval-episodes",
+        "1",
+        "--no-optim-plots",
+        "--log-folder",
+        "logs",
+        cwd=tmp_path,
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     study = optuna.load_study(study_name="d", storage=f"sqlite:///{tmp_path}/tune.db")
     complete = study.get_trials(states=[optuna.trial.TrialState.COMPLETE])
@@ -159,7 +238,9 @@ def test_register_puts_the_samplers_where_the_experiment_manager_looks(zoo_table
         assert exp_manager.HYPERPARAMS_CONVERTER[name] is convert_params
     assert exp_manager.ALGOS["ddpg_bootstrap"] is BootstrappedDDPG  # not an RT algorithm: no tuning keys
     assert exp_manager.ALGOS["rtddpg"] is tunable(RTDDPG) and exp_manager.ALGOS["rttd3"] is tunable(RTTD3)
-    assert tunable(RTDDPG).__name__ == "TunableRTDDPG" and pickle.loads(pickle.dumps(tunable(RTTD3))) is tunable(RTTD3)
+    assert tunable(RTDDPG).__name__ == "TunableRTDDPG" and pickle.loads(
+        pickle.dumps(tunable(RTTD3))
+    ) is tunable(RTTD3)
     register_algorithms()
     assert exp_manager.ALGOS["rtddpg"] is RTDDPG and exp_manager.ALGOS["rttd3"] is RTTD3
 
@@ -180,14 +261,20 @@ def test_sampled_values_are_in_range_and_reach_the_model(algo):
         hp = sampler(trial, 3, 1, {})
         p = trial.params
         _check_in_space(p, space)
-        model = zoo_module.tunable(ALGORITHMS[algo].cls)(env="FWMAV-v0", referee={"c_pi": 7, "t_j": 9.0}, **hp)
+        model = zoo_module.tunable(ALGORITHMS[algo].cls)(
+            env="FWMAV-v0", referee={"c_pi": 7, "t_j": 9.0}, **hp
+        )
         assert model.gamma == pytest.approx(1 - p["one_minus_gamma"]) == trial.user_attrs["gamma"]
         assert model.batch_size == 2 ** p["batch_size_pow"] == trial.user_attrs["batch_size"]
         assert model.learning_rate == p["learning_rate"] and model.tau == p["tau"]
         assert model.gradient_steps == p["gradient_steps"] and model.train_freq.frequency == 1
         assert np.allclose(model.action_noise._sigma, p["noise_std"])
-        assert type(model.action_noise).__name__ == {
-            "normal": "NormalActionNoise", "ornstein-uhlenbeck": "OrnsteinUhlenbeckActionNoise"}[p["noise_type"]]  # fmt: skip
+        assert (
+            type(model.action_noise).__name__
+            == {"normal": "NormalActionNoise", "ornstein-uhlenbeck": "OrnsteinUhlenbeckActionNoise"}[
+                p["noise_type"]
+            ]
+        )
         assert model.n_twin_iterations == p["n_twin_iterations"]
         assert model.n_mb_iterations == p["n_mb_iterations"]
         assert model.twin.lr == p["twin_lr"] and model.twin.policy_lr == p["twin_policy_lr"]
@@ -204,10 +291,22 @@ def test_sampled_values_are_in_range_and_reach_the_model(algo):
 def test_converter_gives_yaml_hyperparameters():
     from sb3_twinning.zoo import convert_params
 
-    params = {"one_minus_gamma": 0.01, "batch_size_pow": 7, "noise_type": "normal", "noise_std": 0.2,
-              "n_mb_iterations": 12, "referee_t_j": 1.1}  # fmt: skip
-    assert convert_params(params) == {"gamma": 0.99, "batch_size": 128, "noise_type": "normal",
-                                         "noise_std": 0.2, "n_mb_iterations": 12, "referee_t_j": 1.1}  # fmt: skip
+    params = {
+        "one_minus_gamma": 0.01,
+        "batch_size_pow": 7,
+        "noise_type": "normal",
+        "noise_std": 0.2,
+        "n_mb_iterations": 12,
+        "referee_t_j": 1.1,
+    }
+    assert convert_params(params) == {
+        "gamma": 0.99,
+        "batch_size": 128,
+        "noise_type": "normal",
+        "noise_std": 0.2,
+        "n_mb_iterations": 12,
+        "referee_t_j": 1.1,
+    }
 
 
 def test_rt_refuses_a_sampler_call_with_several_envs():

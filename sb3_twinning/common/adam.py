@@ -66,8 +66,15 @@ class Adam:
 
     def state_dict(self) -> dict:
         """Moments, step count and hyperparameters (picklable copies)."""
-        return {"lr": self.lr, "beta1": self.beta1, "beta2": self.beta2, "eps": self.eps,
-                "m": self.m.copy(), "v": self.v.copy(), "t": self.t}  # fmt: skip
+        return {
+            "lr": self.lr,
+            "beta1": self.beta1,
+            "beta2": self.beta2,
+            "eps": self.eps,
+            "m": self.m.copy(),
+            "v": self.v.copy(),
+            "t": self.t,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         """Restore :meth:`state_dict`.

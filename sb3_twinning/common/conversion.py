@@ -59,11 +59,15 @@ def squashed_modules(actor: nn.Module) -> list[nn.Module]:
     """
     if isinstance(actor, SACActor):
         if actor.use_sde:
-            raise ValueError("the twin evaluates SAC's deterministic action tanh(mu); gSDE actors (use_sde=True) are not supported")
+            raise ValueError(
+                "the twin evaluates SAC's deterministic action tanh(mu); gSDE actors (use_sde=True) are not supported"
+            )
         return [*actor.latent_pi, actor.mu, nn.Tanh()]
     if isinstance(actor, Actor):
         return list(actor.mu)
-    raise ValueError(f"the twin reads SB3's TD3/DDPG and SAC actors, got {type(actor).__module__}.{type(actor).__qualname__}")
+    raise ValueError(
+        f"the twin reads SB3's TD3/DDPG and SAC actors, got {type(actor).__module__}.{type(actor).__qualname__}"
+    )
 
 
 def actor_layers(actor: nn.Module) -> tuple[list[nn.Linear], str | None]:

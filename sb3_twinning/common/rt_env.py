@@ -9,7 +9,9 @@ that flies. Wrappers that only watch (``VecMonitor``, ``VecCheckNan``, ``VecVide
 
 from __future__ import annotations
 
+import gymnasium as gym
 from gymnasium import spaces
+from gymnasium.wrappers import TimeLimit
 from stable_baselines3.common.vec_env import VecCheckNan, VecEnv, VecEnvWrapper, VecMonitor, VecVideoRecorder
 
 #: VecEnv wrappers that leave observations, actions and rewards as the env gives them.
@@ -17,11 +19,17 @@ TRANSPARENT_WRAPPERS: tuple[type[VecEnvWrapper], ...] = (VecMonitor, VecCheckNan
 
 
 def time_limit(env: VecEnv) -> int | None:
-    """``max_episode_steps`` of the (first) env's spec — the wrapped env's, since the unwrapped env's spec
-    carries no TimeLimit — or None if it has none.
+    """The episode length gymnasium keeps for the (first) env: a ``TimeLimit`` wrapper around it (made by
+    ``gym.make`` from the spec's ``max_episode_steps``, or applied by hand, whose spec is then None), else
+    the spec's ``max_episode_steps``; None if neither says.
 
     :param env: a VecEnv.
     """
+    for wrapped in getattr(env, "envs", ())[:1]:
+        while isinstance(wrapped, gym.Wrapper):
+            if isinstance(wrapped, TimeLimit):
+                return int(wrapped._max_episode_steps)
+            wrapped = wrapped.env
     spec = env.get_attr("spec")[0]
     return int(spec.max_episode_steps) if spec is not None and spec.max_episode_steps else None
 

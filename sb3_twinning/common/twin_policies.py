@@ -72,7 +72,6 @@ class LinearTanhPolicy:
         return 0.5 * (np.tanh(pre) + 1.0) * (self.high - self.low) + self.low
 
 
-
 #: Hidden activations the twin's compiled kernels implement, by name → code (``integrator._activate``).
 ACTIVATIONS: dict[str, int] = {"Identity": 0, "ReLU": 1, "Tanh": 2, "LeakyReLU": 3, "ELU": 4}
 

@@ -3,7 +3,9 @@
 :func:`resolve_twin` takes the algorithm's ``twin`` and ``twin_start`` arguments:
 
 - ``twin=None``: the environment provides its default twin (:class:`DefaultTwinProvider`, e.g.
-  ``FWMAVEnv.default_twin``), and may apply starts of its own (the drone: ``"offline"`` and twin files);
+  ``FWMAVEnv.default_twin``), configured by the algorithm's ``twin_kwargs``, and may apply starts of its own
+  (the drone: ``"offline"``, ``"offline_nominal"`` and twin files); an env without one gets the fallback
+  (the generic polynomial twin), configured the same way;
 - a :class:`~sb3_twinning.common.twin.DigitalTwin`, or a zero-argument factory returning one (a picklable
   factory lets ``save`` store only the twin's state).
 
@@ -26,8 +28,8 @@ from sb3_twinning.common.twin import DigitalTwin
 
 #: Standard deviation of the "random" twin start w_p ~ N(0, σ²).
 RANDOM_TWIN_STD = 1e-3
-#: Named starts (anything else must be a weights file).
-NAMED_STARTS = ("as_given", "random", "offline")
+#: Named starts (anything else must be a weights file); ``"offline"`` and ``"offline_nominal"`` are the drone's.
+NAMED_STARTS = ("as_given", "random", "offline", "offline_nominal")
 
 TwinFactory = Callable[[], DigitalTwin]
 
@@ -56,9 +58,9 @@ def apply_start(twin: DigitalTwin, start: str | Path, rng: np.random.Generator) 
     if start == "random":
         twin.set_weights(rng.normal(0.0, RANDOM_TWIN_STD, twin.get_weights().size))
         return
-    if start == "offline":
+    if start in ("offline", "offline_nominal"):
         raise ValueError(
-            "twin_start='offline' is built in only for an environment's default twin that supports it "
+            f"twin_start={start!r} is built in only for an environment's default twin that supports it "
             "(FWMAV-v0); calibrate your twin first and pass it with twin_start='as_given' (or save its "
             "weights and pass the file)"
         )
@@ -81,13 +83,24 @@ def apply_start(twin: DigitalTwin, start: str | Path, rng: np.random.Generator) 
     twin.set_weights(np.asarray(weights, dtype=np.float64).reshape(-1))
 
 
+def _with_options(make: Callable[[], Any], twin_kwargs: dict[str, Any]) -> Any:
+    """``make()``; a twin option its constructor does not take is a ValueError naming the options."""
+    try:
+        return make()
+    except TypeError as exc:
+        if twin_kwargs and "unexpected keyword argument" in str(exc):
+            raise ValueError(f"twin_kwargs {sorted(twin_kwargs)}: {exc}") from exc
+        raise
+
+
 def resolve_twin(
     env: VecEnv,
     twin: DigitalTwin | TwinFactory | None,
     start: str | Path,
     seed: int | None,
     rng: np.random.Generator,
-    fallback: Callable[[Any, int | None], TwinFactory] | None = None,
+    fallback: Callable[..., TwinFactory] | None = None,
+    twin_kwargs: dict[str, Any] | None = None,
 ) -> tuple[DigitalTwin, TwinFactory | None]:
     """The twin RT uses, with its start applied, and its factory (None for a twin passed as an instance).
 
@@ -96,10 +109,17 @@ def resolve_twin(
     :param start: ``twin_start``.
     :param seed: the RT model's seed (the default twin's near-zero weights).
     :param rng: the generator of the ``"random"`` start.
-    :param fallback: ``(unwrapped env, seed) -> factory`` of the twin of an env that has no default twin of
-        its own (RT passes the generic polynomial twin, ``sb3_twinning.twins.box``); None: such an env is an
-        error.
+    :param fallback: ``(env, seed, **twin_kwargs) -> factory`` of the twin of an env that has no default twin
+        of its own (RT passes the generic polynomial twin, ``sb3_twinning.twins.box``); None: such an env is
+        an error.
+    :param twin_kwargs: options of the env's default twin (or of the fallback); refused with ``twin``.
     """
+    twin_kwargs = dict(twin_kwargs or {})
+    if twin_kwargs and twin is not None:
+        raise ValueError(
+            "twin_kwargs configure the env's default twin (or the generic polynomial twin of an env without "
+            f"one); they cannot change a twin passed with twin= (got twin_kwargs={twin_kwargs})"
+        )
     if twin is None:
         unwrapped = env.get_attr("unwrapped")[0]
         if not isinstance(unwrapped, DefaultTwinProvider):
@@ -108,11 +128,13 @@ def resolve_twin(
                     f"{type(unwrapped).__name__} has no default twin: pass twin=<DigitalTwin or factory> "
                     "(docs/rtddpg.md, 'Your own twin'), or give the env a default_twin(start, seed) method"
                 )
-            factory = fallback(unwrapped, seed)
-            made = factory()
+            factory = fallback(unwrapped, seed, **twin_kwargs)
+            made = _with_options(factory, twin_kwargs)
             apply_start(made, start, rng)
             return made, factory
-        made, factory, applied = unwrapped.default_twin(start, seed)
+        made, factory, applied = _with_options(
+            lambda: unwrapped.default_twin(start, seed, **twin_kwargs), twin_kwargs
+        )
         if not applied:
             apply_start(made, start, rng)
         return made, factory

@@ -1,21 +1,22 @@
-"""One paper scenario as one object: its methods, their roles, its figures, the paper's claims and their check.
+"""One paper scenario as one object: its study, the methods' roles, its figures, the paper's claims and their check.
 
-The three scenarios of the paper (§5.2–5.4) are the :data:`~sb3_twinning.experiments.cases.CASES` registry;
-``docs/experiments.md`` describes them. The roles (the baseline, the RT methods, a method's matched-twin
-reference, the baselines the paper does not have, side studies such as an ablation) are named here, so that the
-figures (:func:`~sb3_twinning.experiments.figures.case_figures`) and the report (:mod:`~sb3_twinning.experiments.report`)
+A case is a :class:`~sb3_twinning.experiments.study.Study` (its methods on FWMAV-v0, the per-episode protocol)
+with what the paper says about it. The three scenarios of the paper (§5.2–5.4) are the
+:data:`~sb3_twinning.experiments.paper.CASES` registry; ``docs/experiments.md`` describes them. The roles (the
+baseline, the RT methods, a method's matched-twin reference, the baselines the paper does not have, side
+studies such as an ablation) are named here, so that the figures
+(:func:`~sb3_twinning.experiments.figures.case_figures`) and the report (:mod:`~sb3_twinning.experiments.report`)
 never read meaning into method names.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Literal, get_args
 
-from sb3_twinning.common.defaults import N_BOOTSTRAP
 from sb3_twinning.experiments.records import Results
+from sb3_twinning.experiments.study import Method, Study
 
 #: Figures a case can draw (:data:`~sb3_twinning.experiments.figures.CASE_FIGURES`), by paper figure:
 #: ``rewards`` 6a/8a/11a, ``referee`` 8b–c/11b–c, ``twin_rewards`` 6b, ``assimilation`` 10a, ``q_value`` 10b,
@@ -23,52 +24,14 @@ from sb3_twinning.experiments.records import Results
 FigureKind = Literal[
     "rewards", "referee", "twin_rewards", "assimilation", "q_value", "buffer", "flight", "paths"
 ]
-#: :attr:`MethodSpec.kind` of the model-free baselines (plain SB3 algorithms,
-#: :func:`~sb3_twinning.common.baseline.make_baseline`): ``"ddpg"`` is the paper's.
-BASELINE_KINDS = ("ddpg", "td3", "sac")
-
-
-@dataclass(frozen=True)
-class MethodSpec:
-    """How one method of a case is trained (two jobs with equal specs and seeds train identically).
-
-    :param kind: ``"rt"`` (RTDDPG) or a model-free baseline of :data:`BASELINE_KINDS`: ``"ddpg"`` (the
-        paper's plain DDPG), ``"td3"`` or ``"sac"`` (SB3's, not in the paper), all started from the same GP
-        bootstrap episodes (:func:`~sb3_twinning.common.baseline.make_baseline`).
-    :param mode: RTDDPG ``mode`` (``"rt"`` or ``"model_based"``).
-    :param twin_start: ``"as_given"`` (near-zero M3), ``"unbiased_offline"`` (the offline M3 twin file of the
-        nominal drone) or ``"offline"`` (RTDDPG calibrates M3 offline on the method's own drone).
-    :param assimilation_strategy: ``"max_variance"`` or ``"min_error"``.
-    :param env_kwargs: ``FWMAV-v0`` overrides (the biases of case 3).
-    :param n_bootstrap_episodes: N_e, the GP bootstrap episodes the method starts with.
-    :param twin_init_scale: σ of the seeded near-zero start w_p ~ N(0, σ²) of the default M3 twin
-        (``twin_start="as_given"``); None: the twin's own default (1e-3).
-    :param hyperparams: a shipped hyperparameter file (:func:`~sb3_twinning.hyperparams.default_path`, e.g.
-        ``"ddpg_tuned"``) whose DDPG settings replace the method's (the baseline's, or RT's model-free
-        branch); None: the paper's defaults.
-    :param description: what the method is, for the report's notes (not part of the training: two specs
-        that differ only here train identically).
-    """
-
-    kind: str
-    mode: str = "rt"
-    twin_start: str = "as_given"
-    assimilation_strategy: str = "max_variance"
-    env_kwargs: dict[str, float] = field(default_factory=dict)
-    n_bootstrap_episodes: int = N_BOOTSTRAP
-    twin_init_scale: float | None = None
-    hyperparams: str | None = None
-    description: str = field(default="", compare=False)
-
-
 #: ``check(case, results, reference) -> Markdown bullet lines``; ``reference`` is the seed-mean final
 #: reward of another case's :attr:`Case.reference_method` (None when that case was not run).
 ClaimCheck = Callable[["Case", Results, float | None], list[str]]
 #: ``check(case, study, results) -> Markdown bullet lines`` of a side study (:class:`SideStudy`): ``results``
 #: are all of the case's, the studies' included.
 StudyCheck = Callable[["Case", "SideStudy", Results], list[str]]
-#: ``notes(case, twin_file) -> Markdown bullet lines`` explaining the case's results.
-NoteWriter = Callable[["Case", Path | None], list[str]]
+#: ``notes(case) -> Markdown bullet lines`` explaining the case's results.
+NoteWriter = Callable[["Case"], list[str]]
 
 
 @dataclass(frozen=True)
@@ -100,8 +63,8 @@ class SideStudy:
 class Case:
     """One scenario of the paper.
 
-    :param name: case name (also the results sub-folder and the report section).
-    :param methods: method name → how it is trained, in the order its jobs are listed.
+    :param study: the methods and how they are trained and recorded; its name is the case's (the results
+        sub-folder and the report section).
     :param paper: what the paper reports for this case, quoted in ``report.md``.
     :param claim_check: checks the paper's claims against results (:meth:`claims`).
     :param note_writer: findings that explain the results (:meth:`notes`).
@@ -120,8 +83,7 @@ class Case:
     :param studies: the case's side studies (:class:`SideStudy`), in report order.
     """
 
-    name: str
-    methods: dict[str, MethodSpec]
+    study: Study
     paper: str
     claim_check: ClaimCheck
     note_writer: NoteWriter
@@ -134,6 +96,16 @@ class Case:
     reference_method: str | None = None
     extra_baselines: tuple[str, ...] = ()
     studies: tuple[SideStudy, ...] = ()
+
+    @property
+    def name(self) -> str:
+        """The case's (and its study's) name."""
+        return self.study.name
+
+    @property
+    def methods(self) -> Mapping[str, Method]:
+        """Method name → method, in job order (the study's)."""
+        return self.study.methods
 
     def __post_init__(self) -> None:
         roles = [self.baseline, self.model_based, self.reference_method, *self.rt_methods]
@@ -191,7 +163,7 @@ class Case:
 
         :param results: method → stacked records of this case.
         """
-        return {m: r for m, r in results.items() if self.methods[m].kind == "rt"}
+        return {m: r for m, r in results.items() if self.methods[m].entry.is_rt}
 
     def comparable_groups(self) -> dict[str, str]:
         """Method → the drone it flies (methods on the same drone are compared with each other)."""
@@ -206,10 +178,9 @@ class Case:
         """
         return self.claim_check(self, results, reference)
 
-    def notes(self, twin_file: Path | None = None) -> list[str]:
+    def notes(self) -> list[str]:
         """Findings that explain the results of this case.
 
-        :param twin_file: the offline twin file, if the case was run with it.
         :return: Markdown bullet lines.
         """
-        return self.note_writer(self, twin_file)
+        return self.note_writer(self)

@@ -1,8 +1,10 @@
-"""The ``sb3-twinning`` command: ``train`` one run from a YAML file, ``reproduce`` the paper's studies.
+"""The ``sb3-twinning`` command: ``train`` one run of any registered algorithm on any env, ``reproduce`` the
+studies (the paper's cases, the comparison with rl-zoo3's peers).
 
 Examples::
 
-    sb3-twinning train --episodes 50 --tensorboard-log runs        # the packaged rtddpg.yml
+    sb3-twinning train --episodes 50 --tensorboard-log runs        # RTDDPG on FWMAV-v0, the packaged rtddpg.yml
+    sb3-twinning train --algo rttd3 --env Pendulum-v1 --steps 20000
     sb3-twinning train --algo ddpg --conf my_ddpg.yml --episodes 50
     sb3-twinning reproduce case1 --seeds 3 --episodes 50 --out out/
     sb3-twinning reproduce case2 --no-side-studies --out out/   # without the ablation and tuned-DDPG runs
@@ -18,17 +20,22 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
 
+from sb3_twinning.algorithms import ALGORITHMS
 from sb3_twinning.common.atomic import atomic_write
 from sb3_twinning.experiments.runner import Job
 
 if TYPE_CHECKING:
-    from stable_baselines3 import DDPG
-
     from sb3_twinning.experiments.case import Case
+    from sb3_twinning.experiments.runner import JobFunction
+    from sb3_twinning.experiments.study import Study, StudyJobs
+
+#: What ``reproduce`` trains a job with: None is the studies' own (:func:`~sb3_twinning.experiments.study.run_job`);
+#: the tests put a picklable function of synthetic records here.
+JOB_FUNCTION: JobFunction | None = None
 
 
 def fail(message: str) -> NoReturn:
@@ -40,50 +47,77 @@ def fail(message: str) -> NoReturn:
     raise SystemExit(2)
 
 
-def train(args: argparse.Namespace) -> None:
-    """One RTDDPG (or DDPG) run configured by a YAML file; saves the model and prints the final rewards."""
-    import gymnasium as gym
+def _train_arguments(args: argparse.Namespace, env: Any) -> dict[str, Any]:
+    """The YAML entry of ``--env`` in ``--conf`` (or the algorithm's shipped file; none there: {})."""
+    from sb3_twinning.hyperparams.reader import load_hyperparams, read_entry
 
-    from sb3_twinning import RTDDPG
-    from sb3_twinning.common.baseline import baseline_timesteps, make_ddpg_baseline
-    from sb3_twinning.common.defaults import N_BOOTSTRAP
-    from sb3_twinning.hyperparams.reader import load_hyperparams
-
-    if args.conf is None:
+    entry = ALGORITHMS[args.algo]
+    conf = args.conf
+    if conf is None and entry.hyperparams is not None:
         from sb3_twinning.hyperparams import default_path
 
-        args.conf = default_path(args.algo)
-    if not args.conf.is_file():
-        fail(f"--conf {args.conf}: no such file")
+        conf = default_path(entry.hyperparams)
+        try:
+            read_entry(conf, args.env)
+        except ValueError:  # the shipped file has no entry for this env: the defaults
+            print(f"{args.algo}: no shipped settings for {args.env} in {conf.name}; using the defaults")
+            return {}
+        except OSError as exc:
+            fail(f"{conf}: {exc}")
+    if conf is None:
+        return {}
+    if not conf.is_file():
+        fail(f"--conf {conf}: no such file")
+    try:
+        return load_hyperparams(conf, args.env, int(env.action_space.shape[0]))
+    except OSError as exc:
+        fail(f"--conf {conf}: {exc}")
+    except ValueError as exc:  # its message names the file
+        fail(str(exc))
+
+
+def train(args: argparse.Namespace) -> None:
+    """One run of ``--algo`` on ``--env`` configured by a YAML file; saves the model, prints the final rewards."""
+    import gymnasium as gym
+    from gymnasium import spaces
+
+    from sb3_twinning.common.baseline import episode_length
+
+    entry = ALGORITHMS[args.algo]
     try:
         env = gym.make(args.env)
     except gym.error.Error as exc:
         fail(f"--env {args.env}: {exc}")
-    try:
-        params = load_hyperparams(args.conf, args.env, int(env.action_space.shape[0]))
-    except OSError as exc:
-        fail(f"--conf {args.conf}: {exc}")
-    except ValueError as exc:  # its message names the file
-        fail(str(exc))
-    n_timesteps = int(params.pop("n_timesteps", 7500))
-    policy = params.pop("policy", None)
-    n_cycles = env.unwrapped.config.n_cycles
-    if args.episodes is not None:
-        n_timesteps = args.episodes * n_cycles
+    for name, space in (("observation", env.observation_space), ("action", env.action_space)):
+        if not isinstance(space, spaces.Box):
+            fail(
+                f"--env {args.env}: {entry.cls.__name__} needs Box observation and action spaces, its {name} space is {space}"
+            )
+    params = _train_arguments(args, env)
+    n_timesteps = params.pop("n_timesteps", None)
+    policy = params.pop("policy", "RTPolicy" if entry.is_rt else "MlpPolicy")
     common = {"seed": args.seed, "tensorboard_log": args.tensorboard_log, "verbose": args.verbose}
-    if args.algo == "ddpg":
-        model: DDPG = make_ddpg_baseline(env, **common, **params)
-        episodes, extra_steps = divmod(n_timesteps, n_cycles)  # a budget of whole episodes has none extra
-        n_bootstrap = params.get("n_bootstrap_episodes", N_BOOTSTRAP)
-        n_timesteps = baseline_timesteps(episodes, n_cycles, n_bootstrap) + extra_steps
-    else:
-        model = RTDDPG(policy or "RTPolicy", env, **common, **params)
+    try:
+        model = entry.cls(policy, env, **common, **params)
+    except (ValueError, TypeError) as exc:
+        fail(f"{entry.cls.__name__} on {args.env}: {exc}")
+    bootstrap = int(getattr(model, "n_bootstrap_episodes", 0))  # RT's, or those a baseline played when built
+    if args.steps is not None:
+        n_timesteps = args.steps
+    elif args.episodes is not None:
+        if args.episodes <= bootstrap:
+            fail(f"--episodes {args.episodes}: must exceed the {bootstrap} bootstrap episodes")
+        prefilled = bootstrap if entry.prefills_bootstrap else 0
+        n_timesteps = (args.episodes - prefilled) * episode_length(model)
+    if n_timesteps is None and not entry.is_rt:
+        fail(f"--algo {args.algo} on {args.env}: give --steps or --episodes (no n_timesteps in its settings)")
     model.learn(n_timesteps, progress_bar=args.progress_bar, tb_log_name=args.algo)
     rewards = np.array(model.env.envs[0].get_episode_rewards())
     saved = atomic_write(args.save if args.save.suffix else Path(f"{args.save}.zip"), model.save)
-    print(
-        f"{args.algo}: {len(rewards)} episodes, first {rewards[0]:.2f}, last-10 mean {rewards[-10:].mean():.2f}"
+    first = (
+        f"first {rewards[0]:.2f}, last-10 mean {rewards[-10:].mean():.2f}" if len(rewards) else "no episode"
     )
+    print(f"{args.algo}: {len(rewards)} episodes, {first}")
     print(f"saved {saved}")
 
 
@@ -102,20 +136,29 @@ def output_folder(out: Path) -> Path:
     return out
 
 
-def copy_shared(alias: dict[Job, Job], out: Path) -> None:
-    """Give each job that trains identically to another (:func:`~sb3_twinning.experiments.cases.canonical_jobs`)
+def copy_shared(alias: dict[Job, Job], out: Path, jobs: StudyJobs) -> None:
+    """Give each job that trains identically to another (:func:`~sb3_twinning.experiments.study.canonical_jobs`)
     a copy of that job's result, when it exists; an invalid copy is replaced.
 
     :param alias: duplicate job → the job whose result it shares.
     :param out: experiment output folder.
+    :param jobs: the studies' job function and check.
     """
-    from sb3_twinning.experiments.cases import check_result
     from sb3_twinning.experiments.runner import resume_jobs
 
-    for job in resume_jobs(list(alias), out, check_result):
+    for job in resume_jobs(list(alias), out, jobs.check):
         source = alias[job].path(out)
         if source.exists():
             atomic_write(job.path(out), lambda handle, source=source: handle.write(source.read_bytes()))
+
+
+def _interrupted(jobs: list[Job], out: Path) -> NoReturn:
+    written = sum(job.path(out).exists() for job in jobs)
+    print(
+        f"interrupted: {written} of {len(jobs)} seeds written; rerun the same command to resume",
+        file=sys.stderr,
+    )
+    raise SystemExit(130) from None
 
 
 def reproduce(args: argparse.Namespace) -> None:
@@ -126,76 +169,87 @@ def reproduce(args: argparse.Namespace) -> None:
     every finished seed and exits with status 130; failed jobs exit with status 1 after the others' results
     were written. Rerunning the same command resumes.
     """
-    from sb3_twinning.experiments.cases import CASES, canonical_jobs
+    from sb3_twinning.experiments.comparison import COMPARISONS
+    from sb3_twinning.experiments.paper import CASES
     from sb3_twinning.experiments.runner import InvalidResult, JobsFailed
+    from sb3_twinning.experiments.study import StudyJobs, canonical_jobs
 
     start = time.perf_counter()
     out = output_folder(args.out)
-    if args.study == "pendulum":
-        reproduce_pendulum(args, out)
+    if args.study in COMPARISONS:
+        reproduce_comparison(args, out)
         return
     if (out / "report.md").exists():
         os.replace(out / "report.md", out / "report.previous.md")
     cases = [case for name, case in CASES.items() if args.study in (name, "all")]
+    studies: dict[str, Study] = {case.name: case.study for case in cases}
     jobs = [
-        Job(c.name, m, s, args.episodes)
+        job
         for c in cases
-        for m in c.run_methods(args.side_studies)
-        for s in range(args.seeds)
+        for job in c.study.jobs(args.seeds, args.episodes, c.run_methods(args.side_studies))
     ]
-    unique, alias = canonical_jobs(jobs)
+    unique, alias = canonical_jobs(jobs, studies)
+    study_jobs = StudyJobs(studies, JOB_FUNCTION)
     try:
-        run_study(args, out, unique, alias)
+        run_study(args, out, unique, alias, study_jobs)
         report_study(args, out, cases, alias, start)
     except KeyboardInterrupt:
-        written = sum(job.path(out).exists() for job in jobs)
-        print(
-            f"interrupted: {written} of {len(jobs)} seeds written; rerun the same command to resume",
-            file=sys.stderr,
-        )
-        raise SystemExit(130) from None
+        _interrupted(jobs, out)
     except (JobsFailed, InvalidResult) as exc:
         print(f"sb3-twinning: {exc}\nrerun the same command to redo the failed seeds", file=sys.stderr)
         raise SystemExit(1) from None
 
 
-def reproduce_pendulum(args: argparse.Namespace, out: Path) -> None:
-    """``reproduce pendulum``: RTDDPG and RTTD3 against rl-zoo3's tuned DDPG, TD3 and SAC on Pendulum-v1
-    (:mod:`sb3_twinning.experiments.pendulum`), through the same runner; ``OUT/pendulum/report.md``.
+def reproduce_comparison(args: argparse.Namespace, out: Path) -> None:
+    """``reproduce pendulum``: RT against rl-zoo3's tuned peers (:mod:`sb3_twinning.experiments.comparison`),
+    through the same runner; ``OUT/<name>/report.md``.
 
     :param args: the ``reproduce`` arguments (``--steps`` is the budget; ``--episodes`` is not used).
     :param out: experiment output folder.
     """
-    from sb3_twinning.experiments import pendulum
-    from sb3_twinning.experiments.runner import InvalidResult, JobsFailed
+    from sb3_twinning.experiments.comparison import COMPARISONS, write_report
+    from sb3_twinning.experiments.runner import InvalidResult, JobsFailed, run_jobs
+    from sb3_twinning.experiments.study import StudyJobs
 
-    report = out / "pendulum" / "report.md"
+    comparison = COMPARISONS[args.study]
+    study = comparison.study
+    steps = study.budget_of(args.steps).amount
+    report = out / comparison.name / "report.md"
     if report.exists():
         os.replace(report, report.with_name("report.previous.md"))
+    jobs = study.jobs(args.seeds, steps)
+    study_jobs = StudyJobs({study.name: study}, JOB_FUNCTION)
     try:
-        path = pendulum.run_study(out, args.seeds, args.steps, args.workers, args.backend, args.address)
+        run_jobs(
+            jobs,
+            study_jobs,
+            out,
+            workers=args.workers,
+            backend=args.backend,
+            address=args.address,
+            check=study_jobs.check,
+        )
+        path = write_report(comparison, out, args.seeds, steps)
     except KeyboardInterrupt:
-        jobs = pendulum.jobs(args.seeds, args.steps or pendulum.budget())
-        written = sum(job.path(out).exists() for job in jobs)
-        print(f"interrupted: {written} of {len(jobs)} seeds written; rerun the same command to resume",
-              file=sys.stderr)  # fmt: skip
-        raise SystemExit(130) from None
+        _interrupted(jobs, out)
     except (JobsFailed, InvalidResult, ImportError) as exc:
         print(f"sb3-twinning: {exc}", file=sys.stderr)
         raise SystemExit(1) from None
     print(f"\nwrote {path}")
 
 
-def run_study(args: argparse.Namespace, out: Path, unique: list[Job], alias: dict[Job, Job]) -> None:
+def run_study(
+    args: argparse.Namespace, out: Path, unique: list[Job], alias: dict[Job, Job], study_jobs: StudyJobs
+) -> None:
     """The model selection (if asked for and not done) and the jobs without a valid result.
 
     :param args: the ``reproduce`` arguments.
     :param out: experiment output folder.
     :param unique: the jobs to train.
     :param alias: duplicate job → the job whose result it shares (copied, also when interrupted).
+    :param study_jobs: the studies' job function and check.
     """
     from sb3_twinning.experiments import model_selection
-    from sb3_twinning.experiments.cases import check_result, job_function, write_offline_twin
     from sb3_twinning.experiments.report import model_selection_markdown
     from sb3_twinning.experiments.runner import run_jobs
 
@@ -206,12 +260,18 @@ def run_study(args: argparse.Namespace, out: Path, unique: list[Job], alias: dic
         print(model_selection_markdown(ms_out))
     if not unique:
         return
-    fn = job_function(write_offline_twin(out))
     try:
-        run_jobs(unique, fn, out, workers=args.workers, backend=args.backend, address=args.address,
-                 check=check_result)  # fmt: skip
+        run_jobs(
+            unique,
+            study_jobs,
+            out,
+            workers=args.workers,
+            backend=args.backend,
+            address=args.address,
+            check=study_jobs.check,
+        )
     finally:
-        copy_shared(alias, out)
+        copy_shared(alias, out, study_jobs)
 
 
 def report_study(
@@ -225,8 +285,8 @@ def report_study(
     :param alias: duplicate job → the job whose result it shares (its training time is counted once).
     :param start: ``time.perf_counter()`` when the command started.
     """
-    from sb3_twinning.experiments.cases import CASES, OFFLINE_TWIN
     from sb3_twinning.experiments.figures import case_figures, study_figures
+    from sb3_twinning.experiments.paper import CASES
     from sb3_twinning.experiments.records import load_case
     from sb3_twinning.experiments.report import (
         compute_time,
@@ -244,10 +304,9 @@ def report_study(
         figures[case.name] = case_figures(case, results[case.name], folder)
         studies[case.name] = study_figures(case, results[case.name], folder)
         print_summary(case, results[case.name])
-    twin_file = out / OFFLINE_TWIN if cases else None
-    notes = {case.name: case.notes(twin_file) for case in cases}
+    notes = {case.name: case.notes() for case in cases}
     model_sel = model_selection_markdown(out / "model-selection")
-    training = compute_time(results, {(j.case, j.method, j.seed) for j in alias})
+    training = compute_time(results, {(j.study, j.method, j.seed) for j in alias})
     elapsed = time.perf_counter() - start
     report = write_report(
         out / "report.md", results, figures, CASES, model_sel, elapsed, notes, training, studies
@@ -259,34 +318,39 @@ def report_study(
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``sb3-twinning`` (the studies: model selection, the cases of ``CASES``, all)."""
-    from sb3_twinning.experiments.cases import CASES
+    """The argument parser of ``sb3-twinning`` (the studies: model selection, the cases of ``CASES``, all,
+    the comparisons)."""
+    from sb3_twinning.experiments.comparison import COMPARISONS
+    from sb3_twinning.experiments.paper import CASES
 
     parser = argparse.ArgumentParser(
         prog="sb3-twinning", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    tr = sub.add_parser("train", help="one run from an rl-zoo3-style YAML file")
+    tr = sub.add_parser("train", help="one run of an algorithm on an env, from an rl-zoo3-style YAML file")
     tr.add_argument(
-        "--conf", type=Path, default=None, help="hyperparameter YAML (default: the packaged <algo>.yml)"
+        "--conf",
+        type=Path,
+        default=None,
+        help="hyperparameter YAML (default: the algorithm's packaged file, if it has an entry for --env)",
     )
-    tr.add_argument("--algo", choices=("rtddpg", "ddpg"), default="rtddpg")
+    tr.add_argument("--algo", choices=tuple(ALGORITHMS), default="rtddpg")
     tr.add_argument("--env", default="FWMAV-v0")
-    tr.add_argument(
-        "--episodes", type=int, default=None, help="override n_timesteps (episodes of N_c cycles)"
-    )
+    budget = tr.add_mutually_exclusive_group()
+    budget.add_argument("--episodes", type=int, default=None, help="override n_timesteps: episodes in all")
+    budget.add_argument("--steps", type=int, default=None, help="override n_timesteps: env steps")
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--tensorboard-log", default=None)
     tr.add_argument("--save", type=Path, default=Path("out/model"))
     tr.add_argument("--progress-bar", action="store_true")
     tr.add_argument("--verbose", type=int, default=0)
     tr.set_defaults(func=train)
-    rp = sub.add_parser("reproduce", help="the paper's studies: per-seed records, figures, report.md")
-    rp.add_argument("study", choices=("model-selection", *CASES, "all", "pendulum"))
+    rp = sub.add_parser("reproduce", help="the studies: per-seed records, figures, report.md")
+    rp.add_argument("study", choices=("model-selection", *CASES, "all", *COMPARISONS))
     rp.add_argument("--seeds", type=int, default=3, help="seeds per method (paper: 25)")
-    rp.add_argument("--episodes", type=int, default=50, help="episodes per run (paper: 250)")
+    rp.add_argument("--episodes", type=int, default=50, help="episodes per run of a case (paper: 250)")
     rp.add_argument(
-        "--steps", type=int, default=None, help="pendulum only: env steps per run (default: rl-zoo3's 20000)"
+        "--steps", type=int, default=None, help="comparisons only: env steps per run (default: the study's)"
     )
     rp.add_argument("--out", type=Path, default=Path("out/reproduce"))
     rp.add_argument("--workers", type=int, default=None, help="parallel seeds (default: all cores)")
@@ -319,8 +383,12 @@ def main(argv: list[str] | None = None) -> None:
         fail(f"--seeds {args.seeds}: must be >= 1")
     if getattr(args, "workers", None) is not None and args.workers < 1:
         fail(f"--workers {args.workers}: must be >= 1")
-    if getattr(args, "episodes", None) is not None and args.episodes <= N_BOOTSTRAP:
+    if args.command == "reproduce" and args.episodes <= N_BOOTSTRAP:
         fail(f"--episodes {args.episodes}: must exceed the {N_BOOTSTRAP} bootstrap episodes")
+    if args.command == "train" and args.episodes is not None and args.episodes < 1:
+        fail(f"--episodes {args.episodes}: must be >= 1")
+    if getattr(args, "steps", None) is not None and args.steps < 1:
+        fail(f"--steps {args.steps}: must be >= 1")
     args.func(args)
 
 

@@ -319,7 +319,9 @@ def study_figures(case: Case, results: Results, folder: Path) -> dict[str, list[
         shown = case.study_results(study, results)
         if not shown:
             continue
-        view = dataclasses.replace(case, name=f"{case.name} {study.title}")
+        view = dataclasses.replace(
+            case, study=dataclasses.replace(case.study, name=f"{case.name} {study.title}")
+        )
         drawn[study.title] = [
             path for kind in study.figures for path in CASE_FIGURES[kind](view, shown, folder / study.folder)
         ]

@@ -37,8 +37,17 @@ from sb3_twinning.envs.fwmav.twin_io import twin_to_dict
 from sb3_twinning.twins.calibration import calibrate
 
 #: Columns of ``table.csv``.
-COLUMNS = ("model", "n_weights", "rho_x", "rho_z", "rho_theta", "test_error", "train_cost", "n_test_diverged",
-           "fit_seconds")  # fmt: skip
+COLUMNS = (
+    "model",
+    "n_weights",
+    "rho_x",
+    "rho_z",
+    "rho_theta",
+    "test_error",
+    "train_cost",
+    "n_test_diverged",
+    "fit_seconds",
+)
 
 
 @dataclass
@@ -76,8 +85,14 @@ def fit_model(model: str, train: Trajectories, settings: FitSettings) -> tuple[F
     if settings.normalise_states:
         weights = 1.0 / np.var(train.states[:, 1:].reshape(-1, train.states.shape[2]), axis=0)
         weights /= weights.mean()
-    twin = FWMAVTwin(model, init_scale=1e-3, seed=settings.seed, alpha_p=settings.alpha_p,
-                          substeps=settings.substeps, state_weights=weights)  # fmt: skip
+    twin = FWMAVTwin(
+        model,
+        init_scale=1e-3,
+        seed=settings.seed,
+        alpha_p=settings.alpha_p,
+        substeps=settings.substeps,
+        state_weights=weights,
+    )
     start = time.perf_counter()
     report = calibrate(twin, train, settings.n_iter, settings.lr, settings.lr_final)
     return twin, float(report.costs[-1]), time.perf_counter() - start
@@ -96,16 +111,26 @@ def metrics(predictions: np.ndarray, ok: np.ndarray, test: Trajectories, dt: flo
     pred, real = predictions[ok, 1:], test.states[ok, 1:]
     rho = [float(np.corrcoef(pred[..., j].ravel(), real[..., j].ravel())[0, 1]) for j in (3, 4, 5)]
     error = float(np.mean(dt * np.sum((pred - real) ** 2, axis=(1, 2))))
-    return {"rho_x": rho[0], "rho_z": rho[1], "rho_theta": rho[2], "test_error": error,
-            "n_test_diverged": int(np.sum(~ok))}  # fmt: skip
+    return {
+        "rho_x": rho[0],
+        "rho_z": rho[1],
+        "rho_theta": rho[2],
+        "test_error": error,
+        "n_test_diverged": int(np.sum(~ok)),
+    }
 
 
 def _study_one(args: tuple) -> tuple[dict, dict, np.ndarray, np.ndarray]:
     model, train, test, settings = args
     twin, train_cost, seconds = fit_model(model, train, settings)
     predictions, ok = twin.replay(test)
-    row = {"model": model, "n_weights": twin.model.n_weights, **metrics(predictions, ok, test, twin.dt),
-           "train_cost": train_cost, "fit_seconds": seconds}  # fmt: skip
+    row = {
+        "model": model,
+        "n_weights": twin.model.n_weights,
+        **metrics(predictions, ok, test, twin.dt),
+        "train_cost": train_cost,
+        "fit_seconds": seconds,
+    }
     return row, twin_to_dict(twin), predictions, ok
 
 
@@ -194,17 +219,34 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--jobs", type=int, default=2, help="parallel processes")
     parser.add_argument("--no-figures", action="store_true")
     args = parser.parse_args(argv)
-    settings = FitSettings(n_iter=args.n_iter, lr=args.lr, lr_final=args.lr_final, alpha_p=args.alpha_p,
-                           normalise_states=args.normalise_states)  # fmt: skip
+    settings = FitSettings(
+        n_iter=args.n_iter,
+        lr=args.lr,
+        lr_final=args.lr_final,
+        alpha_p=args.alpha_p,
+        normalise_states=args.normalise_states,
+    )
     start = time.perf_counter()
-    rows = run(args.out, tuple(args.models), args.n_trajectories, args.n_train, args.seed, settings, args.jobs,
-               not args.no_figures, args.gp_length_scale, args.gp_std)  # fmt: skip
+    rows = run(
+        args.out,
+        tuple(args.models),
+        args.n_trajectories,
+        args.n_train,
+        args.seed,
+        settings,
+        args.jobs,
+        not args.no_figures,
+        args.gp_length_scale,
+        args.gp_std,
+    )
     print(
         f"{'model':6s} {'n_w':>4s} {'rho_x':>7s} {'rho_z':>7s} {'rho_th':>7s} {'test_err':>9s} {'diverged':>8s}"
     )
     for r in rows:
-        print(f"{r['model']:6s} {r['n_weights']:4d} {r['rho_x']:7.4f} {r['rho_z']:7.4f} {r['rho_theta']:7.4f} "
-              f"{r['test_error']:9.4f} {r['n_test_diverged']:8d}")  # fmt: skip
+        print(
+            f"{r['model']:6s} {r['n_weights']:4d} {r['rho_x']:7.4f} {r['rho_z']:7.4f} {r['rho_theta']:7.4f} "
+            f"{r['test_error']:9.4f} {r['n_test_diverged']:8d}"
+        )
     print(f"wrote {args.out}/table.csv in {time.perf_counter() - start:.1f} s")
 
 

@@ -257,10 +257,10 @@ def online_twin_ablation(case: Case, study: SideStudy, results: Results) -> list
         return []
     mf, mb = rows[case.baseline], rows.get(case.model_based)
     ablations = [m for m in rows if m in study.methods]
-    n_bootstrap = case.methods[case.baseline].n_bootstrap_episodes
+    n_bootstrap = case.methods[case.baseline].bootstrap_episodes
     lines = []
     for name in ablations:
-        same_start = case.methods[name].n_bootstrap_episodes == n_bootstrap
+        same_start = case.methods[name].bootstrap_episodes == n_bootstrap
         for key, label in (("final_mean", "final"), ("mean_reward", "mean")):
             if key == "mean_reward" and not same_start:
                 lines.append(
@@ -292,14 +292,14 @@ def online_twin_ablation(case: Case, study: SideStudy, results: Results) -> list
 
 def retuned_pairs(case: Case, study: SideStudy) -> dict[str, str]:
     """Each method of ``study`` that is one of its compared methods with other DDPG settings
-    (:attr:`~sb3_twinning.experiments.case.MethodSpec.hyperparams`) → that compared method.
+    (:attr:`~sb3_twinning.experiments.study.Method.hyperparams_file`) → that compared method.
 
     :param case: the case.
     :param study: one of its side studies.
     """
     pairs = {}
     for method in study.methods:
-        plain = dataclasses.replace(case.methods[method], hyperparams=None)
+        plain = dataclasses.replace(case.methods[method], hyperparams_file=None)
         match = [c for c in study.compared if case.methods[c] == plain]
         if match:
             pairs[method] = match[0]
@@ -484,7 +484,7 @@ def write_report(
     :param path: output file.
     :param results: case name → results, in report order (a case's side-study methods may be among them).
     :param figures: case name → figure paths (linked relative to the report).
-    :param cases: case name → case (e.g. :data:`~sb3_twinning.experiments.cases.CASES`).
+    :param cases: case name → case (e.g. :data:`~sb3_twinning.experiments.paper.CASES`).
     :param model_selection: Markdown of the model-selection table, if it was run.
     :param wall_time: wall time of the invocation that wrote the report [s].
     :param notes: case name → extra Markdown lines (findings that explain a claim).
@@ -548,7 +548,7 @@ def write_report(
 
 
 def _descriptions(case: Case, results: Results) -> list[str]:
-    """One note line per method of ``results`` that has a description (:attr:`MethodSpec.description`)."""
+    """One note line per method of ``results`` that has a description (:attr:`~sb3_twinning.experiments.study.Method.description`)."""
     specs = {m: case.methods[m] for m in results if m in case.methods}
     return [f"- {m}: {spec.description}" for m, spec in specs.items() if spec.description]
 

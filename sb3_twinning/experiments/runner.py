@@ -1,7 +1,7 @@
 """Run many (case, method, seed) jobs in parallel, resumably: Ray if installed, else a process pool.
 
 Each finished job's arrays are written atomically (:mod:`sb3_twinning.common.atomic`) to
-``OUT/<case>/<method>/seed_<seed>_ep<episodes>.npz`` by the driver, so an interrupted run resumes by
+``OUT/<study>/<method>/seed_<seed>_<unit><budget>.npz`` by the driver, so an interrupted run resumes by
 skipping the valid files that exist (a different episode budget is a different file), and a worker on a
 remote Ray cluster needs no shared file system. A file that cannot be read, or that the caller's ``check``
 rejects, is moved aside to ``<name>.invalid`` (said on stderr) and its job runs again.
@@ -62,23 +62,25 @@ class ProgressSink(Protocol):
 class Job:
     """One training run.
 
-    :param case: experiment name, e.g. ``"case2"``.
-    :param method: method name within the case, e.g. ``"rt_max_variance"``.
+    :param study: the study's name, e.g. ``"case2"``.
+    :param method: method name within the study, e.g. ``"rt_max_variance"``.
     :param seed: random seed.
-    :param episodes: real-environment episodes to train for.
+    :param budget: what the run trains for, in :attr:`unit`.
+    :param unit: ``"ep"`` (real-environment episodes) or ``"steps"`` (env steps); part of the file name.
     """
 
-    case: str
+    study: str
     method: str
     seed: int
-    episodes: int
+    budget: int
+    unit: str = "ep"
 
     def path(self, out: Path) -> Path:
-        """Result file of this job below ``out``.
+        """Result file of this job below ``out``: ``OUT/<study>/<method>/seed_<seed>_<unit><budget>.npz``.
 
         :param out: experiment output folder.
         """
-        return Path(out) / self.case / self.method / f"seed_{self.seed:03d}_ep{self.episodes}.npz"
+        return Path(out) / self.study / self.method / f"seed_{self.seed:03d}_{self.unit}{self.budget}.npz"
 
 
 JobFunction = Callable[[Job, ProgressSink | None], dict[str, np.ndarray]]
@@ -100,7 +102,7 @@ class JobsFailed(RuntimeError):
         self.written = written
         self.total = total
         lines = [
-            f"{job.case}/{job.method}/seed {job.seed}: {type(exc).__name__}: {exc}"
+            f"{job.study}/{job.method}/seed {job.seed}: {type(exc).__name__}: {exc}"
             for job, exc in failures.items()
         ]
         super().__init__(
@@ -234,8 +236,8 @@ def run_jobs(
     """Run the jobs that have no valid result yet and write each result atomically as it finishes.
 
     :param jobs: the jobs.
-    :param fn: picklable top-level function ``fn(job, sink) -> arrays``; it calls ``sink.put(1)`` per
-        finished episode when ``sink`` is not None.
+    :param fn: picklable function ``fn(job, sink) -> arrays``; it calls ``sink.put(n)`` for every ``n``
+        units of the job's budget done (episodes or steps) when ``sink`` is not None.
     :param out: experiment output folder.
     :param workers: parallel workers (default: all cores; on a Ray cluster, the cluster decides).
     :param backend: ``"auto"`` (Ray if installed, else processes; serial for one worker), ``"ray"``,
@@ -260,7 +262,11 @@ def run_jobs(
     todo = resume_jobs(jobs, out, check)
     hide = not progress
     seeds_bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc="seeds", disable=hide, position=0)
-    episodes_bar = tqdm(total=sum(j.episodes for j in todo), desc="episodes", disable=hide, position=1)
+    units = {j.unit for j in todo}
+    what = (
+        {"ep": "episodes", "steps": "steps"}.get(units.pop(), "progress") if len(units) == 1 else "progress"
+    )
+    episodes_bar = tqdm(total=sum(j.budget for j in todo), desc=what, disable=hide, position=1)
 
     failures: dict[Job, BaseException] = {}
 

@@ -144,16 +144,11 @@ def _read_yaml(path: Path) -> Any:
         raise ValueError(f"{path} is not valid YAML: {' '.join(str(exc).split())}") from exc
 
 
-def load_hyperparams(path: Path, env_id: str, action_dim: int) -> dict[str, Any]:
-    """Constructor arguments from an rl-zoo3-style YAML file (``n_timesteps`` and ``policy`` included).
-
-    ``policy_kwargs`` may be a ``"dict(...)"`` string as in rl-zoo3 (:func:`parse_policy_kwargs`);
-    ``noise_type`` (:data:`~sb3_twinning.common.noise.ACTION_NOISES`) with ``noise_std`` becomes SB3's ``NormalActionNoise`` or
-    ``OrnsteinUhlenbeckActionNoise``, as in rl-zoo3; a ``train_freq`` list becomes a tuple.
+def read_entry(path: Path, env_id: str) -> dict[str, Any]:
+    """The raw values of one env's entry of an rl-zoo3-style YAML file, checked (:data:`RULES`).
 
     :param path: YAML file keyed by env id.
     :param env_id: the env id to read.
-    :param action_dim: dimension of the env's actions (for the action noise).
     :raises OSError: if the file cannot be read.
     :raises ValueError: naming the file, if it is not YAML, has no mapping for ``env_id`` or a value is
         invalid.
@@ -167,23 +162,55 @@ def load_hyperparams(path: Path, env_id: str, action_dim: int) -> dict[str, Any]
         raise ValueError(f"{path}: the entry of {env_id!r} must map names to values, got {data[env_id]!r}")
     params = dict(data[env_id])
     check_values(params, f"{path} [{env_id}]")
+    return params
+
+
+def to_arguments(params: dict[str, Any], source: str, action_dim: int) -> dict[str, Any]:
+    """Raw hyperparameters (as a YAML entry holds them) → constructor arguments.
+
+    ``policy_kwargs`` may be a ``"dict(...)"`` string as in rl-zoo3 (:func:`parse_policy_kwargs`);
+    ``noise_type`` (:data:`~sb3_twinning.common.noise.ACTION_NOISES`) with ``noise_std`` becomes SB3's
+    ``NormalActionNoise`` or ``OrnsteinUhlenbeckActionNoise``, as in rl-zoo3; a ``train_freq`` list becomes
+    a tuple.
+
+    :param params: the raw values (not modified).
+    :param source: where they come from, for the error message (a file and entry).
+    :param action_dim: dimension of the env's actions (for the action noise).
+    :raises ValueError: naming ``source``, if a value is invalid.
+    """
+    params = dict(params)
+    check_values(params, source)
     if isinstance(params.get("policy_kwargs"), str):
         try:
             params["policy_kwargs"] = parse_policy_kwargs(params["policy_kwargs"])
         except ValueError as exc:
-            raise ValueError(f"{path} [{env_id}]: {exc}") from exc
+            raise ValueError(f"{source}: {exc}") from exc
     noise_type, noise_std = params.pop("noise_type", None), params.pop("noise_std", None)
     if noise_type is not None and (not isinstance(noise_type, str) or noise_type not in ACTION_NOISES):
         raise ValueError(
-            f"{path}: noise_type {noise_type!r} is not supported; use one of {', '.join(ACTION_NOISES)}"
+            f"{source}: noise_type {noise_type!r} is not supported; use one of {', '.join(ACTION_NOISES)}"
         )
     if noise_type is not None:
         if noise_std is None:
-            raise ValueError(f"{path}: noise_type {noise_type!r} needs noise_std")
+            raise ValueError(f"{source}: noise_type {noise_type!r} needs noise_std")
         params["action_noise"] = make_action_noise(noise_type, float(noise_std), action_dim)
     if "train_freq" in params and isinstance(params["train_freq"], list):
         params["train_freq"] = tuple(params["train_freq"])
     return params
+
+
+def load_hyperparams(path: Path, env_id: str, action_dim: int) -> dict[str, Any]:
+    """Constructor arguments from an rl-zoo3-style YAML file (``n_timesteps`` and ``policy`` included):
+    :func:`read_entry`, then :func:`to_arguments`.
+
+    :param path: YAML file keyed by env id.
+    :param env_id: the env id to read.
+    :param action_dim: dimension of the env's actions (for the action noise).
+    :raises OSError: if the file cannot be read.
+    :raises ValueError: naming the file, if it is not YAML, has no mapping for ``env_id`` or a value is
+        invalid.
+    """
+    return to_arguments(read_entry(path, env_id), f"{path} [{env_id}]", action_dim)
 
 
 def ddpg_settings(path: Path, env_id: str, action_dim: int) -> dict[str, Any]:

@@ -52,7 +52,7 @@ from sb3_twinning.common.referee import Referee, RefereeConfig
 from sb3_twinning.common.rt_env import check_rt_env, time_limit
 from sb3_twinning.common.seeding import rt_rngs
 from sb3_twinning.common.twin import DigitalTwin, safe_predicted_cost
-from sb3_twinning.common.twin_start import DefaultTwinProvider, resolve_twin
+from sb3_twinning.common.twin_start import resolve_twin
 from sb3_twinning.common.validation import check_ddpg_settings
 from sb3_twinning.rt.policies import MlpPolicy, RTPolicy
 from sb3_twinning.rt.save_file import RTState, check_save_file
@@ -65,13 +65,6 @@ MODES = ("rt", "model_based")
 #: Key of ``info`` holding the state the twin is fitted to (``FWMAV-v0``: the cycle-averaged state);
 #: environments without it contribute their observations.
 STATE_INFO_KEY = "state"
-
-
-def _box_fallback(
-    twin_kwargs: dict[str, Any], episode_length: int | None, env: Any, seed: int | None
-) -> Callable[[], DigitalTwin]:
-    """The generic polynomial twin of an env without a twin of its own (``twin_kwargs`` configure it)."""
-    return box_twin_factory(env, seed, episode_length, **twin_kwargs)
 
 
 def _is_policy_spec(policy: Any, aliases: dict[str, type[BasePolicy]]) -> bool:
@@ -97,10 +90,11 @@ class RTAlgorithm(OffPolicyAlgorithm):
         FWMAV twin only: calibrated on the GP trajectory database, paper case 1), or the path of a file:
         a twin file from ``sb3_twinning.envs.fwmav.twin_io.save_twin`` (``.json``; for a user twin only its
         ``weights`` are read), a ``.npy`` weight array or a ``.npz`` with ``weights``.
-    :param twin_kwargs: options of the generic polynomial twin that an env without a twin of its own gets
+    :param twin_kwargs: options of the env's default twin (``FWMAV-v0``: ``FWMAVTwin``'s, e.g. ``init_scale``,
+        ``lr``, ``policy_lr``), or of the generic polynomial twin an env without a twin of its own gets
         (:func:`sb3_twinning.twins.box.box_twin_factory`: ``horizon``, ``degree``, ``reward`` (a name of
         ``KNOWN_REWARDS``, e.g. ``"pendulum"``, or None to fit a polynomial reward), ``fit_window``, ``lr``,
-        ``policy_lr``, ``dt``, ...); refused for envs that provide their own twin or when ``twin`` is given.
+        ``policy_lr``, ``dt``, ...); refused when ``twin`` is given.
     :param mode: ``"rt"`` (full Algorithm 1) or ``"model_based"`` (the model-based actor is always live and
         the model-free branch never updates; steps 1, 3–6). The model-free baseline is plain DDPG:
         :func:`~sb3_twinning.common.baseline.make_ddpg_baseline`.
@@ -251,15 +245,11 @@ class RTAlgorithm(OffPolicyAlgorithm):
         self.action_noise = resolve_action_noise(action_noise, action_dim)
 
         rng_twin, rng_bootstrap = rt_rngs(self.seed)
-        provides_twin = isinstance(self.env.get_attr("unwrapped")[0], DefaultTwinProvider)
-        if self.twin_kwargs and (twin is not None or provides_twin):
-            raise ValueError(
-                "twin_kwargs configure the generic polynomial twin of an env without a twin of its own; "
-                f"this env provides its own twin or twin= was given (got twin_kwargs={self.twin_kwargs})"
-            )
         steps = time_limit(self.env)
-        fallback = functools.partial(_box_fallback, self.twin_kwargs, steps)
-        self.twin, self.twin_factory = resolve_twin(self.env, twin, twin_start, self.seed, rng_twin, fallback)
+        fallback = functools.partial(box_twin_factory, episode_length=steps)
+        self.twin, self.twin_factory = resolve_twin(
+            self.env, twin, twin_start, self.seed, rng_twin, fallback, self.twin_kwargs
+        )
         if self.twin.action_dim != action_dim:
             raise ValueError(f"twin.action_dim = {self.twin.action_dim} but the env has {action_dim} actions")
         self.episode_steps = steps if steps else int(self.twin.horizon)
@@ -391,7 +381,9 @@ class RTAlgorithm(OffPolicyAlgorithm):
             total_timesteps = defaults.N_EPISODES * self.episode_steps
         user = callback if isinstance(callback, list) else ([] if callback is None else [callback])
         user = [c if isinstance(c, BaseCallback) else ConvertCallback(c) for c in user]
-        if log_interval is not None and (isinstance(log_interval, bool) or int(log_interval) != log_interval or log_interval < 1):
+        if log_interval is not None and (
+            isinstance(log_interval, bool) or int(log_interval) != log_interval or log_interval < 1
+        ):
             raise ValueError(f"log_interval must be an integer >= 1 or None, got {log_interval!r}")
         self.log_interval = log_interval
         return super().learn(
@@ -475,7 +467,9 @@ class RTAlgorithm(OffPolicyAlgorithm):
         try:
             model = super().load(path, env=env, **kwargs)
         except (zipfile.BadZipFile, EOFError, pickle.UnpicklingError) as exc:  # the bytes, not our code
-            raise ValueError(f"{path!s} is not a readable {cls.__name__} save file ({type(exc).__name__}: {exc})") from exc
+            raise ValueError(
+                f"{path!s} is not a readable {cls.__name__} save file ({type(exc).__name__}: {exc})"
+            ) from exc
         if referee is not None:
             config = RefereeConfig.of(referee)
             if config != model.referee.config:

@@ -217,10 +217,20 @@ def box_twin(
     twin_reward = reward if reward is not None else PolynomialReward(y_ref, a_ref, degree)
     kwargs.setdefault("substeps", 2)
     return BoxTwin(
-        box_system(d, m, known_terms), box_model(d, m, degree), constants, dt=dt, horizon=horizon,
-        target=np.zeros(d), reward=twin_reward, max_abs_state=max_abs_state, reported="end",
-        start_states="recorded", warm_start=warm_start, clip_bounds=bounds, **kwargs,
-    )  # fmt: skip
+        box_system(d, m, known_terms),
+        box_model(d, m, degree),
+        constants,
+        dt=dt,
+        horizon=horizon,
+        target=np.zeros(d),
+        reward=twin_reward,
+        max_abs_state=max_abs_state,
+        reported="end",
+        start_states="recorded",
+        warm_start=warm_start,
+        clip_bounds=bounds,
+        **kwargs,
+    )
 
 
 def least_squares_weights(twin: PolynomialTwin, data: Trajectories, ridge: float = 1e-6) -> np.ndarray:
@@ -255,7 +265,12 @@ def least_squares_weights(twin: PolynomialTwin, data: Trajectories, ridge: float
 #: Pendulum-v1's ODE in y = (cos θ, sin θ, θ̇) and u, (state entry i, monomial) → coefficient of dy_i/dt in
 #: physical units: d cos θ/dt = −sin θ θ̇, d sin θ/dt = cos θ θ̇, dθ̇/dt = 3g/(2l) sin θ + 3/(m l²) u (g = 10,
 #: l = m = 1; up to the env's clip of θ̇ and its semi-implicit Euler step). The physics check's reference.
-PENDULUM_ODE: dict[tuple[int, str], float] = {(0, "y1*y2"): -1.0, (1, "y0*y2"): 1.0, (2, "y1"): 15.0, (2, "a0"): 3.0}
+PENDULUM_ODE: dict[tuple[int, str], float] = {
+    (0, "y1*y2"): -1.0,
+    (1, "y0*y2"): 1.0,
+    (2, "y1"): 15.0,
+    (2, "a0"): 3.0,
+}
 
 
 def closure_weights(twin: PolynomialTwin, terms: dict[tuple[int, str], float]) -> np.ndarray:

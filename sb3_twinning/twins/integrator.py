@@ -138,8 +138,27 @@ def forward_open(s0, actions, wp, c, substeps, h, quad, bound):
         for k in range(n_cyc):
             g0 = k * substeps
             row = ybar[i, k + 1]
-            if not _cycle(s, actions[i, k], wp, c, substeps, h, quad, bound, g0, nodes[i], stages[i], row,
-                          x, k1, k2, k3, k4, y, True):  # fmt: skip
+            if not _cycle(
+                s,
+                actions[i, k],
+                wp,
+                c,
+                substeps,
+                h,
+                quad,
+                bound,
+                g0,
+                nodes[i],
+                stages[i],
+                row,
+                x,
+                k1,
+                k2,
+                k3,
+                k4,
+                y,
+                True,
+            ):
                 status[i] = k + 1
                 break
     return nodes, stages, ybar, status
@@ -155,8 +174,28 @@ def _policy(e, w_pi, b_pi, low, high, a, t):
         a[j] = 0.5 * (t[j] + 1.0) * (high[j] - low[j]) + low[j]
 
 
-def _closed_loop(s0, w_pi, b_pi, low, high, target, wp, c, substeps, h, quad, bound, eta, inv_sigma2,
-                 store, nodes, stages, ybar, actions, tanh):  # fmt: skip
+def _closed_loop(
+    s0,
+    w_pi,
+    b_pi,
+    low,
+    high,
+    target,
+    wp,
+    c,
+    substeps,
+    h,
+    quad,
+    bound,
+    eta,
+    inv_sigma2,
+    store,
+    nodes,
+    stages,
+    ybar,
+    actions,
+    tanh,
+):
     """The closed-loop episode of eq. (6) on e_k = ȳ_k − s̃ and its J_a = −Σ_{k=1..N} r(e_k) (eq. 13).
 
     The one loop behind :func:`forward_closed` and :func:`closed_loop_cost`. Fills ȳ (N+1, d), the
@@ -177,8 +216,9 @@ def _closed_loop(s0, w_pi, b_pi, low, high, target, wp, c, substeps, h, quad, bo
             e[j] = ybar[k, j] - target[j]
         a, g0 = actions[k], k * substeps
         _policy(e, w_pi, b_pi, low, high, a, tanh[k])
-        if not _cycle(s, a, wp, c, substeps, h, quad, bound, g0, nodes, stages, ybar[k + 1],
-                      x, k1, k2, k3, k4, y, store):  # fmt: skip
+        if not _cycle(
+            s, a, wp, c, substeps, h, quad, bound, g0, nodes, stages, ybar[k + 1], x, k1, k2, k3, k4, y, store
+        ):
             return np.inf, k + 1
         for j in range(d):
             e[j] = ybar[k + 1, j] - target[j]
@@ -200,8 +240,28 @@ def forward_closed(
     ybar = np.zeros((n_cyc + 1, d))
     actions = np.zeros((n_cyc, m))
     tanh = np.zeros((n_cyc, m))
-    cost, status = _closed_loop(s0, w_pi, b_pi, low, high, target, wp, c, substeps, h, quad, bound, eta,
-                                inv_sigma2, True, nodes, stages, ybar, actions, tanh)  # fmt: skip
+    cost, status = _closed_loop(
+        s0,
+        w_pi,
+        b_pi,
+        low,
+        high,
+        target,
+        wp,
+        c,
+        substeps,
+        h,
+        quad,
+        bound,
+        eta,
+        inv_sigma2,
+        True,
+        nodes,
+        stages,
+        ybar,
+        actions,
+        tanh,
+    )
     return nodes, stages, ybar, actions, tanh, cost, status
 
 
@@ -229,9 +289,28 @@ def closed_loop_cost(
     Returns inf if the rollout diverges.
     """
     d, m = N_STATE, N_ACTION
-    cost, _ = _closed_loop(s0, w_pi, b_pi, low, high, target, wp, c, substeps, h, quad, bound, eta, inv_sigma2,
-                           False, np.empty((1, d)), np.empty((1, 4, d)), np.empty((n_cyc + 1, d)),
-                           np.empty((n_cyc, m)), np.empty((n_cyc, m)))  # fmt: skip
+    cost, _ = _closed_loop(
+        s0,
+        w_pi,
+        b_pi,
+        low,
+        high,
+        target,
+        wp,
+        c,
+        substeps,
+        h,
+        quad,
+        bound,
+        eta,
+        inv_sigma2,
+        False,
+        np.empty((1, d)),
+        np.empty((1, 4, d)),
+        np.empty((n_cyc + 1, d)),
+        np.empty((n_cyc, m)),
+        np.empty((n_cyc, m)),
+    )
     return cost
 
 
@@ -322,8 +401,22 @@ def backward_closed(
         _node_source(g, substeps, n_nodes, quad, yb, v)
         observe_vjp(nodes[g], v, lam)
         if g > 0:
-            _step_back(stages, g - 1, actions[(g - 1) // substeps], wp, c, h, lam, a_bar, True,
-                       x, kb, xb, xb_next, xb_sum)  # fmt: skip
+            _step_back(
+                stages,
+                g - 1,
+                actions[(g - 1) // substeps],
+                wp,
+                c,
+                h,
+                lam,
+                a_bar,
+                True,
+                x,
+                kb,
+                xb,
+                xb_next,
+                xb_sum,
+            )
     return w_bar, b_bar
 
 
@@ -424,8 +517,9 @@ def _mlp_backward(params, sizes, code, e, low, high, z, hid, a_bar, params_bar, 
         out_off = in_off
 
 
-def forward_closed_mlp(s0s, params, sizes, code, low, high, target, n_cyc, wp, c, substeps, h, quad, bound, rp,
-                       store):  # fmt: skip
+def forward_closed_mlp(
+    s0s, params, sizes, code, low, high, target, n_cyc, wp, c, substeps, h, quad, bound, rp, store
+):
     """Closed-loop episodes of an MLP actor from each start state, J_a = −(1/B) Σ_b Σ_k r_k (eq. 13).
 
     The policy sees e_k = ȳ_k − s̃; r_k = r(ȳ_k, a_k, ȳ_{k+1}) (generated). Returns nodes (B, G+1, d),
@@ -459,8 +553,27 @@ def forward_closed_mlp(s0s, params, sizes, code, low, high, target, n_cyc, wp, c
             for j in range(d):
                 e[j] = ybar[b, k, j] - target[j]
             _mlp_forward(params, sizes, code, e, low, high, actions[b, k], zs[b, k], hs[b, k])
-            if not _cycle(s, actions[b, k], wp, c, substeps, h, quad, bound, k * substeps, nodes[b], stages[b],
-                          ybar[b, k + 1], x, k1, k2, k3, k4, y, store):  # fmt: skip
+            if not _cycle(
+                s,
+                actions[b, k],
+                wp,
+                c,
+                substeps,
+                h,
+                quad,
+                bound,
+                k * substeps,
+                nodes[b],
+                stages[b],
+                ybar[b, k + 1],
+                x,
+                k1,
+                k2,
+                k3,
+                k4,
+                y,
+                store,
+            ):
                 status[b] = k + 1
                 break
             reward_value(ybar[b, k], actions[b, k], ybar[b, k + 1], rp, c, r)
@@ -472,8 +585,9 @@ def forward_closed_mlp(s0s, params, sizes, code, low, high, target, n_cyc, wp, c
     return nodes, stages, ybar, actions, zs, hs, cost, status
 
 
-def backward_closed_mlp(nodes, stages, ybar, actions, zs, hs, params, sizes, code, low, high, target, wp, c,
-                        substeps, h, quad, rp):  # fmt: skip
+def backward_closed_mlp(
+    nodes, stages, ybar, actions, zs, hs, params, sizes, code, low, high, target, wp, c, substeps, h, quad, rp
+):
     """dJ_a/dw_a of :func:`forward_closed_mlp` (eq. 14) through the MLP's Jacobians, incl. the feedback of e_k.
 
     The adjoint of the twin (λ, as in :func:`backward_closed`) accumulates ∂J/∂a_k over each step; the
@@ -508,14 +622,41 @@ def backward_closed_mlp(nodes, stages, ybar, actions, zs, hs, params, sizes, cod
                     a_bar[j] += ab[k, j]
                 for j in range(d):
                     e[j] = ybar[b, k, j] - target[j]
-                _mlp_backward(params, sizes, code, e, low, high, zs[b, k], hs[b, k], a_bar, params_bar, e_bar,
-                              delta, delta_prev)  # fmt: skip
+                _mlp_backward(
+                    params,
+                    sizes,
+                    code,
+                    e,
+                    low,
+                    high,
+                    zs[b, k],
+                    hs[b, k],
+                    a_bar,
+                    params_bar,
+                    e_bar,
+                    delta,
+                    delta_prev,
+                )
                 for j in range(d):
                     yb[k, j] += e_bar[j]
                 a_bar[:] = 0.0
             _node_source(g, substeps, n_nodes, quad, yb, v)
             observe_vjp(nodes[b, g], v, lam)
             if g > 0:
-                _step_back(stages[b], g - 1, actions[b, (g - 1) // substeps], wp, c, h, lam, a_bar, True,
-                           x, kb, xb, xb_next, xb_sum)  # fmt: skip
+                _step_back(
+                    stages[b],
+                    g - 1,
+                    actions[b, (g - 1) // substeps],
+                    wp,
+                    c,
+                    h,
+                    lam,
+                    a_bar,
+                    True,
+                    x,
+                    kb,
+                    xb,
+                    xb_next,
+                    xb_sum,
+                )
     return params_bar

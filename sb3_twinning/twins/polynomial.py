@@ -256,9 +256,14 @@ class PolynomialTwin(DigitalTwin):
         """Model name, weights, the ADAM state of :meth:`fit`, the model-based rate ``policy_lr``, the reward
         parameters and the recorded start states (picklable)."""
         starts = None if self._recorded_starts is None else self._recorded_starts.copy()
-        return {"model": self.model.name, "weights": self.get_weights(), "adam": self._adam.state_dict(),
-                "policy_lr": self.policy_lr, "reward_params": self._reward.params.copy(),
-                "recorded_starts": starts}  # fmt: skip
+        return {
+            "model": self.model.name,
+            "weights": self.get_weights(),
+            "adam": self._adam.state_dict(),
+            "policy_lr": self.policy_lr,
+            "reward_params": self._reward.params.copy(),
+            "recorded_starts": starts,
+        }
 
     def set_state(self, state: dict) -> None:
         """Restore :meth:`get_state`.
@@ -311,9 +316,15 @@ class PolynomialTwin(DigitalTwin):
         s0 = np.ascontiguousarray(self.system.internal_state(np.array(data.states[:, 0], dtype=np.float64)))
         actions = np.ascontiguousarray(data.actions)
         out = self._kernels.forward_open(
-            s0, actions, weights, self._constants, self.substeps, self._substep, self._quadrature,
+            s0,
+            actions,
+            weights,
+            self._constants,
+            self.substeps,
+            self._substep,
+            self._quadrature,
             self.max_abs_state,
-        )  # fmt: skip
+        )
         return (*out, actions)
 
     def replay(self, data: Trajectories) -> tuple[np.ndarray, np.ndarray]:
@@ -459,7 +470,9 @@ class PolynomialTwin(DigitalTwin):
                     f"got sizes {policy.sizes}"
                 )
         else:
-            raise ValueError(f"the twin evaluates LinearTanhPolicy or SquashedMLP, got {type(policy).__name__}")
+            raise ValueError(
+                f"the twin evaluates LinearTanhPolicy or SquashedMLP, got {type(policy).__name__}"
+            )
 
     def _fast_path(self, policy: TwinPolicy) -> bool:
         """The drone's compiled eq.-(6) kernels apply: linear policy, tracking reward, one start state."""
@@ -489,20 +502,48 @@ class PolynomialTwin(DigitalTwin):
         starts = self._starts() if starts is None else starts
         length = self.horizon if length is None else length
         return mlp, self._kernels.forward_closed_mlp(
-            starts, mlp.flat_params, np.array(mlp.sizes, dtype=np.int64), mlp.activation_code, mlp.low, mlp.high,
-            self._target, length, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
-            self.max_abs_state, self._reward.params, store,
-        )  # fmt: skip
+            starts,
+            mlp.flat_params,
+            np.array(mlp.sizes, dtype=np.int64),
+            mlp.activation_code,
+            mlp.low,
+            mlp.high,
+            self._target,
+            length,
+            self._weights,
+            self._constants,
+            self.substeps,
+            self._substep,
+            self._quadrature,
+            self.max_abs_state,
+            self._reward.params,
+            store,
+        )
 
     def _policy_gradient_mlp(self, policy: TwinPolicy) -> tuple:
         mlp, (nodes, stages, ybar, actions, zs, hs, cost, status) = self._forward_mlp(policy, True)
         if np.any(status) or not math.isfinite(cost):
             return math.inf, None
         grad = self._kernels.backward_closed_mlp(
-            nodes, stages, ybar, actions, zs, hs, mlp.flat_params, np.array(mlp.sizes, dtype=np.int64),
-            mlp.activation_code, mlp.low, mlp.high, self._target, self._weights, self._constants, self.substeps,
-            self._substep, self._quadrature, self._reward.params,
-        )  # fmt: skip
+            nodes,
+            stages,
+            ybar,
+            actions,
+            zs,
+            hs,
+            mlp.flat_params,
+            np.array(mlp.sizes, dtype=np.int64),
+            mlp.activation_code,
+            mlp.low,
+            mlp.high,
+            self._target,
+            self._weights,
+            self._constants,
+            self.substeps,
+            self._substep,
+            self._quadrature,
+            self._reward.params,
+        )
         if not np.all(np.isfinite(grad)):
             return math.inf, None
         return cost, grad
@@ -510,10 +551,22 @@ class PolynomialTwin(DigitalTwin):
     def _forward_closed(self, policy: LinearTanhPolicy) -> tuple:
         self._check_policy(policy)
         return self._kernels.forward_closed(
-            self._initial_internal, policy.weight, policy.bias, policy.low, policy.high, self._target,
-            self.horizon, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
-            self.max_abs_state, self._tracking.eta, self._tracking.inv_sigma2,
-        )  # fmt: skip
+            self._initial_internal,
+            policy.weight,
+            policy.bias,
+            policy.low,
+            policy.high,
+            self._target,
+            self.horizon,
+            self._weights,
+            self._constants,
+            self.substeps,
+            self._substep,
+            self._quadrature,
+            self.max_abs_state,
+            self._tracking.eta,
+            self._tracking.inv_sigma2,
+        )
 
     def policy_gradient(self, policy: TwinPolicy) -> tuple:
         """J_a (eq. 13) and dJ_a/dw_a (eq. 14, w_a = ``policy.params``).
@@ -531,10 +584,22 @@ class PolynomialTwin(DigitalTwin):
         ybar_bar = np.zeros_like(ybar)
         ybar_bar[1:] = -self._tracking.gradient(ybar[1:] - self._target)
         w_bar, b_bar = self._kernels.backward_closed(
-            nodes, stages, actions, tanh, ybar, policy.weight, policy.low, policy.high,
-            self._target, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
+            nodes,
+            stages,
+            actions,
+            tanh,
+            ybar,
+            policy.weight,
+            policy.low,
+            policy.high,
+            self._target,
+            self._weights,
+            self._constants,
+            self.substeps,
+            self._substep,
+            self._quadrature,
             ybar_bar,
-        )  # fmt: skip
+        )
         grad = np.concatenate([w_bar.ravel(), b_bar])
         if not np.all(np.isfinite(grad)):  # finite cost, but the backward pass overflowed
             return math.inf, None
@@ -553,10 +618,22 @@ class PolynomialTwin(DigitalTwin):
             cost = self._forward_mlp(policy, False)[1][6]
             return cost if math.isfinite(cost) else math.inf
         cost = self._kernels.closed_loop_cost(
-            self._initial_internal, policy.weight, policy.bias, policy.low, policy.high, self._target,
-            self.horizon, self._weights, self._constants, self.substeps, self._substep, self._quadrature,
-            self.max_abs_state, self._tracking.eta, self._tracking.inv_sigma2,
-        )  # fmt: skip
+            self._initial_internal,
+            policy.weight,
+            policy.bias,
+            policy.low,
+            policy.high,
+            self._target,
+            self.horizon,
+            self._weights,
+            self._constants,
+            self.substeps,
+            self._substep,
+            self._quadrature,
+            self.max_abs_state,
+            self._tracking.eta,
+            self._tracking.inv_sigma2,
+        )
         return cost if math.isfinite(cost) else math.inf
 
     def predict_episode_cost(self, policy: TwinPolicy, episode: Trajectories) -> float:

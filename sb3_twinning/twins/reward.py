@@ -188,9 +188,11 @@ class PolynomialReward:
         n_s, n_a = self.state_scale.size, self.action_scale.size
         self.exponents = np.array(monomials(2 * n_s + n_a, self.degree, constant=True), dtype=np.int64)
         self.reward = SymbolicReward(
-            f"polynomial_{n_s}_{n_a}_{self.degree}", self._builder, np.zeros(len(self.exponents)),
+            f"polynomial_{n_s}_{n_a}_{self.degree}",
+            self._builder,
+            np.zeros(len(self.exponents)),
             identity=f"polynomial-v1 {n_s} {n_a} {self.degree}",
-        )  # fmt: skip
+        )
 
     def _builder(self, y: Any, a: Any, y_next: Any, p: Any, c: Any) -> Any:
         n_s, n_a = self.state_scale.size, self.action_scale.size

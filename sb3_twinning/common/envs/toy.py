@@ -14,9 +14,11 @@ an adjoint: fine for 6 weights and 10 steps). The policies it evaluates and opti
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -65,14 +67,16 @@ class ToyLinearEnv(gym.Env):
         return e.astype(np.float32), -float(e @ e), False, self._k >= N_STEPS, {"state": self._s.copy()}
 
     def default_twin(
-        self, start: str | Path, seed: int | None
+        self, start: str | Path, seed: int | None, **twin_kwargs: Any
     ) -> tuple[DigitalTwin, Callable[[], DigitalTwin], bool]:
         """The exact twin (``sb3_twinning.common.twin_start.DefaultTwinProvider``); RT applies ``start``.
 
         :param start: ``twin_start`` (none is handled here).
         :param seed: unused (the default twin is the true model).
+        :param twin_kwargs: :class:`ToyTwin` options (``weights``, ``lr``, ``policy_lr``).
         """
-        return ToyTwin(), ToyTwin, False
+        factory = functools.partial(ToyTwin, **twin_kwargs) if twin_kwargs else ToyTwin
+        return factory(), factory, False
 
 
 #: Hidden activations of :data:`~sb3_twinning.common.twin_policies.ACTIVATIONS` in torch (torch's defaults).

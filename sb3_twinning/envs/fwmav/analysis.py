@@ -28,10 +28,23 @@ def mean_loads_at_rest(config: FWMAVConfig, action: np.ndarray, n: int = 400) ->
     for t in (np.arange(n) + 0.5) / n * config.dt:
         phi, phi_dot, alpha = flapping_angles(t, omega, amp, offset, config.pitch_amplitude)
         total += wing_loads(
-            0.0, 0.0, 0.0, phi, phi_dot, alpha, beta, p.radii, p.weights, 0.5 * config.air_density,
-            config.lift_slope, config.drag_base, config.drag_slope, config.r2, config.cop_shift,
+            0.0,
+            0.0,
+            0.0,
+            phi,
+            phi_dot,
+            alpha,
+            beta,
+            p.radii,
+            p.weights,
+            0.5 * config.air_density,
+            config.lift_slope,
+            config.drag_base,
+            config.drag_slope,
+            config.r2,
+            config.cop_shift,
             config.cop_shift_body,
-        )  # fmt: skip
+        )
     return total / n
 
 

@@ -90,8 +90,15 @@ class FWMAVConfig:
             values = getattr(self, name)
             if not all(math.isfinite(v) for v in values):
                 raise ValueError(f"FWMAVConfig.{name} must be finite numbers, got {values}")
-        positive = ("body_mass", "pitch_inertia", "mass_scale", "mean_chord", "wing_span", "flap_frequency",
-                    "max_abs_state")  # fmt: skip
+        positive = (
+            "body_mass",
+            "pitch_inertia",
+            "mass_scale",
+            "mean_chord",
+            "wing_span",
+            "flap_frequency",
+            "max_abs_state",
+        )
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):

@@ -36,9 +36,14 @@ def generate_database(
     cfg = (config or FWMAVConfig()).replace(**env_kwargs)
     rng = np.random.default_rng(seed)
     actions = gp_action_sequences(
-        rng, n_trajectories, cfg.n_cycles, np.asarray(cfg.action_low), np.asarray(cfg.action_high),
-        length_scale=length_scale, std_fraction=std_fraction,
-    )  # fmt: skip
+        rng,
+        n_trajectories,
+        cfg.n_cycles,
+        np.asarray(cfg.action_low),
+        np.asarray(cfg.action_high),
+        length_scale=length_scale,
+        std_fraction=std_fraction,
+    )
     physics = PhysicsParams(cfg)
     with preserve_torch_threads():  # the parallel kernel must not change the caller's torch threads
         states, _ = integrate_open_loop(actions, physics.vector, physics.radii, physics.weights, cfg.substeps)

@@ -11,6 +11,8 @@ calls :func:`default_twin`. Starts:
   case 1 (on 80 fresh GP trajectories ρ x/z/θ ≈ 0.999/0.997/0.983). The calibration (≈ 20 s, with a
   progress bar) runs once per machine: its weights are cached on disk (:func:`offline_cache_path`, keyed
   by everything they depend on) and in the process;
+- ``"offline_nominal"``: the ``"offline"`` twin of the *nominal* drone (``FWMAVConfig()``: its weights and
+  feature scaling) on whatever drone this env is — paper case 3, a twin that does not know the bias;
 - a twin file written by :func:`sb3_twinning.envs.fwmav.twin_io.save_twin` (``*.json``): its content is
   embedded in the factory, so a saved model does not depend on the file later.
 """
@@ -35,7 +37,7 @@ from sb3_twinning.envs.fwmav.closure import get_model
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.database import generate_database
 from sb3_twinning.envs.fwmav.twin import FWMAVTwin
-from sb3_twinning.envs.fwmav.twin_io import twin_from_dict
+from sb3_twinning.envs.fwmav.twin_io import twin_from_dict, twin_to_dict
 from sb3_twinning.twins.calibration import calibrate
 from sb3_twinning.twins.codegen import cache_dir
 
@@ -48,13 +50,23 @@ OFFLINE_ITERATIONS = 10000
 
 #: Modules whose source text determines the offline weights (database, twin, fit), hashed into the key.
 OFFLINE_SOURCES = (
-    "sb3_twinning.envs.fwmav.config", "sb3_twinning.envs.fwmav.frames", "sb3_twinning.envs.fwmav.kinematics",
-    "sb3_twinning.envs.fwmav.aerodynamics", "sb3_twinning.envs.fwmav.dynamics", "sb3_twinning.envs.fwmav.database",
-    "sb3_twinning.envs.fwmav.closure", "sb3_twinning.envs.fwmav.twin", "sb3_twinning.envs.fwmav.default_twin",
-    "sb3_twinning.common.gp_actions", "sb3_twinning.common.adam", "sb3_twinning.twins.polynomial",
-    "sb3_twinning.twins.calibration", "sb3_twinning.twins.integrator", "sb3_twinning.twins.symbolic",
+    "sb3_twinning.envs.fwmav.config",
+    "sb3_twinning.envs.fwmav.frames",
+    "sb3_twinning.envs.fwmav.kinematics",
+    "sb3_twinning.envs.fwmav.aerodynamics",
+    "sb3_twinning.envs.fwmav.dynamics",
+    "sb3_twinning.envs.fwmav.database",
+    "sb3_twinning.envs.fwmav.closure",
+    "sb3_twinning.envs.fwmav.twin",
+    "sb3_twinning.envs.fwmav.default_twin",
+    "sb3_twinning.common.gp_actions",
+    "sb3_twinning.common.adam",
+    "sb3_twinning.twins.polynomial",
+    "sb3_twinning.twins.calibration",
+    "sb3_twinning.twins.integrator",
+    "sb3_twinning.twins.symbolic",
     "sb3_twinning.twins.codegen",
-)  # fmt: skip
+)
 
 
 def _package_version() -> str:
@@ -73,8 +85,16 @@ def offline_key(config: FWMAVConfig, model_set: str) -> str:
     :param model_set: closure model set.
     """
     digest = hashlib.sha256()
-    identity = (dataclasses.astuple(config), model_set, get_model(model_set).monomials, OFFLINE_TRAJECTORIES,
-                OFFLINE_ITERATIONS, _package_version(), version("numpy"), version("sympy"))  # fmt: skip
+    identity = (
+        dataclasses.astuple(config),
+        model_set,
+        get_model(model_set).monomials,
+        OFFLINE_TRAJECTORIES,
+        OFFLINE_ITERATIONS,
+        _package_version(),
+        version("numpy"),
+        version("sympy"),
+    )
     digest.update(repr(identity).encode())
     for name in OFFLINE_SOURCES:
         digest.update(Path(importlib.util.find_spec(name).origin).read_bytes())
@@ -122,19 +142,37 @@ def offline_weights(config: FWMAVConfig, model_set: str = DEFAULT_MODEL_SET) -> 
     return weights
 
 
+def nominal_offline_twin() -> dict:
+    """The :func:`~sb3_twinning.envs.fwmav.twin_io.twin_to_dict` description of the ``"offline"`` M3 twin of
+    the nominal drone (``FWMAVConfig()``), the twin file of ``twin_start="offline_nominal"``."""
+    nominal = FWMAVConfig()
+    twin = FWMAVTwin(
+        DEFAULT_MODEL_SET, nominal, weights=np.array(offline_weights(nominal, DEFAULT_MODEL_SET))
+    )
+    return twin_to_dict(twin)
+
+
 def default_twin(
-    config: FWMAVConfig, start: str | Path, seed: int | None
+    config: FWMAVConfig, start: str | Path, seed: int | None, **twin_kwargs: object
 ) -> tuple[DigitalTwin, Callable[[], DigitalTwin], bool]:
     """The M3 twin of ``config``, a picklable factory of it, and whether ``start`` was applied here.
 
     :param config: the drone's constants.
-    :param start: ``twin_start``: ``"offline"`` and ``*.json`` twin files are applied here, the rest by RT.
+    :param start: ``twin_start``: ``"offline"``, ``"offline_nominal"`` and ``*.json`` twin files are applied
+        here (module docstring), the rest by RT.
     :param seed: seed of the near-zero initial weights.
+    :param twin_kwargs: further :class:`~sb3_twinning.envs.fwmav.twin.FWMAVTwin` options (``init_scale``,
+        ``lr``, ``policy_lr``, ``alpha_p``, ``substeps``, ...).
     """
-    if isinstance(start, (str, Path)) and Path(start).suffix == ".json":
-        factory = functools.partial(twin_from_dict, json.loads(Path(start).read_text()), config)
+    if start == "offline_nominal":
+        factory = functools.partial(twin_from_dict, nominal_offline_twin(), config, **twin_kwargs)
         return factory(), factory, True
-    factory = functools.partial(FWMAVTwin, DEFAULT_MODEL_SET, config, seed=seed)
+    if isinstance(start, (str, Path)) and Path(start).suffix == ".json":
+        factory = functools.partial(
+            twin_from_dict, json.loads(Path(start).read_text()), config, **twin_kwargs
+        )
+        return factory(), factory, True
+    factory = functools.partial(FWMAVTwin, DEFAULT_MODEL_SET, config, seed=seed, **twin_kwargs)
     twin = factory()
     if start == "offline":
         twin.set_weights(np.array(offline_weights(config, DEFAULT_MODEL_SET)))

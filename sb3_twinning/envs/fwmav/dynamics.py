@@ -83,10 +83,23 @@ def body_rhs(
     u, w, q, x, z, th = y[0], y[1], y[2], y[3], y[4], y[5]
     phi, phi_dot, alpha = flapping_angles(t, p[P_OMEGA], action[0], action[2], p[P_PITCH_AMPLITUDE])
     fx, fz, ty = wing_loads(
-        u, w, q, phi, phi_dot, alpha, action[1], radii, weights, p[P_HALF_AIR_DENSITY],
-        p[P_LIFT_SLOPE], p[P_DRAG_BASE], p[P_DRAG_SLOPE], p[P_R2], p[P_COP_SHIFT],
+        u,
+        w,
+        q,
+        phi,
+        phi_dot,
+        alpha,
+        action[1],
+        radii,
+        weights,
+        p[P_HALF_AIR_DENSITY],
+        p[P_LIFT_SLOPE],
+        p[P_DRAG_BASE],
+        p[P_DRAG_SLOPE],
+        p[P_R2],
+        p[P_COP_SHIFT],
         p[P_COP_SHIFT_BODY],
-    )  # fmt: skip
+    )
     sin_th, cos_th = math.sin(th), math.cos(th)
     du, dw, dq, dx, dz, dth = g2(u, w, q, sin_th, cos_th, p[P_GRAVITY])
     out = np.empty(12)

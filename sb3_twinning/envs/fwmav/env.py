@@ -144,17 +144,19 @@ class FWMAVEnv(gym.Env):
         return render_drone(self.config, self._body, self._last_action, np.asarray(self._path))
 
     def default_twin(
-        self, start: str | Path, seed: int | None
+        self, start: str | Path, seed: int | None, **twin_kwargs: Any
     ) -> tuple[DigitalTwin, Callable[[], DigitalTwin], bool]:
         """The M3 twin RT uses for this drone (``sb3_twinning.common.twin_start.DefaultTwinProvider``).
 
-        :param start: ``twin_start`` (``"offline"`` and ``*.json`` files are applied here).
+        :param start: ``twin_start`` (``"offline"``, ``"offline_nominal"`` and ``*.json`` files are applied
+            here; :func:`sb3_twinning.envs.fwmav.default_twin.default_twin`).
         :param seed: the RT model's seed.
+        :param twin_kwargs: ``FWMAVTwin`` options (``init_scale``, ``lr``, ``policy_lr``, ``alpha_p``, ...).
         :return: the twin, a picklable factory of it, and whether ``start`` was applied.
         """
         from sb3_twinning.envs.fwmav.default_twin import default_twin
 
-        return default_twin(self.config, start, seed)
+        return default_twin(self.config, start, seed, **twin_kwargs)
 
     # helpers -------------------------------------------------------------------------------------
     @staticmethod

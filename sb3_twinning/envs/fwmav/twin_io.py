@@ -28,8 +28,18 @@ from sb3_twinning.envs.fwmav.twin import FWMAVTwin
 FORMAT = "sb3_twinning/fwmav-twin"
 VERSION = 1
 #: Entries every twin file must have.
-REQUIRED_KEYS = ("format", "version", "model", "variables", "features", "monomials", "weights", "scaling",
-                 "substeps", "alpha_p")  # fmt: skip
+REQUIRED_KEYS = (
+    "format",
+    "version",
+    "model",
+    "variables",
+    "features",
+    "monomials",
+    "weights",
+    "scaling",
+    "substeps",
+    "alpha_p",
+)
 
 
 def twin_to_dict(twin: FWMAVTwin) -> dict:

@@ -1,4 +1,4 @@
-"""Collect the per-episode records of :mod:`sb3_twinning.experiments.records` during ``learn``.
+"""Per-episode statistics of a training run, collected during ``learn`` (the records of :mod:`sb3_twinning.experiments.records`).
 
 Works for ``RTDDPG`` (its referee writes one logger row per episode, captured by :class:`RowCapture`)
 and for the plain baselines (DDPG, TD3, SAC) alike; the mean critic Q is measured the same way for all, and

@@ -1,13 +1,27 @@
-"""The Pendulum-v1 study (``sb3-twinning reproduce pendulum``): one job's record and progress, the summary's
-thresholds and time ratios, and record validation."""
+"""The comparisons with rl-zoo3's peers (``sb3-twinning reproduce pendulum``): one job's record and progress,
+the summary's thresholds and time ratios, record validation, and the study as a configuration of the one
+framework."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from sb3_twinning.experiments.pendulum import check_result, first_crossing, run_job, summary
+from sb3_twinning.experiments.comparison import PENDULUM, first_crossing, own_model_free, summary
+from sb3_twinning.experiments.protocols import PeriodicEvaluation
 from sb3_twinning.experiments.runner import Job
+from sb3_twinning.experiments.study import StudyJobs
+
+JOBS = StudyJobs({PENDULUM.name: PENDULUM.study})
+
+
+def test_the_pendulum_study_is_a_configuration_of_the_framework():
+    study = PENDULUM.study
+    assert isinstance(study.protocol, PeriodicEvaluation) and study.budget.amount == 20_000
+    assert {m.env for m in study.methods.values()} == {"Pendulum-v1"}
+    assert [m.algorithm for m in study.methods.values()] == ["rtddpg", "rttd3", "ddpg", "td3", "sac"]
+    assert own_model_free(PENDULUM) == {"rtddpg": "ddpg", "rttd3": "td3"}  # from the registry
+    assert [j.path(".").name for j in study.jobs(1, 1200, ["rtddpg"])] == ["seed_000_steps1200.npz"]
 
 
 def test_an_rt_job_reports_every_step_it_learnt():
@@ -18,15 +32,15 @@ def test_an_rt_job_reports_every_step_it_learnt():
         def put(self, n: int) -> None:
             ticks.append(n)
 
-    job = Job("pendulum", "rtddpg", 0, 1200)
-    arrays = run_job(job, Sink())
-    assert ticks == [600, 600] and sum(ticks) == job.episodes
+    job = Job("pendulum", "rtddpg", 0, 1200, "steps")
+    arrays = JOBS(job, Sink())
+    assert ticks == [600, 600] and sum(ticks) == job.budget
     np.testing.assert_array_equal(arrays["eval_steps"], [600, 1200])
     assert np.all(np.isfinite(arrays["eval_return"])) and np.all(arrays["eval_return"] < 0)
     assert np.all(np.diff(arrays["train_seconds"]) > 0)
-    check_result(job, arrays)
+    JOBS.check(job, arrays)
     with pytest.raises(ValueError, match="budget is 2000"):
-        check_result(Job("pendulum", "rtddpg", 0, 2000), arrays)
+        JOBS.check(Job("pendulum", "rtddpg", 0, 2000, "steps"), arrays)
 
 
 def _record(returns, seconds_per_step, steps=(500, 1000, 1500)):
@@ -41,7 +55,7 @@ def test_summary_thresholds_use_the_seed_mean_and_time_ratios_their_own_model_fr
         "rtddpg": _record([[-900, -400, -100], [-500, -200, -200]], 0.008),
         "ddpg": _record([[-1200, -1000, -150], [-1200, -900, -190]], 0.005),
     }
-    rows = {r["method"]: r for r in summary(results)}
+    rows = {r["method"]: r for r in summary(results, (-400.0, -200.0), {"rtddpg": "ddpg"})}
     assert (rows["rtddpg"]["steps_to_400"], rows["rtddpg"]["steps_to_200"]) == (1000, 1500)
     assert rows["ddpg"]["steps_to_400"] == 1500 and rows["ddpg"]["steps_to_200"] == 1500
     assert rows["rtddpg"]["final_mean"] == pytest.approx(-150) and rows["rtddpg"]["final_std"] > 0
