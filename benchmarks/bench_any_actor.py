@@ -22,7 +22,7 @@ from sb3_twinning.twins.reward import pendulum_reward, user_reward
 
 def torch_cost(twin, policy: SquashedMLP, params: th.Tensor, starts: np.ndarray) -> th.Tensor:
     """J_a of the same discrete rollout as the compiled kernels (RK4, end-of-step reporting), in torch."""
-    c = th.as_tensor(twin._constants)
+    c = th.as_tensor(twin.system_constants)
     d, m = twin.state_dim, twin.action_dim
     weights = th.as_tensor(twin.get_weights()).reshape(d, -1)
     exps = th.as_tensor(np.array(twin.model.monomials), dtype=th.float64)

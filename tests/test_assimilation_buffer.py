@@ -56,9 +56,21 @@ def test_bad_input():
     with pytest.raises(ValueError, match="finite"):
         buffer.add(traj(0.0), float("nan"))
     buffer.add(traj(0.0), 1.0)
-    with pytest.raises(ValueError, match="shapes"):
-        buffer.add(traj(0.0, n_steps=5), 1.0)
+    with pytest.raises(ValueError, match="dimensions 3/1 differ from the buffer's 2/1"):
+        buffer.add(Trajectories(np.zeros((5, 3)), np.zeros((4, 1))), 1.0)
     with pytest.raises(ValueError, match="one trajectory"):
         buffer.add(Trajectories(np.zeros((2, 5, 2)), np.zeros((2, 4, 1))), 1.0)
     with pytest.raises(ValueError, match="empty"):
         AssimilationBuffer(2).trajectories()
+
+
+def test_episodes_of_any_length_are_kept_and_padded():
+    """An early-ended episode joins the buffer; the batch pads it (last state repeated) and says its length."""
+    buffer = AssimilationBuffer(3)
+    buffer.add(traj(1.0, n_steps=4), 1.0)
+    buffer.add(traj(2.0, n_steps=2), 1.0)
+    data = buffer.trajectories()
+    assert data.states.shape == (2, 5, 2) and data.lengths.tolist() == [4, 2]
+    np.testing.assert_array_equal(data.states[1, 3:], np.full((2, 2), 2.0))
+    assert [len(b.actions[0]) for b in data.by_length()] == [4, 2]
+    assert data.windows(2).states.shape == (3, 3, 2)  # two windows of the long episode, one of the short

@@ -191,6 +191,7 @@ def test_pendulum_reward_kernel_equals_the_envs_reward():
             twin.reward.params,
             twin._constants,
             out,
+            twin._kernels.kernel_scratch(twin._constants),
         )
         assert out[0] == pytest.approx(reward, rel=1e-5)
         obs = next_obs

@@ -45,7 +45,7 @@ def test_conf_with_a_bad_value(capsys, tmp_path):
     conf = tmp_path / "bad.yml"
     conf.write_text("FWMAV-v0:\n  gamma: 1.5\n")
     err = exit_message(["train", "--conf", str(conf)], capsys)
-    assert "gamma = 1.5" in err and "(0, 1]" in err
+    assert "gamma = 1.5" in err and "[0, 1]" in err
 
 
 def test_conf_with_code_in_policy_kwargs(capsys, tmp_path):
@@ -96,3 +96,38 @@ def test_out_below_a_file(capsys, tmp_path):
 
 def test_bad_worker_count(capsys):
     assert "--workers 0" in exit_message(["reproduce", "case1", "--workers", "0"], capsys)
+
+
+def test_an_env_rt_cannot_use_is_one_line(capsys):
+    err = exit_message(["train", "--env", "CartPole-v1"], capsys)
+    assert "RTDDPG needs Box observation and action spaces, its action space is Discrete(2)" in err
+
+
+def test_train_any_registered_box_env(tmp_path, capsys):
+    """Pendulum-v1 with the shipped entry of rttd3.yml; MountainCarContinuous-v0 (no shipped entry) with the
+    generic defaults; DDPG (SB3's) needs a budget."""
+    main(
+        ["train", "--algo", "rttd3", "--env", "Pendulum-v1", "--steps", "400", "--save", str(tmp_path / "p")]
+    )
+    out = capsys.readouterr().out
+    assert "rttd3: 2 episodes" in out and (tmp_path / "p.zip").exists()
+    main(
+        [
+            "train",
+            "--algo",
+            "rtddpg",
+            "--env",
+            "MountainCarContinuous-v0",
+            "--steps",
+            "999",
+            "--save",
+            str(tmp_path / "m"),
+        ]
+    )
+    out = capsys.readouterr().out
+    assert "no shipped settings for MountainCarContinuous-v0 in rtddpg.yml; using the defaults" in out
+    assert (
+        "rtddpg: 3 episodes" in out and (tmp_path / "m.zip").exists()
+    )  # GP episodes that reach the goal end early
+    err = exit_message(["train", "--algo", "td3", "--env", "Pendulum-v1"], capsys)
+    assert "give --steps or --episodes" in err

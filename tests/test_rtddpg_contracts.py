@@ -149,11 +149,12 @@ def test_a_twin_state_that_a_save_cannot_hold_is_named(tmp_path):
 @pytest.mark.parametrize(
     ("key", "value", "message"),
     [
-        ("gamma", -3.0, "gamma must be in \\(0, 1\\], got -3.0"),
-        ("tau", 0.0, "tau must be in"),
+        ("gamma", -3.0, "gamma must be in \\[0, 1\\], got -3.0"),
+        ("tau", 1.5, "tau must be in"),
         ("batch_size", 0, "batch_size must be an integer >= 1"),
         ("learning_rate", float("nan"), "learning_rate must be a finite number"),
         ("gradient_steps", 2.5, "gradient_steps must be an integer"),
+        ("gradient_steps", -2, "gradient_steps must be an integer >= 0, or -1"),
     ],
 )
 def test_out_of_range_ddpg_settings_are_refused(key, value, message):

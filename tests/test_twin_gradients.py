@@ -156,14 +156,16 @@ def test_jacobian_kernels_match_finite_differences_of_rhs():
         twin.get_weights(),
     )
 
+    work = k.kernel_scratch(twin._constants)
+
     def f(s_, a_, w_):
         out = np.zeros(6)
-        k.rhs(s_, a_, w_, twin._constants, out)
+        k.rhs(s_, a_, w_, twin._constants, out, work)
         return lam @ out
 
     s_bar, w_bar, a_bar, s_bar2 = np.zeros(6), np.zeros(wp.size), np.zeros(3), np.zeros(6)
-    k.vjp_w(s, a, wp, twin._constants, lam, s_bar, w_bar)
-    k.vjp_a(s, a, wp, twin._constants, lam, s_bar2, a_bar)
+    k.vjp_w(s, a, wp, twin._constants, lam, s_bar, w_bar, work)
+    k.vjp_a(s, a, wp, twin._constants, lam, s_bar2, a_bar, work)
     np.testing.assert_allclose(s_bar, s_bar2)
     assert _rel_err(s_bar, _central_fd(lambda x: f(x, a, wp), s)) < 1e-7
     assert _rel_err(a_bar, _central_fd(lambda x: f(s, x, wp), a, 1e-8)) < 1e-6

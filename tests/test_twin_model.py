@@ -50,7 +50,9 @@ def test_derivation_is_cached_and_uses_the_shared_g2():
     twin = FWMAVTwin("M3", CFG, weights=np.zeros(39))
     s = np.array([0.3, -0.7, 0.4, 1.0, 2.0, 0.25])
     out = np.zeros(6)
-    twin._kernels.rhs(s, LOW, twin.get_weights(), twin._constants, out)
+    twin._kernels.rhs(
+        s, LOW, twin.get_weights(), twin._constants, out, twin._kernels.kernel_scratch(twin._constants)
+    )
     expected = g2(s[0], s[1], s[2], np.sin(s[5]), np.cos(s[5]), CFG.gravity)
     np.testing.assert_allclose(out, expected, atol=1e-15)
 
@@ -162,11 +164,12 @@ def test_vectorised_numpy_jacobians_agree_with_the_compiled_kernels():
     wp, c = twin.get_weights(), twin._constants
     jac_s, jac_a, jac_w = nd.jac_s(s, a, wp, c), nd.jac_a(s, a, wp, c), nd.jac_w(s, a, wp, c)
     assert nd.f(s, a, wp, c).shape == (5, 6) and jac_s.shape == (5, 6, 6) and jac_w.shape == (5, 6, 84)
+    work = twin._kernels.kernel_scratch(c)
     for i in range(5):
         out, s_bar, w_bar, a_bar = np.zeros(6), np.zeros(6), np.zeros(84), np.zeros(3)
-        twin._kernels.rhs(s[i], a[i], wp, c, out)
-        twin._kernels.vjp_w(s[i], a[i], wp, c, lam[i], s_bar, w_bar)
-        twin._kernels.vjp_a(s[i], a[i], wp, c, lam[i], np.zeros(6), a_bar)
+        twin._kernels.rhs(s[i], a[i], wp, c, out, work)
+        twin._kernels.vjp_w(s[i], a[i], wp, c, lam[i], s_bar, w_bar, work)
+        twin._kernels.vjp_a(s[i], a[i], wp, c, lam[i], np.zeros(6), a_bar, work)
         np.testing.assert_allclose(nd.f(s, a, wp, c)[i], out, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(lam[i] @ jac_s[i], s_bar, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(lam[i] @ jac_a[i], a_bar, rtol=1e-12, atol=1e-10)

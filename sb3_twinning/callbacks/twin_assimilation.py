@@ -3,10 +3,10 @@
 Step 3 offers the finished episode to the assimilation buffer D_A (max-variance eq. 7 or min-error rule);
 step 4 runs n_G ADAM iterations of the twin's closure weights w_p on D_A (adjoint gradient, eqs. 10–12).
 A fit that diverges or leaves non-finite weights is undone (the twin's state before the fit is restored)
-and flagged as a model failure for the referee. An episode shorter than the env's episode length (terminated
-early, e.g. diverged) is not offered to D_A. Writes ``pending.assimilation``
+and flagged as a model failure for the referee. Every finite episode is offered to D_A, one that ended early
+too (J_p uses the windows it has). Writes ``pending.assimilation``
 (:class:`~sb3_twinning.common.episode.AssimilationOutcome`); logs ``twin/assimilation_cost``,
-``twin/buffer_changed``, ``twin/buffer_size``, ``twin/episode_skipped``, ``twin/fit_rejected`` and
+``twin/buffer_changed``, ``twin/buffer_size``, ``twin/episode_steps``, ``twin/fit_rejected`` and
 ``twin/fit_diverged``.
 """
 
@@ -29,13 +29,12 @@ class TwinAssimilationCallback(RTStepCallback):
         if pending is None or pending.record is None:
             return
         record, buffer, twin = pending.record, model.assimilation_buffer, model.twin
-        offered = record.trajectory.actions.shape[1] == model.episode_steps  # early-ended ones are skipped
-        changed = buffer.add(record.trajectory, record.cost) if offered else False
-        self.logger.record("twin/episode_skipped", float(not offered))
+        changed = buffer.add(record.trajectory, record.cost)  # every finite episode, an early-ended one too
+        self.logger.record("twin/episode_steps", record.trajectory.actions.shape[1])
         self.logger.record("twin/buffer_changed", float(changed))
         self.logger.record("twin/buffer_size", len(buffer))
         if len(buffer) == 0:
-            pending.assimilation = AssimilationOutcome(offered, changed, fitted=False, fit_failed=False)
+            pending.assimilation = AssimilationOutcome(changed, fitted=False, fit_failed=False)
             return
         data = buffer.trajectories()
         before = twin.get_state()
@@ -43,7 +42,7 @@ class TwinAssimilationCallback(RTStepCallback):
         failed = bool(report.diverged) or not np.all(np.isfinite(twin.get_weights()))
         if failed:
             twin.set_state(before)
-        pending.assimilation = AssimilationOutcome(offered, changed, fitted=True, fit_failed=failed)
+        pending.assimilation = AssimilationOutcome(changed, fitted=True, fit_failed=failed)
         cost = float(report.costs[-1]) if len(report.costs) else twin.assimilation_cost(data)
         self.logger.record(
             "twin/assimilation_cost", cost if np.isfinite(cost) and not failed else float("inf")

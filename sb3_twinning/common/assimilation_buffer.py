@@ -8,7 +8,9 @@ one of two rules:
   their mean — diversity of the state–action pairs used for model learning;
 - ``"min_error"``: the trajectories closest to the target, i.e. with the lowest real episode cost J̌_a.
 
-Each :meth:`AssimilationBuffer.add` reports whether the buffer content changed.
+Each :meth:`AssimilationBuffer.add` reports whether the buffer content changed. Episodes may have any length
+(an episode that ended early): the batch pads them to the longest (:meth:`Trajectories.padded`), and ξ is
+computed on that batch (a padded episode rests at its last state).
 """
 
 from __future__ import annotations
@@ -44,13 +46,11 @@ class AssimilationBuffer:
             raise ValueError(f"assimilation buffer strategy must be one of {STRATEGIES}, got {strategy!r}")
         self.capacity = int(capacity)
         self.strategy = strategy
-        self._states: list[np.ndarray] = []
-        self._actions: list[np.ndarray] = []
-        self._rewards: list[np.ndarray | None] = []
+        self._episodes: list[Trajectories] = []
         self._costs: list[float] = []
 
     def __len__(self) -> int:
-        return len(self._states)
+        return len(self._episodes)
 
     @property
     def costs(self) -> np.ndarray:
@@ -58,39 +58,49 @@ class AssimilationBuffer:
         return np.asarray(self._costs, dtype=np.float64)
 
     def trajectories(self) -> Trajectories:
-        """The stored trajectories as one batch (what the twin is fitted to)."""
-        if not self._states:
+        """The stored trajectories as one batch (what the twin is fitted to), padded to the longest."""
+        if not self._episodes:
             raise ValueError("the assimilation buffer is empty")
-        rewards = None if any(r is None for r in self._rewards) else np.stack(self._rewards)
-        return Trajectories(np.stack(self._states), np.stack(self._actions), rewards)
+        lengths = {int(e.actions.shape[1]) for e in self._episodes}
+        if len(lengths) == 1:
+            rewards = (
+                None
+                if any(e.rewards is None for e in self._episodes)
+                else np.concatenate([e.rewards for e in self._episodes])
+            )
+            return Trajectories(
+                np.concatenate([e.states for e in self._episodes]),
+                np.concatenate([e.actions for e in self._episodes]),
+                rewards,
+            )
+        return Trajectories.padded(self._episodes)
 
     def add(self, trajectory: Trajectories, cost: float) -> bool:
         """Offer one real trajectory; returns True if the buffer content changed.
 
-        :param trajectory: a single episode (``len(trajectory) == 1``), same shape as the stored ones.
+        :param trajectory: a single episode (``len(trajectory) == 1``) of any length, with the stored ones'
+            state and action dimensions.
         :param cost: its real episode cost J̌_a (finite; used by ``"min_error"``).
         """
         if len(trajectory) != 1:
             raise ValueError(f"add one trajectory at a time, got a batch of {len(trajectory)}")
         if not np.isfinite(cost):
             raise ValueError(f"the episode cost must be finite, got {cost!r}")
-        states, actions = trajectory.states[0], trajectory.actions[0]
-        if self._states and (
-            states.shape != self._states[0].shape or actions.shape != self._actions[0].shape
+        episode = trajectory.by_length()[0]  # without padding
+        if self._episodes and (
+            episode.states.shape[2] != self._episodes[0].states.shape[2]
+            or episode.actions.shape[2] != self._episodes[0].actions.shape[2]
         ):
             raise ValueError(
-                f"trajectory shapes {states.shape}/{actions.shape} differ from the buffer's "
-                f"{self._states[0].shape}/{self._actions[0].shape}"
+                f"trajectory dimensions {episode.states.shape[2]}/{episode.actions.shape[2]} differ from the "
+                f"buffer's {self._episodes[0].states.shape[2]}/{self._episodes[0].actions.shape[2]}"
             )
-        self._states.append(states)
-        self._actions.append(actions)
-        self._rewards.append(None if trajectory.rewards is None else trajectory.rewards[0])
+        self._episodes.append(episode)
         self._costs.append(float(cost))
-        if len(self._states) <= self.capacity:
+        if len(self._episodes) <= self.capacity:
             return True
         drop = self._choose_drop()
-        for store in (self._states, self._actions, self._rewards, self._costs):
-            del store[drop]
+        del self._episodes[drop], self._costs[drop]
         return drop != self.capacity
 
     def _choose_drop(self) -> int:
@@ -101,6 +111,6 @@ class AssimilationBuffer:
         if self.strategy == "min_error":
             score = np.asarray(self._costs)
         else:
-            stacked = np.stack(self._states)
+            stacked = Trajectories.padded(self._episodes).states
             score = np.array([buffer_variance(np.delete(stacked, i, axis=0)) for i in range(len(stacked))])
         return int(len(score) - 1 - np.argmax(score[::-1]))

@@ -1,4 +1,6 @@
-"""Default hyperparameters of RT on the paper's drone (Table 1) and the choices for what Table 1 leaves open.
+"""RT's default hyperparameters: the paper's (Table 1 and the choices for what it leaves open), which an env
+may recommend (``FWMAV-v0`` does: :data:`PAPER_SETTINGS`), and the generic defaults of any other Box env
+(:data:`GENERIC_SETTINGS`); :mod:`sb3_twinning.common.settings` picks between them.
 
 Shared by every RT algorithm (:class:`~sb3_twinning.rtddpg.RTDDPG`, :class:`~sb3_twinning.rttd3.RTTD3`) and
 the model-free baseline (:func:`~sb3_twinning.common.baseline.make_ddpg_baseline`) so that the comparison
@@ -51,6 +53,38 @@ DDPG_KWARGS: dict[str, Any] = {
 TD3_KWARGS: dict[str, Any] = {"policy_delay": 2, "target_policy_noise": 0.2, "target_noise_clip": 0.5}
 #: Critics of DDPG (one) and of TD3 (clipped double Q, two).
 DDPG_N_CRITICS, TD3_N_CRITICS = 1, 2
+
+
+#: RT's settings on the paper's drone (Table 1 and the documented choices): what ``FWMAV-v0`` recommends.
+PAPER_SETTINGS: dict[str, Any] = {
+    **DDPG_KWARGS,
+    "n_bootstrap_episodes": N_BOOTSTRAP,
+    "assimilation_size": N_BOOTSTRAP,
+    "n_twin_iterations": N_TWIN_ITERATIONS,
+    "n_mb_iterations": N_MB_ITERATIONS,
+    "net_arch": DEFAULT_NET_ARCH,
+}
+
+#: RT's defaults on an env that recommends no settings, chosen once for Box envs and never per env: SB3's
+#: off-policy habits (a replay buffer of 10⁶, one update per env step, τ = 0.005, mini-batch 256; the
+#: GP bootstrap episodes are the warm-up, so the updates start after them), an MLP actor of 64 × 64 ReLU
+#: units (the twin differentiates it: its cost grows with the actor) and SB3's 400 × 300 critic, and the
+#: paper's RT loop (N_e = 5 bootstrap episodes and D_A, n_G = 50, n_mb = 30, the referee's Table 1).
+GENERIC_SETTINGS: dict[str, Any] = {
+    "learning_rate": 1e-3,
+    "buffer_size": 1_000_000,
+    "learning_starts": 0,
+    "batch_size": 256,
+    "tau": 0.005,
+    "gamma": 0.99,
+    "train_freq": (1, "episode"),
+    "gradient_steps": -1,
+    "n_bootstrap_episodes": N_BOOTSTRAP,
+    "assimilation_size": N_BOOTSTRAP,
+    "n_twin_iterations": N_TWIN_ITERATIONS,
+    "n_mb_iterations": N_MB_ITERATIONS,
+    "net_arch": {"pi": [64, 64], "qf": [400, 300]},
+}
 
 
 def policy_kwargs(n_critics: int = DDPG_N_CRITICS) -> dict[str, Any]:

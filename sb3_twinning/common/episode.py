@@ -78,13 +78,11 @@ class EpisodeRecorder:
 class AssimilationOutcome:
     """What steps 3–4 (the twin assimilation) did with a pending episode.
 
-    :param offered: the episode was offered to D_A (it has the full episode length).
     :param buffer_changed: D_A changed.
     :param fitted: the twin was fitted (D_A was not empty).
     :param fit_failed: the fit diverged and was undone (a model failure for the referee).
     """
 
-    offered: bool
     buffer_changed: bool
     fitted: bool
     fit_failed: bool

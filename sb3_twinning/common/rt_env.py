@@ -34,6 +34,23 @@ def time_limit(env: VecEnv) -> int | None:
     return int(spec.max_episode_steps) if spec is not None and spec.max_episode_steps else None
 
 
+def check_rt_spaces(env: object, algorithm: str) -> None:
+    """ValueError in one line unless ``env`` (a gymnasium env or a VecEnv) has 1-D Box observation and action
+    spaces (before SB3's own checks, whose message is an assertion's traceback).
+
+    :param env: the env.
+    :param algorithm: the algorithm's name, for the message.
+    """
+    for name in ("observation", "action"):
+        space = getattr(env, f"{name}_space", None)
+        if not isinstance(space, spaces.Box) or len(space.shape) != 1:
+            spec = getattr(env, "spec", None)
+            label = f" {spec.id}" if spec is not None else ""
+            raise ValueError(
+                f"{algorithm} needs 1-D Box observation and action spaces; the env{label} has {name} space {space}"
+            )
+
+
 def check_rt_env(env: VecEnv) -> None:
     """Raise ValueError if RT cannot train on ``env`` (see the module docstring).
 

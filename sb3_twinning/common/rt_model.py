@@ -13,6 +13,7 @@ import numpy as np
 
 from sb3_twinning.common.assimilation_buffer import AssimilationBuffer
 from sb3_twinning.common.episode import PendingEpisode
+from sb3_twinning.common.health import ModelBasedHealth
 from sb3_twinning.common.referee import Referee
 from sb3_twinning.common.twin import DigitalTwin
 from sb3_twinning.common.twin_policies import TwinPolicy
@@ -58,7 +59,8 @@ class RTModel(Protocol):
     :ivar n_twin_iterations: n_G.
     :ivar n_mb_iterations: n_mb.
     :ivar n_real_episodes: real episodes finished so far.
-    :ivar episode_steps: steps of a full real episode (shorter ones are not assimilated).
+    :ivar episode_steps: steps of a full real episode, 0 if unknown.
+    :ivar mb_health: consecutive paused model-based updates (the warning when they last).
     :ivar num_timesteps: SB3's step counter (the TensorBoard step).
     :ivar log_interval: episodes between two log rows of the running ``learn`` (None: no rows).
     """
@@ -73,6 +75,7 @@ class RTModel(Protocol):
     n_mb_iterations: int
     n_real_episodes: int
     episode_steps: int
+    mb_health: ModelBasedHealth
     num_timesteps: int
     log_interval: int | None
 

@@ -2,6 +2,8 @@
 
 Convention: ``states[k]`` is the state s_k the environment reports after step k (``states[0]`` the initial
 state) and ``actions[k]`` the physical action applied during step k + 1, so ``states`` has one more row.
+Episodes of different lengths (an episode that ended early) share one batch padded to the longest, with
+their ``lengths``: the padding repeats an episode's last state and action (reward 0) and means nothing.
 """
 
 from __future__ import annotations
@@ -22,11 +24,14 @@ class Trajectories:
     :param actions: shape (n, N_c, action_dim), physical (unscaled) actions.
     :param rewards: shape (n, N_c), the rewards r_k the env gave for the steps, or None if not recorded
         (a twin that models the reward needs them).
+    :param lengths: shape (n,), the steps each episode really has (≤ N_c; the rest is padding), or None:
+        every episode has N_c steps.
     """
 
     states: np.ndarray
     actions: np.ndarray
     rewards: np.ndarray | None = None
+    lengths: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.states = np.asarray(self.states, dtype=np.float64)
@@ -58,25 +63,97 @@ class Trajectories:
                 raise ValueError("trajectory rewards contain NaN or inf")
         if not (np.all(np.isfinite(self.states)) and np.all(np.isfinite(self.actions))):
             raise ValueError("trajectories contain NaN or inf")
+        if self.lengths is not None:
+            lengths = np.asarray(self.lengths).reshape(-1)
+            if lengths.shape != (n,) or not np.all(
+                (lengths >= 1) & (lengths <= n1 - 1) & (lengths == lengths // 1)
+            ):
+                raise ValueError(f"lengths must be {n} integers in [1, {n1 - 1}], got {self.lengths!r}")
+            self.lengths = None if np.all(lengths == n1 - 1) else lengths.astype(np.int64)
 
     def __len__(self) -> int:
         return self.states.shape[0]
 
     def __getitem__(self, index: int | slice | np.ndarray) -> Trajectories:
         rewards = None if self.rewards is None else self.rewards[index]
-        return Trajectories(self.states[index], self.actions[index], rewards)
+        lengths = None if self.lengths is None else np.atleast_1d(self.lengths[index])
+        return Trajectories(self.states[index], self.actions[index], rewards, lengths)
+
+    @property
+    def steps(self) -> np.ndarray:
+        """The steps each episode really has (N_c for every one without ``lengths``)."""
+        if self.lengths is None:
+            return np.full(len(self), self.actions.shape[1], dtype=np.int64)
+        return self.lengths
+
+    @classmethod
+    def padded(cls, episodes: list[Trajectories]) -> Trajectories:
+        """One batch of episodes of any lengths, padded to the longest (module docstring).
+
+        :param episodes: full-length batches or single episodes (their own ``lengths`` respected).
+        """
+        if not episodes:
+            raise ValueError("no episodes to batch")
+        longest = max(int(e.actions.shape[1]) for e in episodes)
+        states, actions, rewards, lengths = [], [], [], []
+        with_rewards = all(e.rewards is not None for e in episodes)
+        for batch in episodes:
+            for i, steps in enumerate(batch.steps):
+                pad = longest - int(steps)
+                states.append(
+                    np.concatenate(
+                        [batch.states[i, : steps + 1], np.repeat(batch.states[i, steps : steps + 1], pad, 0)]
+                    )
+                )
+                actions.append(
+                    np.concatenate(
+                        [batch.actions[i, :steps], np.repeat(batch.actions[i, steps - 1 : steps], pad, 0)]
+                    )
+                )
+                if with_rewards:
+                    rewards.append(np.concatenate([batch.rewards[i, :steps], np.zeros(pad)]))
+                lengths.append(int(steps))
+        return cls(
+            np.stack(states),
+            np.stack(actions),
+            np.stack(rewards) if with_rewards else None,
+            np.array(lengths),
+        )
+
+    def by_length(self) -> list[Trajectories]:
+        """The episodes in batches of one length each, without padding (in order of first appearance)."""
+        if self.lengths is None:
+            return [self]
+        batches = []
+        for steps in dict.fromkeys(self.lengths.tolist()):
+            pick = np.flatnonzero(self.lengths == steps)
+            rewards = None if self.rewards is None else self.rewards[pick, :steps]
+            batches.append(Trajectories(self.states[pick, : steps + 1], self.actions[pick, :steps], rewards))
+        return batches
 
     def windows(self, length: int) -> Trajectories:
         """The episodes cut into consecutive windows of ``length`` steps, each starting from its recorded
         state (multiple shooting: a twin replays every window from where the real system was).
 
         A trailing part shorter than ``length`` is dropped; episodes of at most ``length`` steps are
-        returned as they are.
+        returned as they are. An episode shorter than the batch (``lengths``) gives the windows it has (one
+        shorter than a window gives none); the windows of a batch have one length, so they need no padding.
 
         :param length: steps per window (≥ 1).
         """
         if int(length) != length or length < 1:
             raise ValueError(f"window length must be an integer >= 1, got {length!r}")
+        if self.lengths is not None:
+            parts = [batch.windows(length) for batch in self.by_length() if batch.actions.shape[1] >= length]
+            if not parts:
+                return Trajectories.padded(
+                    self.by_length()
+                )  # no episode fills a window: the episodes as they are
+            return Trajectories(
+                np.concatenate([p.states for p in parts]),
+                np.concatenate([p.actions for p in parts]),
+                None if self.rewards is None else np.concatenate([p.rewards for p in parts]),
+            )
         n_steps = self.actions.shape[1]
         if n_steps <= length:
             return self
@@ -96,6 +173,8 @@ class Trajectories:
         arrays = {"states": self.states, "actions": self.actions}
         if self.rewards is not None:
             arrays["rewards"] = self.rewards
+        if self.lengths is not None:
+            arrays["lengths"] = self.lengths
         atomic_write(path, lambda handle: np.savez(handle, **arrays))
 
     @classmethod
@@ -105,4 +184,5 @@ class Trajectories:
         :param path: source file.
         """
         with np.load(path) as data:
-            return cls(data["states"], data["actions"], data["rewards"] if "rewards" in data else None)
+            optional = {key: data[key] if key in data else None for key in ("rewards", "lengths")}
+            return cls(data["states"], data["actions"], **optional)

@@ -51,9 +51,9 @@ def _is_count(value: Any) -> bool:
 
 #: Hyperparameter → (what it must be, the check), for the values that can be checked without the model.
 RULES: dict[str, tuple[str, Callable[[Any], bool]]] = {
-    "gamma": ("a number in (0, 1]", lambda v: _is_number(v) and 0 < v <= 1),
-    "tau": ("a number in (0, 1]", lambda v: _is_number(v) and 0 < v <= 1),
-    "learning_rate": ("a number > 0", lambda v: _is_number(v) and v > 0),
+    "gamma": ("a number in [0, 1]", lambda v: _is_number(v) and 0 <= v <= 1),
+    "tau": ("a number in [0, 1]", lambda v: _is_number(v) and 0 <= v <= 1),
+    "learning_rate": ("a number >= 0", lambda v: _is_number(v) and v >= 0),
     "batch_size": ("an integer >= 1", lambda v: _is_count(v) and v >= 1),
     "buffer_size": ("an integer >= 1", lambda v: _is_count(v) and v >= 1),
     "n_timesteps": ("an integer >= 1", lambda v: _is_count(v) and v >= 1),

@@ -34,11 +34,13 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 import torch as th
+from stable_baselines3.common.base_class import maybe_make_env
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_twinning.callbacks import ModelBasedUpdateCallback, RefereeCallback, TwinAssimilationCallback
 from sb3_twinning.common import defaults
@@ -46,13 +48,15 @@ from sb3_twinning.common.assimilation_buffer import AssimilationBuffer
 from sb3_twinning.common.bootstrap import BootstrapFn, bootstrap_sequences
 from sb3_twinning.common.critic_q import MeanQMonitor
 from sb3_twinning.common.episode import EpisodeRecorder, PendingEpisode
+from sb3_twinning.common.health import ModelBasedHealth
 from sb3_twinning.common.noise import resolve_action_noise
 from sb3_twinning.common.policy_types import MODEL_BASED, POLICY_TYPES
 from sb3_twinning.common.referee import Referee, RefereeConfig
-from sb3_twinning.common.rt_env import check_rt_env, time_limit
+from sb3_twinning.common.rt_env import check_rt_env, check_rt_spaces, time_limit
 from sb3_twinning.common.seeding import rt_rngs
+from sb3_twinning.common.settings import default_settings
 from sb3_twinning.common.twin import DigitalTwin, safe_predicted_cost
-from sb3_twinning.common.twin_start import resolve_twin
+from sb3_twinning.common.twin_start import DefaultTwinProvider, resolve_twin
 from sb3_twinning.common.validation import check_ddpg_settings
 from sb3_twinning.rt.policies import MlpPolicy, RTPolicy
 from sb3_twinning.rt.save_file import RTState, check_save_file
@@ -62,9 +66,21 @@ SelfRTAlgorithm = TypeVar("SelfRTAlgorithm", bound="RTAlgorithm")
 
 #: ``mode`` values: full reinforcement twinning, or the model-based branch alone (Alg. 1 steps 1, 3–6).
 MODES = ("rt", "model_based")
+#: Bootstrap actions drawn per episode for an env whose episode length is unknown (no TimeLimit, no twin
+#: of its own): its episodes end when the env says so.
+UNKNOWN_LENGTH_BOOTSTRAP_STEPS = 1000
 #: Key of ``info`` holding the state the twin is fitted to (``FWMAV-v0``: the cycle-averaged state);
 #: environments without it contribute their observations.
 STATE_INFO_KEY = "state"
+
+
+def _unwrapped(env: GymEnv | None) -> object | None:
+    """The unwrapped env of a gymnasium env or a VecEnv (its first), or None."""
+    if env is None:
+        return None
+    if isinstance(env, VecEnv):
+        return env.get_attr("unwrapped")[0]
+    return env.unwrapped
 
 
 def _is_policy_spec(policy: Any, aliases: dict[str, type[BasePolicy]]) -> bool:
@@ -77,9 +93,12 @@ class RTAlgorithm(OffPolicyAlgorithm):
     """Reinforcement twinning: a model-free actor-critic (the SB3 base) + adjoint optimisation in a twin.
 
     ``RT<algo>("FWMAV-v0")`` (env first) and ``RT<algo>("RTPolicy", env)`` (SB3 order) both work. The
-    off-policy arguments are SB3's, with the defaults of :mod:`sb3_twinning.common.defaults` (Table 1 +
-    documented choices). ``gradient_steps=-1`` is SB3's "as many updates as env steps in the rollout", i.e.
-    one update per step of the real episode. RT arguments:
+    off-policy arguments are SB3's; those left at None come from the env if it recommends settings
+    (``FWMAV-v0``: the paper's Table 1, :data:`~sb3_twinning.common.defaults.PAPER_SETTINGS`), else from the
+    generic defaults (:data:`~sb3_twinning.common.defaults.GENERIC_SETTINGS`: SB3-like, one update per env
+    step); :attr:`settings_source` says which. ``gradient_steps=-1`` is SB3's "as many updates as env steps
+    in the rollout", i.e. one update per step of the real episode. RT arguments (None: from the same
+    source):
 
     :param twin: the digital twin (a :class:`~sb3_twinning.common.twin.DigitalTwin`) or a zero-argument factory
         returning one (a picklable factory lets ``save`` store only the twin's state). Default: the env's own
@@ -108,9 +127,9 @@ class RTAlgorithm(OffPolicyAlgorithm):
     :param referee: :class:`~sb3_twinning.common.referee.RefereeConfig` or a dict of its fields.
     :param action_noise: SB3 action noise; ``"default"`` is N(0, 0.1²) per action on the scaled action,
         None disables exploration noise. The GP bootstrap episodes are never noised.
-    :param policy_kwargs: the policy's arguments; default :func:`sb3_twinning.common.defaults.policy_kwargs`
-        with :attr:`default_n_critics` critics (eq. 6 actor; any ``net_arch["pi"]`` is accepted, see
-        :class:`~sb3_twinning.rt.policies.RTPolicy`).
+    :param policy_kwargs: the policy's arguments; default the settings' ``net_arch`` (FWMAV-v0: the eq. 6
+        actor and the §3.2 critic; generic: 64 × 64 and 400 × 300) with :attr:`default_n_critics` critics
+        (any ``net_arch["pi"]`` is accepted, see :class:`~sb3_twinning.rt.policies.RTPolicy`).
     :param algorithm_kwargs: further arguments of the SB3 algorithm (``replay_buffer_class``,
         ``replay_buffer_kwargs``, ``optimize_memory_usage``, ``n_steps``; TD3's ``policy_delay``, ...).
 
@@ -130,25 +149,25 @@ class RTAlgorithm(OffPolicyAlgorithm):
         self,
         policy: str | type[RTPolicy] | GymEnv = "RTPolicy",
         env: GymEnv | str | None = None,
-        learning_rate: float | Schedule = defaults.DDPG_KWARGS["learning_rate"],
-        buffer_size: int = defaults.DDPG_KWARGS["buffer_size"],
-        learning_starts: int = defaults.DDPG_KWARGS["learning_starts"],
-        batch_size: int = defaults.DDPG_KWARGS["batch_size"],
-        tau: float = defaults.DDPG_KWARGS["tau"],
-        gamma: float = defaults.DDPG_KWARGS["gamma"],
-        train_freq: int | tuple[int, str] = defaults.DDPG_KWARGS["train_freq"],
-        gradient_steps: int = defaults.DDPG_KWARGS["gradient_steps"],
+        learning_rate: float | Schedule | None = None,
+        buffer_size: int | None = None,
+        learning_starts: int | None = None,
+        batch_size: int | None = None,
+        tau: float | None = None,
+        gamma: float | None = None,
+        train_freq: int | tuple[int, str] | None = None,
+        gradient_steps: int | None = None,
         action_noise: ActionNoise | str | None = "default",
         twin: DigitalTwin | Callable[[], DigitalTwin] | None = None,
         twin_start: str | Path = "as_given",
         twin_kwargs: dict[str, Any] | None = None,
         mode: str = "rt",
-        n_bootstrap_episodes: int = defaults.N_BOOTSTRAP,
+        n_bootstrap_episodes: int | None = None,
         bootstrap_actions: BootstrapFn | None = None,
-        assimilation_size: int = defaults.N_BOOTSTRAP,
+        assimilation_size: int | None = None,
         assimilation_strategy: str = "max_variance",
-        n_twin_iterations: int = defaults.N_TWIN_ITERATIONS,
-        n_mb_iterations: int = defaults.N_MB_ITERATIONS,
+        n_twin_iterations: int | None = None,
+        n_mb_iterations: int | None = None,
         referee: RefereeConfig | dict[str, Any] | None = None,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -163,34 +182,57 @@ class RTAlgorithm(OffPolicyAlgorithm):
             policy, env = "RTPolicy", policy
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-        check_ddpg_settings(learning_rate, buffer_size, batch_size, tau, gamma, gradient_steps)
-        for setting, value in (
-            ("n_bootstrap_episodes", n_bootstrap_episodes),
-            ("n_twin_iterations", n_twin_iterations),
-            ("n_mb_iterations", n_mb_iterations),
-        ):
-            if int(value) != value or value < 0:
+        env = maybe_make_env(env, verbose) if env is not None else None
+        if env is not None and _init_setup_model:
+            check_rt_spaces(env, name)
+        given = {
+            "learning_rate": learning_rate,
+            "buffer_size": buffer_size,
+            "learning_starts": learning_starts,
+            "batch_size": batch_size,
+            "tau": tau,
+            "gamma": gamma,
+            "train_freq": train_freq,
+            "gradient_steps": gradient_steps,
+            "n_bootstrap_episodes": n_bootstrap_episodes,
+            "assimilation_size": assimilation_size,
+            "n_twin_iterations": n_twin_iterations,
+            "n_mb_iterations": n_mb_iterations,
+        }
+        settings, self.settings_source = default_settings(_unwrapped(env))
+        chosen = {key: settings[key] if value is None else value for key, value in given.items()}
+        check_ddpg_settings(
+            *(
+                chosen[k]
+                for k in ("learning_rate", "buffer_size", "batch_size", "tau", "gamma", "gradient_steps")
+            )
+        )
+        for setting in ("n_bootstrap_episodes", "n_twin_iterations", "n_mb_iterations"):
+            value = chosen[setting]
+            if isinstance(value, bool) or int(value) != value or value < 0:
                 raise ValueError(f"{setting} must be an integer >= 0, got {value!r}")
-        if _init_setup_model and not (
-            isinstance(train_freq, (tuple, list)) and tuple(train_freq) == (1, "episode")
-        ):
+        train_freq = chosen["train_freq"]
+        train_freq = tuple(train_freq) if isinstance(train_freq, list) else train_freq  # YAML lists
+        if _init_setup_model and train_freq != (1, "episode"):
             raise ValueError(
                 f"RT runs once per real episode: train_freq must be (1, 'episode'), got {train_freq!r}"
             )
-        train_freq = tuple(train_freq) if isinstance(train_freq, list) else train_freq  # YAML lists
         if policy_kwargs is None:
-            policy_kwargs = defaults.policy_kwargs(self.default_n_critics)
+            policy_kwargs = {
+                "net_arch": {k: list(v) for k, v in settings["net_arch"].items()},
+                "n_critics": self.default_n_critics,
+            }
         super().__init__(
             policy=policy,
             env=env,
-            learning_rate=learning_rate,
-            buffer_size=buffer_size,
-            learning_starts=learning_starts,
-            batch_size=batch_size,
-            tau=tau,
-            gamma=gamma,
+            learning_rate=chosen["learning_rate"],
+            buffer_size=chosen["buffer_size"],
+            learning_starts=chosen["learning_starts"],
+            batch_size=chosen["batch_size"],
+            tau=chosen["tau"],
+            gamma=chosen["gamma"],
             train_freq=train_freq,
-            gradient_steps=gradient_steps,
+            gradient_steps=chosen["gradient_steps"],
             action_noise=None,
             tensorboard_log=tensorboard_log,
             policy_kwargs=dict(policy_kwargs),
@@ -205,11 +247,11 @@ class RTAlgorithm(OffPolicyAlgorithm):
                 f"{name} needs an RTPolicy (or 'RTPolicy'/'MlpPolicy'), got {self.policy_class!r}"
             )
         self.mode = mode
-        self.n_bootstrap_episodes = int(n_bootstrap_episodes)
-        self.n_twin_iterations = int(n_twin_iterations)
-        self.n_mb_iterations = int(n_mb_iterations)
+        self.n_bootstrap_episodes = int(chosen["n_bootstrap_episodes"])
+        self.n_twin_iterations = int(chosen["n_twin_iterations"])
+        self.n_mb_iterations = int(chosen["n_mb_iterations"])
         self.referee = Referee(RefereeConfig.of(referee))
-        self.assimilation_buffer = AssimilationBuffer(assimilation_size, assimilation_strategy)
+        self.assimilation_buffer = AssimilationBuffer(chosen["assimilation_size"], assimilation_strategy)
         self.twin: DigitalTwin | None = None
         self.twin_factory: Callable[[], DigitalTwin] | None = None
         self.n_real_episodes = 0
@@ -221,6 +263,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
         self.twin_kwargs = dict(twin_kwargs or {})
         self.episode_steps = 0
         self.log_interval: int | None = 1
+        self.mb_health = ModelBasedHealth()
         if _init_setup_model:
             self._init_rt(action_noise, twin, twin_start, bootstrap_actions)
             self._setup_model()
@@ -246,20 +289,27 @@ class RTAlgorithm(OffPolicyAlgorithm):
 
         rng_twin, rng_bootstrap = rt_rngs(self.seed)
         steps = time_limit(self.env)
-        fallback = functools.partial(box_twin_factory, episode_length=steps)
+        fallback = functools.partial(  # on the spaces the agent sees (after observation/action wrappers)
+            box_twin_factory,
+            episode_length=steps,
+            observation_space=self.observation_space,
+            action_space=self.action_space,
+        )
         self.twin, self.twin_factory = resolve_twin(
             self.env, twin, twin_start, self.seed, rng_twin, fallback, self.twin_kwargs
         )
         if self.twin.action_dim != action_dim:
             raise ValueError(f"twin.action_dim = {self.twin.action_dim} but the env has {action_dim} actions")
-        self.episode_steps = steps if steps else int(self.twin.horizon)
+        own_twin = isinstance(self.env.get_attr("unwrapped")[0], DefaultTwinProvider)
+        # the env's episode length: its TimeLimit, else (an env with its own twin) the twin's horizon, else unknown
+        self.episode_steps = steps or (int(self.twin.horizon) if own_twin else 0)
 
         if self.n_bootstrap_episodes > 0:
             self._bootstrap_sequences = bootstrap_sequences(
                 bootstrap_actions,
                 rng_bootstrap,
                 self.n_bootstrap_episodes,
-                self.episode_steps,
+                self.episode_steps or UNKNOWN_LENGTH_BOOTSTRAP_STEPS,
                 self.action_space,
             )
 
@@ -277,7 +327,19 @@ class RTAlgorithm(OffPolicyAlgorithm):
             sequence = self._bootstrap_sequences[self.n_real_episodes]
             k = len(self._recorder)
             if k >= len(sequence):
-                raise ValueError(f"the episode is longer than the env's episode length {len(sequence)}")
+                known = (
+                    f"its episode length {len(sequence)}"
+                    if self.episode_steps
+                    else (
+                        f"the {len(sequence)} bootstrap actions drawn for an env whose episode length is unknown; wrap it "
+                        "in gymnasium.wrappers.TimeLimit"
+                    )
+                )
+                spec = self.env.get_attr("spec")[0]
+                name = spec.id if spec is not None else type(self.env.get_attr("unwrapped")[0]).__name__
+                raise ValueError(
+                    f"bootstrap episode {self.n_real_episodes + 1} of {name} is longer than {known}"
+                )
             action = sequence[k][None].astype(self.action_space.dtype)
             buffer_action = self.policy.scale_action(action)
         else:
@@ -378,6 +440,11 @@ class RTAlgorithm(OffPolicyAlgorithm):
         """
         assert self.twin is not None
         if total_timesteps is None:
+            if not self.episode_steps:
+                raise ValueError(
+                    "learn() without total_timesteps trains N_ep episodes, but this env's episode length is "
+                    "unknown (no TimeLimit): pass total_timesteps"
+                )
             total_timesteps = defaults.N_EPISODES * self.episode_steps
         user = callback if isinstance(callback, list) else ([] if callback is None else [callback])
         user = [c if isinstance(c, BaseCallback) else ConvertCallback(c) for c in user]

@@ -28,6 +28,8 @@ from sb3_twinning.twins.polynomial import PolynomialTwin
 from sb3_twinning.twins.reward import (
     PolynomialReward,
     SymbolicReward,
+    SymbolicTermination,
+    inverted_pendulum_terminated,
     monomial_features,
     monomials,
     pendulum_reward,
@@ -54,11 +56,6 @@ def _output_scale(d: int, m: int, c: Any, i: int) -> Any:
     return c[d + m + i]
 
 
-def _no_known_terms(d: int, s: Any, c: Any) -> list[Any]:
-    """No known part: the closure is the whole right-hand side."""
-    return [0] * d
-
-
 def _observation(d: int, s: Any) -> list[Any]:
     """Y(s) = s."""
     return [s[i] for i in range(d)]
@@ -66,7 +63,8 @@ def _observation(d: int, s: Any) -> list[Any]:
 
 @functools.cache
 def box_system(state_dim: int, action_dim: int, known_terms: KnownTerms | None = None) -> PolynomialSystem:
-    """The structure of a Box twin: closure on every row, Y = identity, c = [1/y_ref, 1/a_ref, o].
+    """The structure of a Box twin: closure on every row, Y = identity, c = [1/y_ref, 1/a_ref, o]; the
+    generic kernels evaluate it (no code is generated but for the known terms).
 
     Cached, so equal arguments give the same (picklable) object.
 
@@ -75,7 +73,6 @@ def box_system(state_dim: int, action_dim: int, known_terms: KnownTerms | None =
     :param known_terms: known part of dy/dt (sympy), or None.
     """
     d, m = int(state_dim), int(action_dim)
-    known = known_terms if known_terms is not None else functools.partial(_no_known_terms, d)
     return PolynomialSystem(
         name=f"box{d}x{m}",
         state_dim=d,
@@ -84,10 +81,11 @@ def box_system(state_dim: int, action_dim: int, known_terms: KnownTerms | None =
         closure_rows=tuple(range(d)),
         variables=functools.partial(_variables, d, m),
         output_scale=functools.partial(_output_scale, d, m),
-        known_terms=known,
+        known_terms=known_terms,
         observation=functools.partial(_observation, d),
         internal_state=_identity,
         source_modules=("sb3_twinning.twins.box",),
+        generic=True,
     )
 
 
@@ -174,6 +172,7 @@ def box_twin(
     max_abs_state: float = 1e3,
     warm_start: bool = True,
     clipped: Sequence[int] = (),
+    termination: SymbolicTermination | None = None,
     **kwargs: Any,
 ) -> BoxTwin:
     """A :class:`PolynomialTwin` for an env with these spaces (see the module docstring).
@@ -192,6 +191,8 @@ def box_twin(
     :param clipped: observation entries the env clips at the Box bounds (Pendulum-v1: ``(2,)``, θ̇ at ±8):
         trajectory windows in which they reach the bound are left out of the fit
         (:class:`PolynomialTwin` ``clip_bounds``).
+    :param termination: the env's termination condition on the observation; None: the twin's episodes last
+        the horizon (an env whose episodes end on a state condition then looks better in the twin than it is).
     :param kwargs: further :class:`PolynomialTwin` options (``substeps``, ``lr``, ``policy_lr``, ``alpha_p``,
         ``weights``, ``init_scale``, ``seed``, ``state_weights``).
     """
@@ -229,6 +230,7 @@ def box_twin(
         start_states="recorded",
         warm_start=warm_start,
         clip_bounds=bounds,
+        termination=termination,
         **kwargs,
     )
 
@@ -246,9 +248,11 @@ def least_squares_weights(twin: PolynomialTwin, data: Trajectories, ridge: float
     :param ridge: Tikhonov weight (relative to the mean squared feature).
     """
     d, m = twin.state_dim, twin.action_dim
-    c = twin._constants
-    y0, y1 = data.states[:, :-1].reshape(-1, d), data.states[:, 1:].reshape(-1, d)
-    a = data.actions.reshape(-1, m)
+    c = twin.system_constants
+    batches = data.by_length()  # the steps each episode has, not its padding
+    y0 = np.concatenate([b.states[:, :-1].reshape(-1, d) for b in batches])
+    y1 = np.concatenate([b.states[:, 1:].reshape(-1, d) for b in batches])
+    a = np.concatenate([b.actions.reshape(-1, m) for b in batches])
     free = ~np.any(twin.clipped(y0) | twin.clipped(y1), axis=1)  # clipped steps are not the ODE's
     if np.any(free):
         y0, y1, a = y0[free], y1[free], a[free]
@@ -282,7 +286,7 @@ def closure_weights(twin: PolynomialTwin, terms: dict[tuple[int, str], float]) -
     :param terms: (state entry i, monomial name as in ``twin.model.feature_names``) → coefficient.
     """
     d, m = twin.state_dim, twin.action_dim
-    reference, rate = 1.0 / twin._constants[: d + m], twin._constants[d + m :]
+    reference, rate = 1.0 / twin.system_constants[: d + m], twin.system_constants[d + m :]
     index = {name: j for j, name in enumerate(twin.model.feature_names)}
     weights = np.zeros((d, twin.model.n_features))
     for (i, monomial), value in terms.items():
@@ -291,8 +295,14 @@ def closure_weights(twin: PolynomialTwin, terms: dict[tuple[int, str], float]) -
     return weights.ravel()
 
 
+#: The model-based update's ADAM rate on the weights of an MLP actor (the generic default: SB3's actor rate;
+#: the drone's 0.02 is for its linear eq.-6 actor, and saturates a 64 × 64 actor within one update of
+#: 30 iterations: on Pendulum-v1 both actors then stayed at −1589 after a clone).
+GENERIC_POLICY_LR = 1e-3
 #: Exact rewards shipped with the package, by name (what a YAML file's ``twin_kwargs.reward`` may select).
 KNOWN_REWARDS: dict[str, Callable[[Any, Any, Any], Any]] = {"pendulum": pendulum_reward}
+#: Termination conditions shipped with the package, by name (``twin_kwargs.termination``).
+KNOWN_TERMINATIONS: dict[str, Callable[[Any], Any]] = {"inverted_pendulum": inverted_pendulum_terminated}
 
 
 def box_twin_factory(
@@ -300,28 +310,49 @@ def box_twin_factory(
     seed: int | None = None,
     episode_length: int | None = None,
     reward: str | SymbolicReward | None = None,
+    termination: str | SymbolicTermination | None = None,
+    observation_space: spaces.Box | None = None,
+    action_space: spaces.Box | None = None,
     **kwargs: Any,
 ) -> Callable[[], PolynomialTwin]:
-    """A picklable factory of the default twin of an env that has no twin of its own: :func:`box_twin` on its
-    spaces, Δt = ``env.unwrapped.dt`` (else 1), horizon H = min(50, episode length), degree 2, windows of
-    10 steps for J_p, the fitted polynomial reward unless ``reward`` names one of :data:`KNOWN_REWARDS` or is
-    a :class:`SymbolicReward`.
+    """A picklable factory of the default twin of an env that has no twin of its own: :func:`box_twin` on the
+    spaces the agent sees, Δt = ``env.unwrapped.dt`` (else 1), horizon H = min(50, episode length), degree 2,
+    windows of 10 steps for J_p, the model-based ADAM rate :data:`GENERIC_POLICY_LR`, the fitted polynomial
+    reward unless ``reward`` names one of
+    :data:`KNOWN_REWARDS` or is a :class:`SymbolicReward`, and no termination unless ``termination`` names
+    one of :data:`KNOWN_TERMINATIONS` or is a :class:`SymbolicTermination`.
 
     :param env: the (unwrapped or wrapped) gymnasium env.
     :param seed: seed of the near-zero initial weights.
     :param episode_length: steps of the env's episodes (the default horizon is at most this), if known.
     :param reward: None, a name in :data:`KNOWN_REWARDS`, or a reward expression.
+    :param termination: None, a name in :data:`KNOWN_TERMINATIONS`, or a termination condition.
+    :param observation_space: the observation space the agent sees (default ``env.observation_space``: give
+        the wrapped one when wrappers such as ``FlattenObservation`` change it).
+    :param action_space: the action space the agent sees (default ``env.action_space``).
     :param kwargs: :func:`box_twin` overrides (``horizon``, ``degree``, ``dt``, ``fit_window``, ``lr``, ...).
     """
     if isinstance(reward, str):
         if reward not in KNOWN_REWARDS:
             raise ValueError(f"unknown twin reward {reward!r}; known: {sorted(KNOWN_REWARDS)}")
         reward = user_reward(reward, KNOWN_REWARDS[reward])
+    if isinstance(termination, str):
+        if termination not in KNOWN_TERMINATIONS:
+            raise ValueError(f"unknown twin termination {termination!r}; known: {sorted(KNOWN_TERMINATIONS)}")
+        termination = SymbolicTermination(termination, KNOWN_TERMINATIONS[termination])
     options: dict[str, Any] = {
         "dt": float(getattr(env.unwrapped, "dt", 1.0)),
         "horizon": min(50, episode_length) if episode_length else 50,
         "fit_window": 10,
+        "policy_lr": GENERIC_POLICY_LR,
         "seed": seed,
         **kwargs,
     }
-    return functools.partial(box_twin, env.observation_space, env.action_space, reward=reward, **options)
+    return functools.partial(
+        box_twin,
+        env.observation_space if observation_space is None else observation_space,
+        env.action_space if action_space is None else action_space,
+        reward=reward,
+        termination=termination,
+        **options,
+    )

@@ -15,22 +15,23 @@ other string from the model (which may come from a file) reaches it.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import inspect
 import os
 import sys
 import tempfile
-from functools import cache
 from importlib.metadata import version
 from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING
 
 import sb3_twinning.twins.integrator as integrator
+import sb3_twinning.twins.monomial_kernels as monomial_kernels
 from sb3_twinning.common.atomic import atomic_write_text
 from sb3_twinning.twins.library import ClosureModel
-from sb3_twinning.twins.reward import SymbolicReward
+from sb3_twinning.twins.reward import SymbolicReward, SymbolicTermination
 from sb3_twinning.twins.system import PolynomialSystem
 
 if TYPE_CHECKING:  # sympy is imported only when a module has to be generated (see compiled)
@@ -92,9 +93,9 @@ def kernel_source(sym: SymbolicDynamics) -> str:
     y_bar = [t for t in y_bar if t[2] != 0]
     return "\n\n".join(
         [
-            _function("rhs", "s, a, wp, c, out", [(f"out[{i}]", "=", e) for i, e in enumerate(sym.f)]),
-            _function("vjp_w", "s, a, wp, c, lam, s_bar, w_bar", s_bar + w_bar),
-            _function("vjp_a", "s, a, wp, c, lam, s_bar, a_bar", s_bar + a_bar),
+            _function("rhs", "s, a, wp, c, out, work", [(f"out[{i}]", "=", e) for i, e in enumerate(sym.f)]),
+            _function("vjp_w", "s, a, wp, c, lam, s_bar, w_bar, work", s_bar + w_bar),
+            _function("vjp_a", "s, a, wp, c, lam, s_bar, a_bar, work", s_bar + a_bar),
             _function("observe", "s, out", [(f"out[{i}]", "=", e) for i, e in enumerate(sym.y)]),
             _function("observe_vjp", "s, v, s_bar", y_bar),
         ]
@@ -116,8 +117,8 @@ def reward_source(terms: SymbolicRewardTerms) -> str:
         vjp = [("y_bar[0]", "+=", sp.Integer(0))]
     return "\n\n".join(
         [
-            _function("reward_value", "y, a, y1, rp, c, out", [("out[0]", "=", terms.r)]),
-            _function("reward_vjp", "y, a, y1, rp, c, scale, y_bar, a_bar, y1_bar", vjp),
+            _function("reward_value", "y, a, y1, rp, c, out, work", [("out[0]", "=", terms.r)]),
+            _function("reward_vjp", "y, a, y1, rp, c, scale, y_bar, a_bar, y1_bar, work", vjp),
         ]
     )
 
@@ -134,6 +135,156 @@ def loop_source() -> str:
     return "\n\n".join(_DECORATOR + inspect.getsource(fn) for fn in functions)
 
 
+def _plain_functions(module: ModuleType, skip: tuple[str, ...] = ()) -> list[str]:
+    """The source of the module's own functions, in definition order, but ``skip``."""
+    return [
+        inspect.getsource(obj)
+        for name, obj in vars(module).items()
+        if inspect.isfunction(obj) and obj.__module__ == module.__name__ and name not in skip
+    ]
+
+
+#: ``kernel_scratch`` of the generated kernels, which need no scratch space.
+NO_WORK = (
+    _KERNEL_DECORATOR
+    + """def kernel_scratch(c):
+    return np.empty(1), np.empty(1, dtype=np.int64)
+"""
+)
+#: ``terminated`` of a twin without a termination condition: its episodes last the horizon.
+NEVER_TERMINATES = (
+    _KERNEL_DECORATOR
+    + """def terminated(y, c):
+    return False
+"""
+)
+
+
+def termination_source(termination: SymbolicTermination | None) -> str:
+    """``terminated(y, c)``: :data:`NEVER_TERMINATES`, or printed from the condition's sympy expression.
+
+    :param termination: the condition, or None.
+    """
+    if termination is None:
+        return NEVER_TERMINATES
+    from sympy.printing.pycode import PythonCodePrinter
+
+    printer = PythonCodePrinter({"fully_qualified_modules": True, "standard": "python3"})
+    return f"{_KERNEL_DECORATOR}def terminated(y, c):\n    return bool({printer.doprint(termination.expression())})\n"
+
+
+def sizes_source(state_dim: int, action_dim: int) -> str:
+    """``state_size`` and ``action_size`` of a generated module: the system's dimensions as constants.
+
+    :param state_dim: d.
+    :param action_dim: m.
+    """
+    return "\n\n".join(
+        f"{_KERNEL_DECORATOR}def {name}(x):\n    return {int(value)}\n"
+        for name, value in (("state_size", state_dim), ("action_size", action_dim))
+    )
+
+
+#: The known part of a system without known terms (the box twin's default).
+ZERO_KNOWN = (
+    _KERNEL_DECORATOR
+    + """def known(s, c, out):
+    for j in range(out.shape[0]):
+        out[j] = 0.0
+
+
+"""
+    + _KERNEL_DECORATOR
+    + """def known_vjp(s, c, lam, s_bar):
+    return None
+"""
+)
+
+
+def known_source(system: PolynomialSystem) -> str:
+    """Python source of ``known`` and ``known_vjp`` of a generic system: zero, or printed from its known
+    terms (sympy; ``c`` holds the system's constants first).
+
+    :param system: a generic system (:attr:`~sb3_twinning.twins.system.PolynomialSystem.generic`).
+    """
+    if system.known_terms is None:
+        return ZERO_KNOWN
+    import sympy as sp
+
+    from sb3_twinning.twins.symbolic import C, S
+
+    rows = tuple(sp.sympify(e) for e in system.known_terms(S, C))
+    if len(rows) != system.state_dim:
+        raise ValueError(f"system {system.name!r} must give {system.state_dim} known terms, got {len(rows)}")
+    lam = sp.IndexedBase("lam")
+    jac = tuple(tuple(sp.diff(r, S[j]) for j in range(system.state_dim)) for r in rows)
+    vjp = [(f"s_bar[{j}]", "+=", _transpose_product(jac, lam, j)) for j in range(system.state_dim)]
+    vjp = [target for target in vjp if target[2] != 0] or [("s_bar[0]", "+=", sp.Integer(0))]
+    return "\n\n".join(
+        [
+            _function("known", "s, c, out", [(f"out[{i}]", "=", e) for i, e in enumerate(rows)]),
+            _function("known_vjp", "s, c, lam, s_bar", vjp),
+        ]
+    )
+
+
+def generic_module_source(
+    system: PolynomialSystem, reward: SymbolicReward | None, termination: SymbolicTermination | None = None
+) -> str:
+    """The module of the generic kernels (:mod:`~sb3_twinning.twins.monomial_kernels`): the closure from
+    tables, the known terms (zero or generated), the reward (the fitted polynomial from tables when
+    ``reward`` is None, else generated from its expression) and the integrator's loops.
+
+    Without known terms and with the fitted reward the text is fixed: one module, compiled once per
+    machine, serves every dimension and degree.
+
+    :param system: a generic system.
+    :param reward: an exact reward to generate, or None for the fitted polynomial reward of the tables.
+    :param termination: the twin's termination condition, or None (its episodes last the horizon).
+    """
+    skip = ("known", "known_vjp") + (() if reward is None else ("reward_value", "reward_vjp"))
+    parts = [_KERNEL_DECORATOR + text for text in _plain_functions(monomial_kernels, skip)]
+    parts.append(known_source(system))
+    parts.append(termination_source(termination))
+    if reward is not None:
+        from sb3_twinning.twins.symbolic import derive_reward
+
+        parts.append(reward_source(derive_reward(system, reward)))
+    body = "\n\n".join(parts) + "\n\n" + loop_source()
+    header = '"""Generated by sb3_twinning.twins.codegen: the generic kernels of a polynomial twin."""\n'
+    header += "import math\n\nimport numba\nimport numpy as np\n\n\n"
+    return header + body
+
+
+@functools.cache
+def generic_kernels(
+    system: PolynomialSystem, reward: SymbolicReward | None, termination: SymbolicTermination | None = None
+) -> ModuleType:
+    """Import (writing it first if needed) the generic kernel module of a system; functions compile lazily.
+
+    Its name is the hash of its text, so everything it depends on (known terms, exact reward and
+    termination printed into it) is in the key.
+
+    :param system: a generic system.
+    :param reward: an exact reward, or None for the fitted polynomial reward.
+    :param termination: the twin's termination condition, or None.
+    """
+    text = generic_module_source(system, reward, termination)
+    return _import(f"sb3_twinning_kernels_{hashlib.sha256(text.encode()).hexdigest()[:16]}", text)
+
+
+def _import(name: str, text: str) -> ModuleType:
+    """Write ``text`` as module ``name`` of the cache (if missing) and import it."""
+    path = cache_dir() / f"{name}.py"
+    if not path.exists():
+        atomic_write_text(path, text)
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
 def module_source(system: PolynomialSystem, model: ClosureModel, reward: SymbolicReward) -> str:
     """Complete generated module (runs the sympy derivation of eqs. 23, 25, the reward, and CSE).
 
@@ -145,8 +296,15 @@ def module_source(system: PolynomialSystem, model: ClosureModel, reward: Symboli
 
     header = f'"""Generated by sb3_twinning.twins.codegen, key {source_key(system, model, reward)}."""\n'
     header += "import math\n\nimport numba\nimport numpy as np\n\n\n"
-    header += f"N_STATE = {int(system.state_dim)}\nN_ACTION = {int(system.action_dim)}\n\n\n"
     kernels = kernel_source(derive(system, model)) + "\n\n" + reward_source(derive_reward(system, reward))
+    kernels += (
+        "\n\n"
+        + NO_WORK
+        + "\n\n"
+        + NEVER_TERMINATES
+        + "\n\n"
+        + sizes_source(system.state_dim, system.action_dim)
+    )
     return header + kernels + "\n\n" + loop_source()
 
 
@@ -166,7 +324,40 @@ def cache_dir(kind: str = "kernels") -> Path:
     return path
 
 
-@cache
+def _value_identity(value: object) -> str:
+    """A stable text of a value a symbolic callable closes over (no memory addresses)."""
+    if callable(value):
+        return callable_identity(value)
+    if isinstance(value, type(callable_identity.__code__)):
+        return _code_identity(value)
+    if isinstance(value, tuple | list):
+        return f"{type(value).__name__}({', '.join(_value_identity(v) for v in value)})"
+    return repr(value)
+
+
+def _code_identity(code: object) -> str:
+    return f"{code.co_code.hex()}:{code.co_names!r}:{_value_identity(code.co_consts)}"
+
+
+def callable_identity(fn: object) -> str:
+    """Text that tells two symbolic callables apart without calling them: their code, constants and bound
+    values (a ``functools.partial``'s function and arguments, a closure's cells), stable across processes.
+
+    :param fn: a function, a ``functools.partial`` of one, or None.
+    """
+    if fn is None:
+        return "None"
+    if isinstance(fn, functools.partial):
+        keywords = {k: _value_identity(v) for k, v in sorted(fn.keywords.items())}
+        return f"partial({callable_identity(fn.func)}, {_value_identity(fn.args)}, {keywords})"
+    code = getattr(fn, "__code__", None)
+    if code is None:
+        return f"{type(fn).__module__}.{type(fn).__qualname__}"
+    cells = tuple(cell.cell_contents for cell in (getattr(fn, "__closure__", None) or ()))
+    return f"{fn.__module__}.{fn.__qualname__}:{_code_identity(code)}:{_value_identity(cells)}"
+
+
+@functools.cache
 def source_key(system: PolynomialSystem, model: ClosureModel, reward: SymbolicReward) -> str:
     """Hash of everything the generated module depends on, computed without sympy.
 
@@ -183,12 +374,14 @@ def source_key(system: PolynomialSystem, model: ClosureModel, reward: SymbolicRe
     identity = (system.name, system.state_dim, system.action_dim, system.n_constants, system.closure_rows)
     structure = (identity, model.variables, model.n_outputs, model.monomials, reward.key, version("sympy"))
     digest.update(repr(structure).encode())
+    for fn in (system.variables, system.output_scale, system.known_terms, system.observation):
+        digest.update(callable_identity(fn).encode())
     for name in SOURCE_MODULES + tuple(system.source_modules):
         digest.update(Path(importlib.util.find_spec(name).origin).read_bytes())
     return digest.hexdigest()[:16]
 
 
-@cache
+@functools.cache
 def compiled(system: PolynomialSystem, model: ClosureModel, reward: SymbolicReward) -> ModuleType:
     """Import (writing it first if needed) the numba module of (system, model, reward); functions compile
     lazily.
@@ -202,10 +395,6 @@ def compiled(system: PolynomialSystem, model: ClosureModel, reward: SymbolicRewa
     """
     name = f"sb3_twinning_kernels_{source_key(system, model, reward)}"
     path = cache_dir() / f"{name}.py"
-    if not path.exists():
-        atomic_write_text(path, module_source(system, model, reward))
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+    if path.exists():
+        return _import(name, "")
+    return _import(name, module_source(system, model, reward))

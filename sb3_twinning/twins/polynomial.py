@@ -22,6 +22,7 @@ with the MLP's reverse pass (``integrator.backward_closed_mlp``).
 from __future__ import annotations
 
 import math
+from types import ModuleType
 
 import numpy as np
 
@@ -30,9 +31,10 @@ from sb3_twinning.common.reward import TrackingReward
 from sb3_twinning.common.trajectories import Trajectories
 from sb3_twinning.common.twin import DigitalTwin, OptimizationReport
 from sb3_twinning.common.twin_policies import LinearTanhPolicy, SquashedMLP, TwinPolicy
-from sb3_twinning.twins.codegen import compiled
+from sb3_twinning.twins.codegen import compiled, generic_kernels
 from sb3_twinning.twins.library import ClosureModel
-from sb3_twinning.twins.reward import PolynomialReward, SymbolicReward, tracking_reward
+from sb3_twinning.twins.monomial_tables import MonomialTree, pack_constants
+from sb3_twinning.twins.reward import PolynomialReward, SymbolicReward, SymbolicTermination, tracking_reward
 from sb3_twinning.twins.system import PolynomialSystem
 
 #: How a step's reported state is formed from the sub-step nodes.
@@ -102,6 +104,8 @@ class PolynomialTwin(DigitalTwin):
     :param fit_window: if set, J_p replays the recorded episodes in windows of this many steps, each from
         its recorded start (:meth:`Trajectories.windows`; multiple shooting, for long or chaotic episodes);
         None replays whole episodes (the paper's eq. 10).
+    :param termination: a condition on the reported state that ends the twin's episodes (the env's
+        ``terminated``; generic systems only); None: they last the horizon (or the real episode's length).
     :param clip_bounds: per reported state entry, the magnitude at which the real env clips it (inf: never;
         Pendulum-v1 clips θ̇ at 8). A clipped trajectory is not the ODE's, so J_p leaves out every window
         (or episode) in which a clipped entry reaches its bound; if all of them do, it keeps them all.
@@ -132,6 +136,7 @@ class PolynomialTwin(DigitalTwin):
         start_states: str = "initial",
         fit_window: int | None = None,
         clip_bounds: np.ndarray | None = None,
+        termination: SymbolicTermination | None = None,
     ) -> None:
         self.system, self.model = system, model
         d = system.state_dim
@@ -159,8 +164,10 @@ class PolynomialTwin(DigitalTwin):
             raise ValueError(f"dt must be finite and > 0, got {dt!r}")
         self.horizon, self.dt = int(horizon), float(dt)
         self._substep = self.dt / self.substeps
-        self._constants = np.asarray(constants, dtype=np.float64)
-        if self._constants.shape != (system.n_constants,) or not np.all(np.isfinite(self._constants)):
+        self.system_constants = np.asarray(constants, dtype=np.float64)
+        if self.system_constants.shape != (system.n_constants,) or not np.all(
+            np.isfinite(self.system_constants)
+        ):
             raise ValueError(f"constants must be {system.n_constants} finite numbers, got {constants!r}")
         bound = float(max_abs_state)
         if not (math.isfinite(bound) and bound > 0):
@@ -193,7 +200,12 @@ class PolynomialTwin(DigitalTwin):
                 f"reward must be a TrackingReward, SymbolicReward or PolynomialReward, got {reward!r}"
             )
         self._recorded_starts: np.ndarray | None = None
-        self._kernels = compiled(system, model, self._reward)
+        if termination is not None and not system.generic:
+            raise ValueError(
+                f"a termination condition needs a generic system (a box twin), got {system.name!r}"
+            )
+        self.termination = termination
+        self._kernels, self._constants = self._compile()
         if weights is None:
             if not (math.isfinite(init_scale) and init_scale >= 0):
                 raise ValueError(f"init_scale must be finite and >= 0, got {init_scale!r}")
@@ -204,6 +216,32 @@ class PolynomialTwin(DigitalTwin):
             raise ValueError(f"policy_lr must be finite and > 0, got {policy_lr!r}")
         self.policy_lr = float(policy_lr)
 
+    def _compile(self) -> tuple[ModuleType, np.ndarray]:
+        """The kernel module and the constants vector it reads.
+
+        A generic system (the box twin) gets the generic kernels, compiled once for every dimension and
+        degree, with the closure's (and a fitted reward's) monomial trees packed after the system's
+        constants (:func:`~sb3_twinning.twins.monomial_tables.pack_constants`); any other system the kernels
+        generated from its sympy derivation (the drone's M1–M5), with the system's constants as they are.
+        """
+        if not self.system.generic:
+            return compiled(self.system, self.model, self._reward), self.system_constants
+        d, m = self.state_dim, self.action_dim
+        fitted = self._reward_model
+        module = generic_kernels(self.system, None if fitted is not None else self._reward, self.termination)
+        constants = pack_constants(
+            self.system_constants,
+            d,
+            m,
+            slice(0, d + m),
+            slice(d + m, 2 * d + m),
+            MonomialTree.of(self.model.monomials),
+            self.model.n_features,
+            None if fitted is None else MonomialTree.of(fitted.exponents),
+            0 if fitted is None else len(fitted.exponents),
+        )
+        return module, constants
+
     def __getstate__(self) -> dict:
         """Pickle everything but the compiled kernel module (re-imported from the disk cache on load)."""
         state = dict(self.__dict__)
@@ -212,7 +250,7 @@ class PolynomialTwin(DigitalTwin):
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._kernels = compiled(self.system, self.model, self._reward)
+        self._kernels, self._constants = self._compile()
 
     @property
     def lr(self) -> float:
@@ -294,10 +332,17 @@ class PolynomialTwin(DigitalTwin):
                 f"got states {data.states.shape}, actions {data.actions.shape}"
             )
 
-    def _fit_data(self, data: Trajectories) -> Trajectories:
-        """The data J_p replays: the episodes, or their windows (``fit_window``), without the clipped ones."""
+    def _fit_data(self, data: Trajectories) -> list[Trajectories]:
+        """The data J_p replays, in batches of one length: the episodes (grouped by length when some ended
+        early), or their windows (``fit_window``: the windows each episode has), without the clipped ones."""
         self._check_data(data)
-        data = data if self.fit_window is None else data.windows(self.fit_window)
+        if self.fit_window is not None:
+            data = data.windows(self.fit_window)
+        return [self._unclipped(batch) for batch in data.by_length()]
+
+    def _unclipped(self, data: Trajectories) -> Trajectories:
+        """``data`` without the episodes (windows) in which a clipped entry reaches its bound (all of them
+        if every one does)."""
         keep = ~np.any(self.clipped(data.states), axis=(1, 2))
         if np.all(keep) or not np.any(keep):
             return data
@@ -359,33 +404,38 @@ class PolynomialTwin(DigitalTwin):
             )
         return Trajectories(states, data.actions)
 
-    def _assimilation(self, data: Trajectories, weights: np.ndarray, gradient: bool) -> tuple:
-        nodes, stages, ybar, status, actions = self._forward_open(data, weights)
-        if np.any(status):
-            return math.inf, None
-        n = len(data)
-        resid = ybar[:, 1:] - data.states[:, 1:]
-        n_cycles = actions.shape[1]
-        cost = self.dt * float(
-            np.sum(resid * resid * self.state_weights)
-        ) / n + self.alpha_p * n_cycles * self.dt * float(weights @ weights)
+    def _assimilation(self, batches: list[Trajectories], weights: np.ndarray, gradient: bool) -> tuple:
+        """J_p (eq. 10) over batches of one length each (:meth:`_fit_data`) and, if asked, its gradient; the
+        regularisation's T0 is the longest batch's duration."""
+        n = sum(len(batch) for batch in batches)
+        total, grad = 0.0, None
+        for batch in batches:
+            nodes, stages, ybar, status, actions = self._forward_open(batch, weights)
+            if np.any(status):
+                return math.inf, None
+            resid = ybar[:, 1:] - batch.states[:, 1:]
+            total += float(np.sum(resid * resid * self.state_weights))
+            if gradient:
+                ybar_bar = np.zeros_like(ybar)
+                ybar_bar[:, 1:] = (2.0 * self.dt / n) * resid * self.state_weights
+                part = self._kernels.backward_open(
+                    nodes,
+                    stages,
+                    actions,
+                    weights,
+                    self._constants,
+                    self.substeps,
+                    self._substep,
+                    self._quadrature,
+                    ybar_bar,
+                )
+                grad = part if grad is None else grad + part
+        n_cycles = max(batch.actions.shape[1] for batch in batches)
+        cost = self.dt * total / n + self.alpha_p * n_cycles * self.dt * float(weights @ weights)
         if not math.isfinite(cost):
             return math.inf, None
         if not gradient:
             return cost, None
-        ybar_bar = np.zeros_like(ybar)
-        ybar_bar[:, 1:] = (2.0 * self.dt / n) * resid * self.state_weights
-        grad = self._kernels.backward_open(
-            nodes,
-            stages,
-            actions,
-            weights,
-            self._constants,
-            self.substeps,
-            self._substep,
-            self._quadrature,
-            ybar_bar,
-        )
         grad += (2.0 * self.alpha_p * n_cycles * self.dt) * weights
         if not np.all(np.isfinite(grad)):  # finite cost, but the backward pass overflowed
             return math.inf, None
@@ -446,11 +496,12 @@ class PolynomialTwin(DigitalTwin):
         if self.start_states == "recorded":
             self._recorded_starts = np.ascontiguousarray(self.system.internal_state(data.states[:, 0].copy()))
         if self._reward_model is not None and data.rewards is not None:
-            y, y_next = data.states[:, :-1], data.states[:, 1:]
-            flat = lambda x: x.reshape(-1, x.shape[-1])  # noqa: E731
-            self._reward = self._reward_model.fit(
-                flat(y), flat(data.actions), flat(y_next), data.rewards.ravel()
-            )
+            batches = data.by_length()  # the steps each episode has, not the padding
+            y = np.concatenate([b.states[:, :-1].reshape(-1, self.state_dim) for b in batches])
+            y_next = np.concatenate([b.states[:, 1:].reshape(-1, self.state_dim) for b in batches])
+            actions = np.concatenate([b.actions.reshape(-1, self.action_dim) for b in batches])
+            rewards = np.concatenate([b.rewards.ravel() for b in batches])
+            self._reward = self._reward_model.fit(y, actions, y_next, rewards)
 
     @property
     def reward(self) -> SymbolicReward:
@@ -521,7 +572,7 @@ class PolynomialTwin(DigitalTwin):
         )
 
     def _policy_gradient_mlp(self, policy: TwinPolicy) -> tuple:
-        mlp, (nodes, stages, ybar, actions, zs, hs, cost, status) = self._forward_mlp(policy, True)
+        mlp, (nodes, stages, ybar, actions, zs, hs, cost, status, ends) = self._forward_mlp(policy, True)
         if np.any(status) or not math.isfinite(cost):
             return math.inf, None
         grad = self._kernels.backward_closed_mlp(
@@ -543,6 +594,7 @@ class PolynomialTwin(DigitalTwin):
             self._substep,
             self._quadrature,
             self._reward.params,
+            ends,
         )
         if not np.all(np.isfinite(grad)):
             return math.inf, None
@@ -689,10 +741,12 @@ class PolynomialTwin(DigitalTwin):
         """
         self._check_policy(policy)
         if not self._fast_path(policy):
-            _, (_, _, ybar, actions, _, _, _, status) = self._forward_mlp(policy, False)
+            _, (_, _, ybar, actions, _, _, _, status, ends) = self._forward_mlp(policy, False)
             if np.any(status):
                 raise TwinDivergenceError(f"closed-loop twin episodes diverged in steps {status.tolist()}")
-            return Trajectories(ybar, actions)
+            for b, steps in enumerate(ends):  # after a termination: the padding of Trajectories
+                ybar[b, steps + 1 :], actions[b, steps:] = ybar[b, steps], actions[b, steps - 1]
+            return Trajectories(ybar, actions, lengths=ends)
         _, _, ybar, actions, _, _, status = self._forward_closed(policy)
         if status:
             raise TwinDivergenceError(f"closed-loop twin episode diverged in cycle {status}")

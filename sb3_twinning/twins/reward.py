@@ -132,6 +132,36 @@ def pendulum_reward(y: Any, a: Any, y_next: Any) -> Any:
     return -(sp.atan2(y[1], y[0]) ** 2 + 0.1 * y[2] ** 2 + 0.001 * a[0] ** 2)
 
 
+@dataclass(frozen=True)
+class SymbolicTermination:
+    """A condition on the reported state that ends an episode, as the env's ``terminated`` does: the twin's
+    episodes stop after the step whose state meets it, so the cost J_a sums the rewards before it.
+
+    :param name: identifier.
+    :param fn: ``fn(y) -> sympy boolean`` of the state entries ``y[i]`` (e.g. ``sympy.Abs(y[1]) > 0.2``);
+        relational operators, ``sympy.Or``/``And`` and ``sympy`` functions allowed.
+    """
+
+    name: str
+    fn: Callable[[Any], Any]
+
+    def expression(self) -> Any:
+        """The condition as a sympy boolean of the state ``y`` (an ``IndexedBase``)."""
+        import sympy as sp
+
+        return sp.sympify(self.fn(sp.IndexedBase("y")))
+
+
+def inverted_pendulum_terminated(y: Any) -> Any:
+    """InvertedPendulum-v5's termination: the pole's angle beyond 0.2 rad (observation [x, θ, ẋ, θ̇]).
+
+    :param y: the reported state.
+    """
+    import sympy as sp
+
+    return sp.Abs(y[1]) > 0.2
+
+
 def monomials(n_vars: int, degree: int, constant: bool = False) -> tuple[tuple[int, ...], ...]:
     """All monomials of ``n_vars`` variables with total degree 1..``degree`` (and the constant if asked),
     graded and in lexicographic order within a degree.

@@ -90,7 +90,7 @@ def derive(system: PolynomialSystem, model: ClosureModel) -> SymbolicDynamics:
     n_s, n_a = system.state_dim, system.action_dim
     phi = closure_features(system, model)
     nf = len(phi)
-    known = tuple(system.known_terms(S, C))
+    known = (0,) * n_s if system.known_terms is None else tuple(system.known_terms(S, C))
     closure = {
         row: system.output_scale(C, i) * sum(WP[i * nf + j] * phi[j] for j in range(nf))
         for i, row in enumerate(system.closure_rows)

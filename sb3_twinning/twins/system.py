@@ -34,10 +34,15 @@ class PolynomialSystem:
     :param closure_rows: the rows of f that the closure adds to, one per closure output.
     :param variables: ``(S, A, C) -> [v_0, …]``, the closure variables in the model's variable order.
     :param output_scale: ``(C, i) -> o_i``, the scale of closure output i.
-    :param known_terms: ``(S, C) -> (known_0, …, known_{state_dim-1})``.
+    :param known_terms: ``(S, C) -> (known_0, …, known_{state_dim-1})``, or None: no known part.
     :param observation: ``(S) -> (Y_0, …, Y_{state_dim-1})``.
     :param internal_state: numpy ``(n, state_dim)`` recorded states → integrated states, vectorised.
     :param source_modules: modules whose source text defines the callables (part of the kernel cache key).
+    :param generic: the closure acts on every row on the variables z = [s, a] ∘ c[:d + m] with output
+        scales o = c[d + m : 2d + m], and Y = identity: the generic kernels
+        (:mod:`~sb3_twinning.twins.monomial_kernels`) evaluate it from tables, with no code generated but
+        for the known terms (the box twin); False: everything is derived with sympy and generated (the
+        drone's M1–M5).
     """
 
     name: str
@@ -47,10 +52,11 @@ class PolynomialSystem:
     closure_rows: tuple[int, ...]
     variables: Callable[[Any, Any, Any], Sequence[Any]]
     output_scale: Callable[[Any, int], Any]
-    known_terms: Callable[[Any, Any], Sequence[Any]]
+    known_terms: Callable[[Any, Any], Sequence[Any]] | None
     observation: Callable[[Any], Sequence[Any]]
     internal_state: Callable[[np.ndarray], np.ndarray]
     source_modules: tuple[str, ...]
+    generic: bool = False
 
     def __post_init__(self) -> None:
         if not self.name.isidentifier():
@@ -63,4 +69,11 @@ class PolynomialSystem:
         if not rows or len(set(rows)) != len(rows) or not all(0 <= r < self.state_dim for r in rows):
             raise ValueError(
                 f"closure_rows must be distinct rows in [0, {self.state_dim}), got {self.closure_rows!r}"
+            )
+        if self.generic and (
+            rows != tuple(range(self.state_dim)) or self.n_constants < 2 * self.state_dim + self.action_dim
+        ):
+            raise ValueError(
+                "a generic system closes every row in order and has at least 2 state_dim + action_dim "
+                f"constants (the variable and output scales), got rows {rows}, {self.n_constants} constants"
             )

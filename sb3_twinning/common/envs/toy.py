@@ -66,6 +66,12 @@ class ToyLinearEnv(gym.Env):
         e = self._s - TARGET
         return e.astype(np.float32), -float(e @ e), False, self._k >= N_STEPS, {"state": self._s.copy()}
 
+    def recommended_settings(self) -> dict[str, Any]:
+        """RT's settings on this env (``sb3_twinning.common.settings.SettingsProvider``): the paper's (the toy env is the template of an env like the drone)."""
+        from sb3_twinning.common.defaults import PAPER_SETTINGS
+
+        return dict(PAPER_SETTINGS)
+
     def default_twin(
         self, start: str | Path, seed: int | None, **twin_kwargs: Any
     ) -> tuple[DigitalTwin, Callable[[], DigitalTwin], bool]:

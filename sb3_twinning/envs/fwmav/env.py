@@ -143,6 +143,12 @@ class FWMAVEnv(gym.Env):
 
         return render_drone(self.config, self._body, self._last_action, np.asarray(self._path))
 
+    def recommended_settings(self) -> dict[str, Any]:
+        """RT's settings on this env (``sb3_twinning.common.settings.SettingsProvider``): the paper's Table 1 and its documented choices."""
+        from sb3_twinning.common.defaults import PAPER_SETTINGS
+
+        return dict(PAPER_SETTINGS)
+
     def default_twin(
         self, start: str | Path, seed: int | None, **twin_kwargs: Any
     ) -> tuple[DigitalTwin, Callable[[], DigitalTwin], bool]:
