@@ -49,7 +49,7 @@ def test_defaults_are_rt_plus_td3():
         ("policy_delay", 1.5, "policy_delay must be an integer"),
         ("target_policy_noise", -0.1, "target_policy_noise must be a finite number >= 0"),
         ("target_noise_clip", float("inf"), "target_noise_clip must be a finite number >= 0"),
-        ("gradient_steps", 0, "gradient_steps must be an integer >= 1 or -1"),
+        ("gradient_steps", -3, "gradient_steps must be an integer >= 0, or -1"),
     ],
 )
 def test_out_of_range_td3_settings_are_refused(key, value, message):
