@@ -25,18 +25,43 @@ import sys
 import tempfile
 import time
 
+
+def episodes(d: int, m: int, n: int = 5, steps: int = 50, seed: int = 0):
+    """Recorded episodes of a stable linear system x' = 0.95 x + 0.1 B a under random actions, r = −‖x‖².
+
+    :param d: state dimension.
+    :param m: action dimension.
+    :param n: episodes.
+    :param steps: steps per episode.
+    :param seed: seed.
+    """
+    import numpy as np
+
+    from sb3_twinning.common.trajectories import Trajectories
+
+    rng = np.random.default_rng(seed)
+    b = rng.normal(0, 1, (d, m)) / np.sqrt(m)
+    x = np.zeros((n, steps + 1, d))
+    x[:, 0] = rng.uniform(-0.5, 0.5, (n, d))
+    a = rng.uniform(-1, 1, (n, steps, m))
+    for k in range(steps):
+        x[:, k + 1] = 0.95 * x[:, k] + 0.1 * a[:, k] @ b.T
+    return Trajectories(x, a, -np.sum(x[:, 1:] ** 2, axis=2))
+
+
 PROBE = r"""
 import json, sys, time
 t0 = time.perf_counter()
 import numpy as np
 from gymnasium import spaces
-from sb3_twinning.common.trajectories import Trajectories
 from sb3_twinning.common.twin_policies import SquashedMLP
 from sb3_twinning.twins.box import box_twin
 t_import = time.perf_counter() - t0
+sys.path.insert(0, sys.argv[3])
+from bench_box_twin_sizes import episodes
 d, m = int(sys.argv[1]), int(sys.argv[2])
 rng = np.random.default_rng(0)
-data = Trajectories(rng.uniform(-0.5, 0.5, (5, 51, d)), rng.uniform(-1, 1, (5, 50, m)), rng.normal(size=(5, 50)))
+data = episodes(d, m)
 sizes = (d, 64, 64, m)
 policy = SquashedMLP(sizes, "ReLU", rng.normal(0, 0.1, SquashedMLP.n_params(sizes)), -np.ones(m), np.ones(m))
 t1 = time.perf_counter()
@@ -50,9 +75,9 @@ print(json.dumps({"import": t_import, "build": time.perf_counter() - t1}))
 def probe(d: int, m: int, cache: str) -> dict[str, float]:
     """Import and build times of one fresh process with the kernel cache ``cache``."""
     env = dict(os.environ, SB3_TWINNING_CACHE_DIR=cache)
-    out = subprocess.run(
-        [sys.executable, "-c", PROBE, str(d), str(m)], env=env, capture_output=True, text=True, check=True
-    )
+    here = os.path.dirname(os.path.abspath(__file__))
+    command = [sys.executable, "-c", PROBE, str(d), str(m), here]
+    out = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -112,15 +137,12 @@ def gradients(d: int, m: int) -> dict[str, float]:
     import torch as th
     from gymnasium import spaces
 
-    from sb3_twinning.common.trajectories import Trajectories
     from sb3_twinning.common.twin_policies import SquashedMLP
     from sb3_twinning.twins.box import box_twin
 
     th.set_num_threads(1)
     rng = np.random.default_rng(0)
-    data = Trajectories(
-        rng.uniform(-0.5, 0.5, (5, 51, d)), rng.uniform(-1, 1, (5, 50, m)), rng.normal(size=(5, 50))
-    )
+    data = episodes(d, m)
     twin = box_twin(
         spaces.Box(-1.0, 1.0, (d,)), spaces.Box(-1.0, 1.0, (m,)), dt=0.05, horizon=50, fit_window=10
     )
@@ -138,6 +160,8 @@ def gradients(d: int, m: int) -> dict[str, float]:
         return params.grad
 
     cost, grad = twin.policy_gradient(policy)
+    if grad is None:
+        raise RuntimeError(f"the twin's J_a diverges at ({d}, {m}): no gradient to time")
     difference = float(np.max(np.abs(autograd().numpy() - grad)) / np.max(np.abs(grad)))
     t_torch = median_seconds(autograd, 3)
     jp_steps = data.actions.shape[0] * data.actions.shape[1]
