@@ -76,3 +76,22 @@ class DictObservationEnv(LinearBoxEnv):
     def step(self, action: np.ndarray) -> tuple[dict, float, bool, bool, dict]:
         x, reward, terminated, truncated, info = super().step(action)
         return self._split(x), reward, terminated, truncated, info
+
+
+class FlaggedDivergenceEnv(LinearBoxEnv):
+    """The linear env (3-D, 10 steps) whose every second episode ends at step 3 with ``info["diverged"]``,
+    as ``FWMAV-v0`` flags a step whose data stand in for a state it lost."""
+
+    def __init__(self) -> None:
+        super().__init__(d=3, m=1, length=10)
+        self.episodes = 0
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        self.episodes += 1
+        return super().reset(seed=seed)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        x, reward, terminated, truncated, info = super().step(action)
+        if self.episodes % 2 == 0 and self._k == 3:
+            return x, reward, True, truncated, {"diverged": True}
+        return x, reward, terminated, truncated, info

@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
-from box_envs import DictObservationEnv, DriftingEnv, LinearBoxEnv
+from box_envs import DictObservationEnv, DriftingEnv, FlaggedDivergenceEnv, LinearBoxEnv
 from gymnasium.wrappers import FlattenObservation, TimeLimit
 from rt_toy import DivergentTwin
 from stable_baselines3.common.logger import KVWriter, Logger
@@ -20,8 +20,14 @@ from sb3_twinning.common.trajectories import Trajectories
 from sb3_twinning.twins.box import BoxTwin, box_twin
 from sb3_twinning.twins.reward import SymbolicTermination
 
-FAST = {"n_twin_iterations": 2, "n_mb_iterations": 2, "batch_size": 16, "n_bootstrap_episodes": 2, "device": "cpu",
-        "policy_kwargs": {"net_arch": {"pi": [8], "qf": [16]}}}  # fmt: skip
+FAST = {
+    "n_twin_iterations": 2,
+    "n_mb_iterations": 2,
+    "batch_size": 16,
+    "n_bootstrap_episodes": 2,
+    "device": "cpu",
+    "policy_kwargs": {"net_arch": {"pi": [8], "qf": [16]}},
+}
 
 
 @pytest.mark.parametrize(("d", "m"), [(3, 1), (10, 2), (17, 6)])
@@ -62,9 +68,33 @@ def test_early_ending_episodes_are_assimilated_and_the_model_based_branch_runs()
     steps = model.assimilation_buffer.trajectories().steps
     assert len(model.assimilation_buffer) == 5 and np.all(steps < 50)  # every episode ended early
     episodes = [r for r in rows if "rt/episode" in r]
-    assert len(episodes) >= 8 and all(r["twin/episode_steps"] < 50 for r in episodes)
+    assert len(episodes) >= 8 and all(r["twin/episode_length"] < 50 for r in episodes)
     assert sum(r["twin/mb_paused"] == 0.0 for r in episodes) >= len(episodes) // 2  # the update ran
     assert all(np.isfinite(r["twin/j_live"]) for r in episodes)  # the twin's episodes stop, as the env's do
+
+
+class Rows(KVWriter):
+    """The logger rows of a run, as dicts."""
+
+    def __init__(self) -> None:
+        self.rows: list[dict] = []
+
+    def write(self, key_values, key_excluded, step=0):
+        self.rows.append(dict(key_values))
+
+
+def test_an_episode_the_env_flags_diverged_is_not_assimilated():
+    """Its last step stands in for a lost state: every second episode of the env is skipped, the rest kept."""
+    model = RTDDPG(FlaggedDivergenceEnv(), seed=0, assimilation_size=10, **FAST)
+    rows = Rows()
+    model.set_logger(Logger(None, [rows]))
+    model.learn(3 * (10 + 3))
+    episodes = [r for r in rows.rows if "rt/episode" in r]
+    assert [r["twin/episode_skipped"] for r in episodes] == [0.0, 1.0] * 3
+    assert [r["twin/episode_length"] for r in episodes] == [10, 3] * 3
+    assert len(model.assimilation_buffer) == 3 and np.all(
+        model.assimilation_buffer.trajectories().steps == 10
+    )
 
 
 def test_an_env_without_a_spec_time_limit_and_a_time_limit_instance():
@@ -100,6 +130,41 @@ def test_a_termination_condition_ends_the_twins_episodes():
     assert free.rollout(policy).lengths is None
     assert twin.policy_cost(policy) < free.policy_cost(policy)  # a reward of −1 per step, fewer steps
     assert twin._kernels is not free._kernels  # the condition is printed into its own small module
+
+
+def test_a_replay_covers_the_steps_each_episode_has():
+    """An early-ended episode is replayed for its own steps: a divergence in its padding is not its own, and
+    its padding repeats its last state, as the recorded one does."""
+    env = LinearBoxEnv(2, 1)
+    twin = box_twin(env.observation_space, env.action_space, dt=0.1, horizon=10, max_abs_state=1.0)
+    drift = np.zeros(2 * twin.model.n_features)
+    drift[0] = 2.0  # dy0/dt = 2 y0 (scaled units): from 0.2, |y0| passes 1 after about 8 steps
+    twin.set_weights(drift)
+    long, short = (Trajectories(np.full((1, n + 1, 2), 0.2), np.zeros((1, n, 1))) for n in (10, 2))
+    data = Trajectories.padded([long, short])
+    states, ok = twin.replay(data)
+    assert ok.tolist() == [False, True]
+    np.testing.assert_array_equal(states[1, 3:], np.repeat(states[1, 2:3], 8, axis=0))
+    assert twin.simulate(data[1:]).lengths.tolist() == [2]
+
+
+def test_a_termination_condition_turns_off_the_whole_horizon_kernels():
+    """The eq.-(6) fast path (linear policy, tracking reward, one start) runs every episode for the whole
+    horizon: a generic twin with a termination condition takes the general path, which stops."""
+    from sb3_twinning.common.reward import TrackingReward
+    from sb3_twinning.common.twin_policies import LinearTanhPolicy
+
+    env = LinearBoxEnv(6, 3)  # a drone-like state: TrackingReward weighs its entries 3..5
+    policy = LinearTanhPolicy(np.zeros((3, 6)), np.zeros(3), env.action_space.low, env.action_space.high)
+    stop = SymbolicTermination("beyond", lambda y: abs(y[0]) > 0.3)
+    tracking = TrackingReward(0.1, (1.0, 1.0, 1.0))
+    twins = [
+        box_twin(env.observation_space, env.action_space, reward=tracking, termination=t)
+        for t in (None, stop)
+    ]
+    for twin in twins:
+        twin.start_states = "initial"
+    assert twins[0]._fast_path(policy) and not twins[1]._fast_path(policy)
 
 
 def test_a_paused_model_based_branch_says_so_once():

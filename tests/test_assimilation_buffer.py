@@ -74,3 +74,5 @@ def test_episodes_of_any_length_are_kept_and_padded():
     np.testing.assert_array_equal(data.states[1, 3:], np.full((2, 2), 2.0))
     assert [len(b.actions[0]) for b in data.by_length()] == [4, 2]
     assert data.windows(2).states.shape == (3, 3, 2)  # two windows of the long episode, one of the short
+    short = buffer.trajectories().windows(3)  # 3 + 1 steps of the long one, the short one whole
+    assert short.lengths.tolist() == [3, 1, 2]

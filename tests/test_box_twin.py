@@ -229,10 +229,12 @@ def test_windows_replay_every_window_from_its_recorded_start():
     data = Trajectories(
         np.arange(2 * 11 * 1, dtype=float).reshape(2, 11, 1), np.ones((2, 10, 1)), np.ones((2, 10))
     )
-    windows = data.windows(4)
-    assert windows.states.shape == (4, 5, 1) and windows.rewards.shape == (4, 4)
+    windows = data.windows(4)  # 2 windows of 4 steps per episode and the last 2 steps as a window of its own
+    assert windows.states.shape == (6, 5, 1) and windows.lengths.tolist() == [4, 4, 4, 4, 2, 2]
     np.testing.assert_array_equal(windows.states[1, :, 0], [4, 5, 6, 7, 8])
-    assert data.windows(10) is data
+    np.testing.assert_array_equal(windows.states[4, :3, 0], [8, 9, 10])  # every step is in one window
+    assert sum(b.actions.shape[0] * b.actions.shape[1] for b in windows.by_length()) == 20
+    assert data.windows(10) is data and data.windows(5).lengths is None
 
 
 def test_box_twin_pickles_and_its_state_round_trips():

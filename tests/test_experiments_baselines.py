@@ -78,6 +78,25 @@ def test_one_constructor_for_every_baseline():
         make_baseline(SAC, ToyLinearEnv(), n_bootstrap_episodes=0, tau=2.0)
 
 
+def test_a_baseline_has_rts_settings_on_the_same_env():
+    """On the drone, Table 1 (the paper's baseline); on any other env, RT's generic defaults."""
+    from sb3_twinning import RTDDPG
+    from sb3_twinning.common import defaults
+
+    drone = make_ddpg_baseline("FWMAV-v0", seed=0, n_bootstrap_episodes=0)
+    assert (drone.buffer_size, drone.batch_size, drone.gradient_steps, drone.tau) == (2000, 128, 30, 0.01)
+    assert (
+        drone.policy.actor.mu[0].in_features == 6 and len(drone.policy.actor.mu) == 2
+    )  # eq. (6): no hidden layer
+    env = gym.make("Pendulum-v1")
+    generic, rt = make_ddpg_baseline(env, seed=0, n_bootstrap_episodes=0), RTDDPG(gym.make("Pendulum-v1"))
+    for key in ("buffer_size", "batch_size", "gradient_steps", "tau", "learning_rate", "gamma"):
+        assert getattr(generic, key) == getattr(rt, key) == defaults.GENERIC_SETTINGS[key], key
+    assert generic.policy.net_arch == defaults.GENERIC_SETTINGS["net_arch"]
+    td3 = make_baseline(TD3, gym.make("Pendulum-v1"), seed=0, n_bootstrap_episodes=0)
+    assert td3.gradient_steps == -1 and td3.buffer_size == sb3_default(TD3, "buffer_size")
+
+
 def test_the_bootstrapped_ddpg_class_is_the_ddpg_baseline(tmp_path):
     """``BootstrappedDDPG`` (rl-zoo3's ``ddpg_bootstrap``) with the baseline's settings is the baseline:
     the same bootstrap transitions and initial weights for a seed; a loaded save does not replay them."""

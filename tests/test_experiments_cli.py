@@ -100,7 +100,10 @@ def test_bad_worker_count(capsys):
 
 def test_an_env_rt_cannot_use_is_one_line(capsys):
     err = exit_message(["train", "--env", "CartPole-v1"], capsys)
-    assert "RTDDPG needs Box observation and action spaces, its action space is Discrete(2)" in err
+    assert (
+        "RTDDPG needs 1-D Box observation and action spaces; the env CartPole-v1 has action space Discrete(2)"
+        in err
+    )
 
 
 def test_train_any_registered_box_env(tmp_path, capsys):

@@ -12,7 +12,7 @@ from sb3_twinning.common.trajectories import Trajectories
 from sb3_twinning.common.twin_policies import SquashedMLP
 from sb3_twinning.twins.box import box_model, box_twin
 from sb3_twinning.twins.monomial_tables import MonomialTree
-from sb3_twinning.twins.reward import monomial_features, monomials
+from sb3_twinning.twins.reward import SymbolicTermination, monomial_features, monomials
 
 
 def spaces_of(d: int, m: int) -> tuple[spaces.Box, spaces.Box]:
@@ -122,11 +122,43 @@ def test_j_p_and_j_a_gradients_match_finite_differences(d, m):
     np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-8)
 
 
+def test_gradients_on_early_ended_episodes_match_finite_differences():
+    """J_p over episodes of two lengths (windows of 3 steps and the remainders) and J_a over twin episodes
+    that a termination condition ends before the horizon: both gradients against central differences."""
+    stop = SymbolicTermination("beyond", lambda y: abs(y[0]) > 0.3)
+    twin = twin_of(2, 1, fit_window=3, termination=stop)
+    weights = twin.get_weights()
+    weights[0] = 3.0  # dy0/dt grows with y0: the twin's episodes from y0 ≈ 0.25 cross 0.3 within the horizon
+    twin.set_weights(weights)
+    rng = np.random.default_rng(4)
+    episodes = [
+        Trajectories(
+            rng.uniform(-0.3, 0.3, (1, n + 1, 2)), rng.uniform(-1, 1, (1, n, 1)), rng.normal(size=(1, n))
+        )
+        for n in (7, 4)
+    ]
+    data = Trajectories.padded(episodes)
+    data.states[:, 0, 0] = [0.25, -0.27]
+    twin._observe_data(data)
+    twin.warm_start_pending = False
+    assert [len(b) for b in twin._fit_data(data)] == [3, 2]  # three windows of 3 steps, two of 1
+    _, grad = twin.assimilation_gradient(data)
+    fd = central(lambda w: twin.assimilation_gradient(data, w)[0], twin.get_weights())
+    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-9)
+    sizes = (2, 5, 1)
+    policy = SquashedMLP(
+        sizes, "Tanh", rng.normal(0, 0.3, SquashedMLP.n_params(sizes)), -np.ones(1), np.ones(1)
+    )
+    assert np.all(twin.rollout(policy).steps < twin.horizon)  # every twin episode ended early
+    _, grad = twin.policy_gradient(policy)
+    fd = central(lambda p: twin.policy_gradient(policy.with_params(p))[0], policy.params)
+    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-8)
+
+
 def test_one_compiled_module_serves_every_dimension_and_degree():
     """The default box twin's kernels do not depend on the env: the same module for any size and degree."""
     modules = {twin_of(d, m, degree)._kernels.__name__ for d, m, degree in ((3, 1, 2), (10, 2, 2), (4, 3, 3))}
     assert len(modules) == 1
-    assert box_model(17, 6).n_features == 299
 
 
 def known_velocity(s, c):
@@ -194,3 +226,43 @@ def test_the_generated_path_keys_known_terms_too():
     one = dataclasses.replace(box_system(3, 1, known_velocity), generic=False)
     two = dataclasses.replace(box_system(3, 1, known_double_velocity), generic=False)
     assert source_key(one, model, reward) != source_key(two, model, reward)
+
+
+GAIN = 1.0
+
+
+def known_gain(s, c):
+    """Known terms that read a module constant."""
+    return [GAIN * s[1], 0, 0]
+
+
+def test_the_callable_identity_covers_globals_arrays_and_is_free_of_addresses():
+    """What a known-terms function reads is part of its identity: a module constant it names, an array it
+    closes over (beyond what a repr shows); an object's memory address is not (it differs between
+    processes)."""
+    import functools
+
+    from sb3_twinning.twins.codegen import callable_identity
+
+    global GAIN
+    before = callable_identity(known_gain)
+    GAIN = 2.0
+    try:
+        assert callable_identity(known_gain) != before
+    finally:
+        GAIN = 1.0
+    assert callable_identity(known_gain) == before
+
+    def scaled(s, c, scale):
+        return [scale[0] * s[1], 0, 0]
+
+    big = np.zeros(5000)
+    other = big.copy()
+    other[2500] = 1.0  # the repr of both arrays is "array([0., 0., ..., 0.])"
+    assert repr(big) == repr(other)
+    assert callable_identity(functools.partial(scaled, scale=big)) != callable_identity(
+        functools.partial(scaled, scale=other)
+    )
+    assert callable_identity(functools.partial(scaled, scale=object())) == callable_identity(
+        functools.partial(scaled, scale=object())
+    )

@@ -178,7 +178,7 @@ def test_an_episode_interrupted_by_a_callback_is_discarded():
     model.learn(3 * N_STEPS, reset_num_timesteps=False)
     assert model.n_real_episodes == 4
     episodes = rt_rows(rows)
-    assert [r["twin/episode_steps"] for r in episodes] == [N_STEPS] * 4  # every record is N_c steps long
+    assert [r["twin/episode_length"] for r in episodes] == [N_STEPS] * 4  # every record is N_c steps long
     assert len(model.assimilation_buffer) == 3
     # the interrupted bootstrap episode is replayed from the start of its sequence
     stored = model.policy.unscale_action(model.replay_buffer.actions[2 * N_STEPS - 1 : 3 * N_STEPS - 1, 0])

@@ -4,10 +4,11 @@ Step 3 offers the finished episode to the assimilation buffer D_A (max-variance 
 step 4 runs n_G ADAM iterations of the twin's closure weights w_p on D_A (adjoint gradient, eqs. 10–12).
 A fit that diverges or leaves non-finite weights is undone (the twin's state before the fit is restored)
 and flagged as a model failure for the referee. Every finite episode is offered to D_A, one that ended early
-too (J_p uses the windows it has). Writes ``pending.assimilation``
+too (J_p uses the windows it has), except one whose env flagged a step ``info["diverged"]`` (its data stand
+in for a lost state: not the system's). Writes ``pending.assimilation``
 (:class:`~sb3_twinning.common.episode.AssimilationOutcome`); logs ``twin/assimilation_cost``,
-``twin/buffer_changed``, ``twin/buffer_size``, ``twin/episode_steps``, ``twin/fit_rejected`` and
-``twin/fit_diverged``.
+``twin/buffer_changed``, ``twin/buffer_size``, ``twin/episode_length``, ``twin/episode_skipped``,
+``twin/fit_rejected`` and ``twin/fit_diverged``.
 """
 
 from __future__ import annotations
@@ -29,8 +30,10 @@ class TwinAssimilationCallback(RTStepCallback):
         if pending is None or pending.record is None:
             return
         record, buffer, twin = pending.record, model.assimilation_buffer, model.twin
-        changed = buffer.add(record.trajectory, record.cost)  # every finite episode, an early-ended one too
-        self.logger.record("twin/episode_steps", record.trajectory.actions.shape[1])
+        offered = not record.diverged  # an early-ended episode too, but not stand-in data
+        changed = buffer.add(record.trajectory, record.cost) if offered else False
+        self.logger.record("twin/episode_length", record.trajectory.actions.shape[1])
+        self.logger.record("twin/episode_skipped", float(not offered))
         self.logger.record("twin/buffer_changed", float(changed))
         self.logger.record("twin/buffer_size", len(buffer))
         if len(buffer) == 0:

@@ -7,10 +7,12 @@ the same ``seed``) into its replay buffer, so that ``model.learn((N_ep − N_e) 
 first N_e episodes (they are in the env's ``Monitor``) and updates from episode N_e + 1 on.
 
 - ``DDPG`` (:func:`make_ddpg_baseline`, the paper's baseline) has RT's policy architecture and DDPG settings
-  (:data:`~sb3_twinning.common.defaults.DDPG_KWARGS`): identical actor/critic initialisation and DDPG updates.
+  on the same env (:func:`baseline_settings`: ``FWMAV-v0``'s Table 1, else the generic defaults): identical
+  actor/critic initialisation and DDPG updates.
 - Any other algorithm (the experiments use SB3's ``TD3`` and ``SAC``, not in the paper) has SB3's defaults
-  except the update schedule it shares with the DDPG baseline (:data:`SCHEDULE_KWARGS`: 30 gradient steps
-  after every episode, no warm-up of random actions — the bootstrap episodes are the warm-up) and the
+  except the update schedule it shares with the DDPG baseline (:data:`SCHEDULE_KEYS`: on the drone 30
+  gradient steps after every episode, no warm-up of random actions — the bootstrap episodes are the
+  warm-up) and the
   exploration noise: the DDPG baseline's N(0, 0.1²) on the scaled action for a deterministic actor (TD3,
   whose SB3 default is no noise: it would then explore only through the bootstrap episodes), none for the
   algorithms of :data:`NOISE_FREE` (SAC, SB3's default: its stochastic policy explores).
@@ -23,6 +25,7 @@ from typing import Any
 
 import numpy as np
 from stable_baselines3 import DDPG, SAC
+from stable_baselines3.common.base_class import maybe_make_env
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.type_aliases import GymEnv
@@ -32,14 +35,14 @@ from sb3_twinning.common.bootstrap import BootstrapFn, bootstrap_sequences
 from sb3_twinning.common.noise import resolve_action_noise
 from sb3_twinning.common.rt_env import time_limit
 from sb3_twinning.common.seeding import bootstrap_rng
+from sb3_twinning.common.settings import default_settings, unwrapped_env
 from sb3_twinning.common.validation import check_ddpg_settings
 
-#: The update schedule every baseline shares with the DDPG baseline: learning from the first step of
-#: ``learn`` (SB3's ``learning_starts=100`` would fly random actions first; the bootstrap replaces that
-#: warm-up), ``gradient_steps`` = n_a = n_q = 30 updates after every episode.
-SCHEDULE_KWARGS: dict[str, Any] = {
-    key: defaults.DDPG_KWARGS[key] for key in ("learning_starts", "train_freq", "gradient_steps")
-}
+#: The settings of the update schedule every baseline shares with RT on the same env: learning from the
+#: first step of ``learn`` (SB3's ``learning_starts=100`` would fly random actions first; the bootstrap
+#: replaces that warm-up), updates after every episode, ``gradient_steps`` of them (the paper's drone: n_a =
+#: n_q = 30; any other env: one per env step).
+SCHEDULE_KEYS: tuple[str, ...] = ("learning_starts", "train_freq", "gradient_steps")
 #: Algorithms whose ``action_noise="default"`` is no noise (SB3's default): SAC explores with its
 #: stochastic policy.
 NOISE_FREE: tuple[type[OffPolicyAlgorithm], ...] = (SAC,)
@@ -80,15 +83,21 @@ def baseline_timesteps(
     return (int(episodes) - int(n_bootstrap_episodes)) * int(episode_length)
 
 
-def baseline_settings(algorithm: type[OffPolicyAlgorithm]) -> dict[str, Any]:
-    """The constructor settings of a baseline, before the caller's overrides.
+def baseline_settings(algorithm: type[OffPolicyAlgorithm], env: GymEnv | None = None) -> dict[str, Any]:
+    """The constructor settings of a baseline on ``env``, before the caller's overrides: RT's on that env
+    (:func:`~sb3_twinning.common.settings.default_settings`: the env's recommendation, e.g. ``FWMAV-v0``'s
+    Table 1, else the generic defaults).
 
     :param algorithm: ``DDPG`` (or a subclass): RT's DDPG settings and policy architecture; any other SB3
-        off-policy algorithm: its own defaults with the shared update schedule :data:`SCHEDULE_KWARGS`.
+        off-policy algorithm: its own defaults with RT's update schedule (:data:`SCHEDULE_KEYS`).
+    :param env: the env (a gymnasium env or a VecEnv), or None: the generic defaults.
     """
+    settings, _ = default_settings(unwrapped_env(env))
     if issubclass(algorithm, DDPG):
-        return {**defaults.DDPG_KWARGS, "policy_kwargs": defaults.policy_kwargs()}
-    return dict(SCHEDULE_KWARGS)
+        ddpg = {key: settings[key] for key in defaults.DDPG_KWARGS}
+        net_arch = {key: list(value) for key, value in settings["net_arch"].items()}
+        return {**ddpg, "policy_kwargs": {"net_arch": net_arch, "n_critics": defaults.DDPG_N_CRITICS}}
+    return {key: settings[key] for key in SCHEDULE_KEYS}
 
 
 def _checked_value(algorithm: type[OffPolicyAlgorithm], settings: dict[str, Any], name: str) -> Any:
@@ -102,7 +111,7 @@ def make_baseline(
     algorithm: type[OffPolicyAlgorithm],
     env: GymEnv | str,
     seed: int | None = None,
-    n_bootstrap_episodes: int = defaults.N_BOOTSTRAP,
+    n_bootstrap_episodes: int | None = None,
     bootstrap_actions: BootstrapFn | None = None,
     action_noise: ActionNoise | str | None = "default",
     episode_steps: int | None = None,
@@ -113,14 +122,17 @@ def make_baseline(
     :param algorithm: the SB3 class (``DDPG``, ``TD3``, ``SAC``, ...); its settings: :func:`baseline_settings`.
     :param env: env id or instance (as for SB3).
     :param seed: seed (the bootstrap sequences are the ones ``RTDDPG(seed=seed)`` uses).
-    :param n_bootstrap_episodes: N_e.
+    :param n_bootstrap_episodes: N_e; None: RT's on this env (5, Table 1 and the generic default alike).
     :param bootstrap_actions: as in RTDDPG; default GP sequences.
     :param action_noise: ``"default"`` (N(0, 0.1²) on the scaled action, as RTDDPG; no noise for the
         algorithms of :data:`NOISE_FREE`), None or an ActionNoise.
     :param episode_steps: N_c; inferred from the env when None.
     :param kwargs: overrides of the settings or further arguments of ``algorithm``.
     """
-    settings = {**baseline_settings(algorithm), **kwargs}
+    env = maybe_make_env(env, 0)
+    settings = {**baseline_settings(algorithm, env), **kwargs}
+    if n_bootstrap_episodes is None:
+        n_bootstrap_episodes = int(default_settings(unwrapped_env(env))[0]["n_bootstrap_episodes"])
     keys = ("learning_rate", "buffer_size", "batch_size", "tau", "gamma", "gradient_steps")
     check_ddpg_settings(*(_checked_value(algorithm, settings, k) for k in keys))
     model = algorithm("MlpPolicy", env, seed=seed, **settings)

@@ -20,12 +20,15 @@ class EpisodeRecord:
     :param cost: J̌_a = −Σ_k ř_k, the real episode cost (eq. 8 with the sign flipped).
     :param bootstrap: the actions came from a GP bootstrap sequence, not from the live policy.
     :param live: policy type that was live (and acted unless ``bootstrap``).
+    :param diverged: the env flagged its last step ``info["diverged"]``: the system left its valid range and
+        the step's data stand in for the lost state (the twin is not fitted to such an episode).
     """
 
     trajectory: Trajectories
     cost: float
     bootstrap: bool
     live: str
+    diverged: bool = False
 
 
 class EpisodeRecorder:
@@ -35,6 +38,7 @@ class EpisodeRecorder:
         self.states: list[np.ndarray] = []
         self.actions: list[np.ndarray] = []
         self.rewards: list[float] = []
+        self.diverged = False
 
     def __len__(self) -> int:
         return len(self.actions)
@@ -42,15 +46,25 @@ class EpisodeRecorder:
     def clear(self) -> None:
         """Forget the running episode (the environment was reset)."""
         self.states, self.actions, self.rewards = [], [], []
+        self.diverged = False
 
-    def add(self, state: np.ndarray, action: np.ndarray, reward: float, next_state: np.ndarray) -> None:
+    def add(
+        self,
+        state: np.ndarray,
+        action: np.ndarray,
+        reward: float,
+        next_state: np.ndarray,
+        diverged: bool = False,
+    ) -> None:
         """Record one step.
 
         :param state: state before the step (used only for the first step of an episode).
         :param action: physical action applied.
         :param reward: ř_k.
         :param next_state: state after the step.
+        :param diverged: the env flagged this step ``info["diverged"]`` (see :class:`EpisodeRecord`).
         """
+        self.diverged = self.diverged or bool(diverged)
         if not self.states:
             self.states.append(np.array(state, dtype=np.float64))
         self.actions.append(np.array(action, dtype=np.float64))
@@ -64,13 +78,18 @@ class EpisodeRecorder:
         :param live: policy type live during the episode.
         """
         states, actions, rewards = np.array(self.states), np.array(self.actions), np.array(self.rewards)
+        diverged = self.diverged
         self.clear()
         if not (
             np.all(np.isfinite(states)) and np.all(np.isfinite(actions)) and np.all(np.isfinite(rewards))
         ):
             return None
         return EpisodeRecord(
-            Trajectories(states[None], actions[None], rewards[None]), float(-rewards.sum()), bootstrap, live
+            Trajectories(states[None], actions[None], rewards[None]),
+            float(-rewards.sum()),
+            bootstrap,
+            live,
+            diverged,
         )
 
 

@@ -69,6 +69,4 @@ def check_rt_env(env: VecEnv) -> None:
                 f"{[w.__name__ for w in TRANSPARENT_WRAPPERS]} (normalise inside the env instead)"
             )
         wrapper = wrapper.venv
-    for name, space in (("observation", env.observation_space), ("action", env.action_space)):
-        if not isinstance(space, spaces.Box) or len(space.shape) != 1:
-            raise ValueError(f"RT needs a 1-D Box {name} space, got {space}")
+    check_rt_spaces(env, "RT")

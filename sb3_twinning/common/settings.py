@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from typing import Any, Protocol, runtime_checkable
 
+from stable_baselines3.common.vec_env import VecEnv
+
 from sb3_twinning.common.defaults import GENERIC_SETTINGS
 
 
@@ -34,3 +36,15 @@ def default_settings(unwrapped: object | None) -> tuple[dict[str, Any], str]:
             raise ValueError(f"{type(unwrapped).__name__} recommends unknown settings {unknown}")
         return {**GENERIC_SETTINGS, **recommended}, f"recommended by {type(unwrapped).__name__}"
     return dict(GENERIC_SETTINGS), "generic"
+
+
+def unwrapped_env(env: object | None) -> object | None:
+    """The unwrapped env of a gymnasium env or of a VecEnv (its first env), or None.
+
+    :param env: a gymnasium env, a VecEnv or None.
+    """
+    if env is None:
+        return None
+    if isinstance(env, VecEnv):
+        return env.get_attr("unwrapped")[0]
+    return getattr(env, "unwrapped", None)

@@ -135,38 +135,42 @@ class Trajectories:
         """The episodes cut into consecutive windows of ``length`` steps, each starting from its recorded
         state (multiple shooting: a twin replays every window from where the real system was).
 
-        A trailing part shorter than ``length`` is dropped; episodes of at most ``length`` steps are
-        returned as they are. An episode shorter than the batch (``lengths``) gives the windows it has (one
-        shorter than a window gives none); the windows of a batch have one length, so they need no padding.
+        Every step is in one window: an episode of at most ``length`` steps is one window, and the trailing
+        part of a longer one (fewer than ``length`` steps) is a window of its own length. Windows of several
+        lengths come back padded (``lengths``, :meth:`padded`); of one length, without padding.
 
         :param length: steps per window (≥ 1).
         """
         if int(length) != length or length < 1:
             raise ValueError(f"window length must be an integer >= 1, got {length!r}")
-        if self.lengths is not None:
-            parts = [batch.windows(length) for batch in self.by_length() if batch.actions.shape[1] >= length]
-            if not parts:
-                return Trajectories.padded(
-                    self.by_length()
-                )  # no episode fills a window: the episodes as they are
-            return Trajectories(
-                np.concatenate([p.states for p in parts]),
-                np.concatenate([p.actions for p in parts]),
-                None if self.rewards is None else np.concatenate([p.rewards for p in parts]),
-            )
-        n_steps = self.actions.shape[1]
-        if n_steps <= length:
-            return self
-        count = n_steps // length
-        starts = np.arange(count) * length
-        index = starts[:, None] + np.arange(length + 1)[None, :]
+        pieces = []
+        for batch in self.by_length():
+            n_steps = batch.actions.shape[1]
+            if n_steps <= length:
+                pieces.append(batch)
+                continue
+            count, rest = divmod(n_steps, length)
+            pieces.append(batch._cut(0, count, length))
+            if rest:
+                pieces.append(batch._cut(count * length, 1, rest))
+        return pieces[0] if len(pieces) == 1 else Trajectories.padded(pieces)
+
+    def _cut(self, first: int, count: int, length: int) -> Trajectories:
+        """``count`` consecutive windows of ``length`` steps from step ``first`` of every (full-length) episode.
+
+        :param first: the first window's first step.
+        :param count: windows per episode.
+        :param length: steps per window.
+        """
+        index = first + np.arange(count)[:, None] * length + np.arange(length + 1)[None, :]
         states = self.states[:, index].reshape(-1, length + 1, self.states.shape[2])
         actions = self.actions[:, index[:, :-1]].reshape(-1, length, self.actions.shape[2])
         rewards = None if self.rewards is None else self.rewards[:, index[:, :-1]].reshape(-1, length)
         return Trajectories(states, actions, rewards)
 
     def save(self, path: str | Path) -> None:
-        """Write to a ``.npz`` file with arrays ``states``, ``actions`` (and ``rewards`` if recorded).
+        """Write to a ``.npz`` file with arrays ``states``, ``actions`` (and ``rewards`` if recorded,
+        ``lengths`` if the episodes are padded).
 
         :param path: destination file.
         """

@@ -40,7 +40,12 @@ class OptimizationReport:
 
 
 class DigitalTwin(ABC):
-    """A differentiable virtual environment that RT can assimilate and optimise a policy in."""
+    """A differentiable virtual environment that RT can assimilate and optimise a policy in.
+
+    The recorded trajectories it receives may hold episodes that ended early: then ``data.lengths`` says how
+    many steps each has and the rest is padding (the last state and action repeated, rewards 0), which is
+    not data. :meth:`Trajectories.by_length` gives the episodes in batches of one length without it.
+    """
 
     #: Dimension of the recorded state (6 for the drone).
     state_dim: int

@@ -79,20 +79,19 @@ def _train_arguments(args: argparse.Namespace, env: Any) -> dict[str, Any]:
 def train(args: argparse.Namespace) -> None:
     """One run of ``--algo`` on ``--env`` configured by a YAML file; saves the model, prints the final rewards."""
     import gymnasium as gym
-    from gymnasium import spaces
 
     from sb3_twinning.common.baseline import episode_length
+    from sb3_twinning.common.rt_env import check_rt_spaces
 
     entry = ALGORITHMS[args.algo]
     try:
         env = gym.make(args.env)
     except gym.error.Error as exc:
         fail(f"--env {args.env}: {exc}")
-    for name, space in (("observation", env.observation_space), ("action", env.action_space)):
-        if not isinstance(space, spaces.Box):
-            fail(
-                f"--env {args.env}: {entry.cls.__name__} needs Box observation and action spaces, its {name} space is {space}"
-            )
+    try:
+        check_rt_spaces(env, entry.cls.__name__)
+    except ValueError as exc:
+        fail(f"--env {args.env}: {exc}")
     params = _train_arguments(args, env)
     n_timesteps = params.pop("n_timesteps", None)
     policy = params.pop("policy", "RTPolicy" if entry.is_rt else "MlpPolicy")

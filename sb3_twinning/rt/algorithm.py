@@ -40,7 +40,6 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
-from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_twinning.callbacks import ModelBasedUpdateCallback, RefereeCallback, TwinAssimilationCallback
 from sb3_twinning.common import defaults
@@ -54,7 +53,7 @@ from sb3_twinning.common.policy_types import MODEL_BASED, POLICY_TYPES
 from sb3_twinning.common.referee import Referee, RefereeConfig
 from sb3_twinning.common.rt_env import check_rt_env, check_rt_spaces, time_limit
 from sb3_twinning.common.seeding import rt_rngs
-from sb3_twinning.common.settings import default_settings
+from sb3_twinning.common.settings import default_settings, unwrapped_env
 from sb3_twinning.common.twin import DigitalTwin, safe_predicted_cost
 from sb3_twinning.common.twin_start import DefaultTwinProvider, resolve_twin
 from sb3_twinning.common.validation import check_ddpg_settings
@@ -72,15 +71,9 @@ UNKNOWN_LENGTH_BOOTSTRAP_STEPS = 1000
 #: Key of ``info`` holding the state the twin is fitted to (``FWMAV-v0``: the cycle-averaged state);
 #: environments without it contribute their observations.
 STATE_INFO_KEY = "state"
-
-
-def _unwrapped(env: GymEnv | None) -> object | None:
-    """The unwrapped env of a gymnasium env or a VecEnv (its first), or None."""
-    if env is None:
-        return None
-    if isinstance(env, VecEnv):
-        return env.get_attr("unwrapped")[0]
-    return env.unwrapped
+#: The info key of a step whose data stand in for a state the system lost (``FWMAV-v0`` sets it when the
+#: drone leaves its valid range): such an episode is not assimilated.
+DIVERGED_INFO_KEY = "diverged"
 
 
 def _is_policy_spec(policy: Any, aliases: dict[str, type[BasePolicy]]) -> bool:
@@ -112,7 +105,9 @@ class RTAlgorithm(OffPolicyAlgorithm):
     :param twin_kwargs: options of the env's default twin (``FWMAV-v0``: ``FWMAVTwin``'s, e.g. ``init_scale``,
         ``lr``, ``policy_lr``), or of the generic polynomial twin an env without a twin of its own gets
         (:func:`sb3_twinning.twins.box.box_twin_factory`: ``horizon``, ``degree``, ``reward`` (a name of
-        ``KNOWN_REWARDS``, e.g. ``"pendulum"``, or None to fit a polynomial reward), ``fit_window``, ``lr``,
+        ``KNOWN_REWARDS``, e.g. ``"pendulum"``, or None to fit a polynomial reward), ``termination`` (a
+        :class:`~sb3_twinning.twins.reward.SymbolicTermination` or a name of ``KNOWN_TERMINATIONS``, e.g.
+        ``"inverted_pendulum"``; None: the twin's episodes last the horizon), ``fit_window``, ``lr``,
         ``policy_lr``, ``dt``, ...); refused when ``twin`` is given.
     :param mode: ``"rt"`` (full Algorithm 1) or ``"model_based"`` (the model-based actor is always live and
         the model-free branch never updates; steps 1, 3–6). The model-free baseline is plain DDPG:
@@ -199,7 +194,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
             "n_twin_iterations": n_twin_iterations,
             "n_mb_iterations": n_mb_iterations,
         }
-        settings, self.settings_source = default_settings(_unwrapped(env))
+        settings, self.settings_source = default_settings(unwrapped_env(env))
         chosen = {key: settings[key] if value is None else value for key, value in given.items()}
         check_ddpg_settings(
             *(
@@ -361,7 +356,10 @@ class RTAlgorithm(OffPolicyAlgorithm):
         state_after = info.get(STATE_INFO_KEY, obs_after)
         if self._episode_start_state is None:
             self._episode_start_state = np.asarray(self._last_obs[0], dtype=np.float64)  # type: ignore[index]
-        self._recorder.add(self._episode_start_state, self._last_action, float(reward[0]), state_after)
+        diverged = bool(info.get(DIVERGED_INFO_KEY, False))
+        self._recorder.add(
+            self._episode_start_state, self._last_action, float(reward[0]), state_after, diverged
+        )
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
         if dones[0]:
             self._finish_episode(new_obs)

@@ -17,8 +17,9 @@ class RTDDPG(RTAlgorithm, DDPG):
     """Reinforcement twinning: DDPG (model-free) + adjoint optimisation in a digital twin (model-based).
 
     The paper's algorithm. ``RTDDPG("FWMAV-v0")`` (env first) and ``RTDDPG("RTPolicy", env)`` (SB3 order)
-    both work; the arguments (DDPG's with the defaults of :mod:`sb3_twinning.common.defaults`, Table 1, and
-    the RT ones) are documented on :class:`~sb3_twinning.rt.RTAlgorithm`. Further ``DDPG`` arguments
+    both work; the arguments (DDPG's and the RT ones, with the defaults the env recommends — ``FWMAV-v0``:
+    Table 1 — or the generic ones, :mod:`sb3_twinning.common.settings`) are documented on
+    :class:`~sb3_twinning.rt.RTAlgorithm`. Further ``DDPG`` arguments
     (``replay_buffer_class``, ``replay_buffer_kwargs``, ``optimize_memory_usage``, ``n_steps``) are passed
     through.
     """

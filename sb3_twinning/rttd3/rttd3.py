@@ -23,10 +23,11 @@ class RTTD3(RTAlgorithm, TD3):
     """Reinforcement twinning: TD3 (model-free) + adjoint optimisation in a digital twin (model-based).
 
     ``RTTD3("FWMAV-v0")`` and ``RTTD3("RTPolicy", env)`` both work. The RT and off-policy arguments and their
-    defaults are RTDDPG's (:class:`~sb3_twinning.rt.RTAlgorithm`, Table 1 via
-    :mod:`sb3_twinning.common.defaults`; e.g. ``gradient_steps=30`` critic updates per episode, hence 15
-    actor updates with the default delay); TD3's own settings default to SB3's
-    (:data:`~sb3_twinning.common.defaults.TD3_KWARGS`), and the default ``policy_kwargs`` have two critics.
+    defaults are RTDDPG's (:class:`~sb3_twinning.rt.RTAlgorithm`: the env's recommendation, ``FWMAV-v0``'s
+    Table 1 with ``gradient_steps=30`` critic updates per episode, hence 15 actor updates with the default
+    delay; else the generic defaults, :mod:`sb3_twinning.common.settings`); TD3's own settings default to
+    SB3's (:data:`~sb3_twinning.common.defaults.TD3_KWARGS`), and the default ``policy_kwargs`` have two
+    critics.
 
     :param policy: ``"RTPolicy"``/``"MlpPolicy"``, an :class:`~sb3_twinning.rt.policies.RTPolicy` subclass, or
         the env (env-first construction).

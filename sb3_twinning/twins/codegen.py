@@ -22,10 +22,13 @@ import inspect
 import os
 import sys
 import tempfile
+from collections.abc import Callable
 from importlib.metadata import version
 from pathlib import Path
-from types import ModuleType
+from types import CodeType, ModuleType
 from typing import TYPE_CHECKING
+
+import numpy as np
 
 import sb3_twinning.twins.integrator as integrator
 import sb3_twinning.twins.monomial_kernels as monomial_kernels
@@ -273,11 +276,15 @@ def generic_kernels(
     return _import(f"sb3_twinning_kernels_{hashlib.sha256(text.encode()).hexdigest()[:16]}", text)
 
 
-def _import(name: str, text: str) -> ModuleType:
-    """Write ``text`` as module ``name`` of the cache (if missing) and import it."""
+def _import(name: str, text: str | Callable[[], str]) -> ModuleType:
+    """Write ``text`` as module ``name`` of the cache (if missing) and import it.
+
+    :param name: the module's name (its file in :func:`cache_dir`).
+    :param text: its source, or a function that makes it (called only if the file is missing).
+    """
     path = cache_dir() / f"{name}.py"
     if not path.exists():
-        atomic_write_text(path, text)
+        atomic_write_text(path, text() if callable(text) else text)
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
@@ -324,37 +331,63 @@ def cache_dir(kind: str = "kernels") -> Path:
     return path
 
 
-def _value_identity(value: object) -> str:
-    """A stable text of a value a symbolic callable closes over (no memory addresses)."""
+def _value_identity(value: object, seen: frozenset[int] = frozenset()) -> str:
+    """A stable text of a value a symbolic callable reads (no memory addresses, no truncated reprs).
+
+    :param value: a closure cell's content, a global, a constant or an argument of a partial.
+    :param seen: ids of the functions being described (a recursive function is named, not expanded).
+    """
+    if isinstance(value, np.ndarray):
+        data = np.ascontiguousarray(value)
+        return f"array({data.dtype}, {data.shape}, {hashlib.sha256(data.tobytes()).hexdigest()})"
+    if isinstance(value, ModuleType):
+        return f"module {value.__name__}"
     if callable(value):
-        return callable_identity(value)
+        return callable_identity(value, seen)
     if isinstance(value, type(callable_identity.__code__)):
-        return _code_identity(value)
+        return _code_identity(value, seen)
     if isinstance(value, tuple | list):
-        return f"{type(value).__name__}({', '.join(_value_identity(v) for v in value)})"
-    return repr(value)
+        return f"{type(value).__name__}({', '.join(_value_identity(v, seen) for v in value)})"
+    if isinstance(value, dict):
+        items = sorted((repr(k), _value_identity(v, seen)) for k, v in value.items())
+        return f"dict({items})"
+    text = repr(value)
+    if " at 0x" in text:  # a default repr: the address differs between processes
+        return f"{type(value).__module__}.{type(value).__qualname__}"
+    return text
 
 
-def _code_identity(code: object) -> str:
-    return f"{code.co_code.hex()}:{code.co_names!r}:{_value_identity(code.co_consts)}"
+def _code_identity(code: CodeType, seen: frozenset[int] = frozenset()) -> str:
+    """The bytecode, names and constants of a code object (nested ones included).
+
+    :param code: the code object.
+    :param seen: as in :func:`_value_identity`.
+    """
+    return f"{code.co_code.hex()}:{code.co_names!r}:{_value_identity(code.co_consts, seen)}"
 
 
-def callable_identity(fn: object) -> str:
-    """Text that tells two symbolic callables apart without calling them: their code, constants and bound
-    values (a ``functools.partial``'s function and arguments, a closure's cells), stable across processes.
+def callable_identity(fn: object, seen: frozenset[int] = frozenset()) -> str:
+    """Text that tells two symbolic callables apart without calling them: their code, constants and the
+    values they read (a ``functools.partial``'s function and arguments, a closure's cells, the module
+    globals their code names, functions among them described in turn), stable across processes.
 
     :param fn: a function, a ``functools.partial`` of one, or None.
+    :param seen: ids of the functions being described (a recursive function is named, not expanded).
     """
     if fn is None:
         return "None"
     if isinstance(fn, functools.partial):
-        keywords = {k: _value_identity(v) for k, v in sorted(fn.keywords.items())}
-        return f"partial({callable_identity(fn.func)}, {_value_identity(fn.args)}, {keywords})"
+        keywords = {k: _value_identity(v, seen) for k, v in sorted(fn.keywords.items())}
+        return f"partial({callable_identity(fn.func, seen)}, {_value_identity(fn.args, seen)}, {keywords})"
     code = getattr(fn, "__code__", None)
-    if code is None:
-        return f"{type(fn).__module__}.{type(fn).__qualname__}"
+    name = f"{getattr(fn, '__module__', type(fn).__module__)}.{getattr(fn, '__qualname__', type(fn).__qualname__)}"
+    if code is None or id(fn) in seen:
+        return name
+    seen = seen | {id(fn)}
     cells = tuple(cell.cell_contents for cell in (getattr(fn, "__closure__", None) or ()))
-    return f"{fn.__module__}.{fn.__qualname__}:{_code_identity(code)}:{_value_identity(cells)}"
+    namespace = getattr(fn, "__globals__", {})
+    read = {key: _value_identity(namespace[key], seen) for key in code.co_names if key in namespace}
+    return f"{name}:{_code_identity(code, seen)}:{_value_identity(cells, seen)}:{sorted(read.items())}"
 
 
 @functools.cache
@@ -394,7 +427,4 @@ def compiled(system: PolynomialSystem, model: ClosureModel, reward: SymbolicRewa
     :param reward: the twin's reward.
     """
     name = f"sb3_twinning_kernels_{source_key(system, model, reward)}"
-    path = cache_dir() / f"{name}.py"
-    if path.exists():
-        return _import(name, "")
-    return _import(name, module_source(system, model, reward))
+    return _import(name, lambda: module_source(system, model, reward))

@@ -1,9 +1,10 @@
 """Fixed-step RK4 forward pass and its adjoint on the same grid (paper eqs. 10–14), source for numba.
 
 This module is plain Python on purpose: :mod:`sb3_twinning.twins.codegen` pastes its functions after the
-sympy-generated kernels of one (system, model) into a generated module and compiles everything with
-``numba.njit(cache=True)``. The five kernel functions below are the contract of that generated code;
-here they only document it and raise if called. The loops take the state and action dimensions from
+kernels of a module — the sympy-generated ones of one (system, model), or the generic ones of
+:mod:`sb3_twinning.twins.monomial_kernels` with the printed known terms, reward and termination — and
+compiles everything with ``numba.njit(cache=True)``. The kernel functions below (:data:`KERNELS`) are the
+contract of those kernels; here they only document it and raise if called. The loops take the state and action dimensions from
 ``state_size``/``action_size`` (constants in a system's generated module, the arrays' lengths in the
 generic kernels, :mod:`sb3_twinning.twins.monomial_kernels`), so one source serves every dimension.
 
@@ -600,7 +601,7 @@ def forward_closed_mlp(
     zs = np.zeros((n_b, n_cyc, units))
     hs = np.zeros((n_b, n_cyc, units))
     status = np.zeros(n_b, dtype=np.int64)
-    ends = np.zeros(n_b, dtype=np.int64)
+    lengths = np.zeros(n_b, dtype=np.int64)
     work = np.empty((7, d))
     e, x, ks, y = work[0], work[1], work[2:6], work[6]
     r = np.zeros(1)
@@ -638,14 +639,14 @@ def forward_closed_mlp(
                 break
             reward_value(ybar[b, k], actions[b, k], ybar[b, k + 1], rp, c, r, scratch)
             total -= r[0]
-            ends[b] = k + 1
+            lengths[b] = k + 1
             if terminated(ybar[b, k + 1], c):
                 break
     cost = total / n_b
     for b in range(n_b):
         if status[b] != 0 or not math.isfinite(cost):
             cost = np.inf
-    return nodes, stages, ybar, actions, zs, hs, cost, status, ends
+    return nodes, stages, ybar, actions, zs, hs, cost, status, lengths
 
 
 def backward_closed_mlp(
@@ -667,12 +668,12 @@ def backward_closed_mlp(
     h,
     quad,
     rp,
-    ends,
+    lengths,
 ):
     """dJ_a/dw_a of :func:`forward_closed_mlp` (eq. 14) through the MLP's Jacobians, incl. the feedback of e_k.
 
     The adjoint of the twin (λ, as in :func:`backward_closed`) accumulates ∂J/∂a_k over each step; the
-    reward adds ∂r_k/∂(ȳ_k, a_k, ȳ_{k+1}) over the steps each episode has (``ends``: after a termination
+    reward adds ∂r_k/∂(ȳ_k, a_k, ȳ_{k+1}) over the steps each episode has (``lengths``: after a termination
     nothing depends on the policy); the MLP's reverse pass turns ∂J/∂a_k into ∂J/∂w_a and ∂J/∂e_k.
     """
     scratch = kernel_scratch(c)  # the kernels' scratch space
@@ -694,13 +695,13 @@ def backward_closed_mlp(
     for b in range(n_b):
         yb[:, :] = 0.0
         ab[:, :] = 0.0
-        for k in range(ends[b]):  # no reward after a termination
+        for k in range(lengths[b]):  # no reward after a termination
             reward_vjp(
                 ybar[b, k], actions[b, k], ybar[b, k + 1], rp, c, scale, yb[k], ab[k], yb[k + 1], scratch
             )
         lam[:] = 0.0
         a_bar[:] = 0.0
-        for g in range(n_nodes, -1, -1):
+        for g in range(min(n_nodes, lengths[b] * substeps), -1, -1):  # λ = 0 after the episode's end
             k = g // substeps
             if g % substeps == 0 and g < n_nodes:
                 for j in range(m):

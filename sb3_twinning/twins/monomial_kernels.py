@@ -19,7 +19,7 @@ The fitted polynomial reward r = Σ_j p_j ψ_j(ŷ_k, â_k, ŷ_{k+1})
 differentiated on a second tree the same way.
 
 ``c`` holds the system's own constants first (known terms read them as ``c[i]``), then the integer tables
-(as floats) from ``c[-1]`` on. Each loop call makes the scratch space once (:func:`kernel_scratch`): a float
+(as floats) from index ``int(c[-1])`` on. Each loop call makes the scratch space once (:func:`kernel_scratch`): a float
 work array the kernels take their vectors from (no kernel allocates) and the tables as integers ``ic``:
 the header (d, m, closure nodes, closure features, offset of c_z in ``c``, offset of o in ``c``, offset of
 the closure tree in ``ic``, reward nodes, reward features, offset of the reward tree in ``ic``, whether

@@ -375,12 +375,17 @@ class PolynomialTwin(DigitalTwin):
     def replay(self, data: Trajectories) -> tuple[np.ndarray, np.ndarray]:
         """Open-loop replay of the recorded actions from the recorded initial states, tolerating divergence.
 
-        :param data: recorded trajectories.
+        :param data: recorded trajectories (padded ones: each replayed for the steps it has, its last state
+            repeated beyond, as in :meth:`Trajectories.padded`).
         :return: twin states (n, N+1, d) in the reported order (rows of diverged replays are +inf) and
             a boolean mask of the replays that stayed finite.
         """
         _, _, ybar, status, _ = self._forward_open(data, self._weights)
-        ok = status == 0
+        steps = data.steps
+        ok = (status == 0) | (status > steps)  # a divergence in the padding is not the episode's
+        if data.lengths is not None:
+            for i, n in enumerate(steps):
+                ybar[i, n + 1 :] = ybar[i, n]
         ybar[~ok] = np.inf
         return ybar, ok
 
@@ -402,7 +407,7 @@ class PolynomialTwin(DigitalTwin):
             raise TwinDivergenceError(
                 f"open-loop replay diverged for trajectories {np.flatnonzero(~ok).tolist()}"
             )
-        return Trajectories(states, data.actions)
+        return Trajectories(states, data.actions, lengths=data.lengths)
 
     def _assimilation(self, batches: list[Trajectories], weights: np.ndarray, gradient: bool) -> tuple:
         """J_p (eq. 10) over batches of one length each (:meth:`_fit_data`) and, if asked, its gradient; the
@@ -526,11 +531,13 @@ class PolynomialTwin(DigitalTwin):
             )
 
     def _fast_path(self, policy: TwinPolicy) -> bool:
-        """The drone's compiled eq.-(6) kernels apply: linear policy, tracking reward, one start state."""
+        """The drone's compiled eq.-(6) kernels apply: linear policy, tracking reward, one start state, no
+        termination (those kernels run the whole horizon)."""
         return (
             isinstance(policy, LinearTanhPolicy)
             and self._tracking is not None
             and self.start_states == "initial"
+            and self.termination is None
         )
 
     def _starts(self) -> np.ndarray:
@@ -572,7 +579,7 @@ class PolynomialTwin(DigitalTwin):
         )
 
     def _policy_gradient_mlp(self, policy: TwinPolicy) -> tuple:
-        mlp, (nodes, stages, ybar, actions, zs, hs, cost, status, ends) = self._forward_mlp(policy, True)
+        mlp, (nodes, stages, ybar, actions, zs, hs, cost, status, lengths) = self._forward_mlp(policy, True)
         if np.any(status) or not math.isfinite(cost):
             return math.inf, None
         grad = self._kernels.backward_closed_mlp(
@@ -594,7 +601,7 @@ class PolynomialTwin(DigitalTwin):
             self._substep,
             self._quadrature,
             self._reward.params,
-            ends,
+            lengths,
         )
         if not np.all(np.isfinite(grad)):
             return math.inf, None
@@ -741,12 +748,12 @@ class PolynomialTwin(DigitalTwin):
         """
         self._check_policy(policy)
         if not self._fast_path(policy):
-            _, (_, _, ybar, actions, _, _, _, status, ends) = self._forward_mlp(policy, False)
+            _, (_, _, ybar, actions, _, _, _, status, lengths) = self._forward_mlp(policy, False)
             if np.any(status):
                 raise TwinDivergenceError(f"closed-loop twin episodes diverged in steps {status.tolist()}")
-            for b, steps in enumerate(ends):  # after a termination: the padding of Trajectories
+            for b, steps in enumerate(lengths):  # after a termination: the padding of Trajectories
                 ybar[b, steps + 1 :], actions[b, steps:] = ybar[b, steps], actions[b, steps - 1]
-            return Trajectories(ybar, actions, lengths=ends)
+            return Trajectories(ybar, actions, lengths=lengths)
         _, _, ybar, actions, _, _, status = self._forward_closed(policy)
         if status:
             raise TwinDivergenceError(f"closed-loop twin episode diverged in cycle {status}")

@@ -149,12 +149,15 @@ class ToyTwin(DigitalTwin):
         return s @ w[:4].reshape(2, 2).T + a @ w[4:].reshape(2, 1).T
 
     def _jp(self, data: Trajectories, w: th.Tensor) -> th.Tensor:
-        """J_p: open-loop replay mismatch summed over steps, mean over trajectories."""
-        states, actions = th.as_tensor(data.states), th.as_tensor(data.actions)
-        s, loss = states[:, 0], th.zeros((), dtype=th.float64)
-        for k in range(actions.shape[1]):
-            s = self._step(w, s, actions[:, k])
-            loss = loss + ((s - states[:, k + 1]) ** 2).sum(dim=1).mean()
+        """J_p: open-loop replay mismatch summed over the steps each trajectory has, mean over trajectories."""
+        loss = th.zeros((), dtype=th.float64)
+        for batch in data.by_length():  # an early-ended episode's padding is not data
+            states, actions = th.as_tensor(batch.states), th.as_tensor(batch.actions)
+            s, part = states[:, 0], th.zeros((), dtype=th.float64)
+            for k in range(actions.shape[1]):
+                s = self._step(w, s, actions[:, k])
+                part = part + ((s - states[:, k + 1]) ** 2).sum(dim=1).mean()
+            loss = loss + part * (len(batch) / len(data))
         return loss
 
     def _ja(self, policy: TwinPolicy, params: th.Tensor, w: th.Tensor) -> th.Tensor:
