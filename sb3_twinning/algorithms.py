@@ -24,6 +24,7 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from sb3_twinning.common.baseline import BootstrappedDDPG
 from sb3_twinning.rt.algorithm import RTAlgorithm
 from sb3_twinning.rtddpg import RTDDPG
+from sb3_twinning.rtsac import RTSAC
 from sb3_twinning.rttd3 import RTTD3
 
 #: Optuna space → (low, high, log) of a search space.
@@ -117,6 +118,7 @@ ALGORITHMS: Mapping[str, Algorithm] = MappingProxyType(
             {**DDPG_SEARCH_SPACE, **RT_SEARCH_SPACE, **TD3_SEARCH_SPACE},
             in_zoo=True,
         ),
+        Algorithm("rtsac", RTSAC, "sac", "rtsac", {**DDPG_SEARCH_SPACE, **RT_SEARCH_SPACE}, in_zoo=True),
         Algorithm(
             "ddpg_bootstrap",
             BootstrappedDDPG,

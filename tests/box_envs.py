@@ -95,3 +95,41 @@ class FlaggedDivergenceEnv(LinearBoxEnv):
         if self.episodes % 2 == 0 and self._k == 3:
             return x, reward, True, truncated, {"diverged": True}
         return x, reward, terminated, truncated, info
+
+
+class NonFiniteAt(gym.Wrapper):
+    """Injects one fault into an env: at its ``at``-th step (counted over all episodes) the observation's entry
+    ``entry`` or the reward becomes ``value``, or the ``at``-th reset returns that observation entry. Records
+    every action the env receives.
+
+    :param env: the env.
+    :param at: 1-based step (or reset) count of the fault.
+    :param where: ``"observation"``, ``"reward"`` or ``"reset"``.
+    :param value: the non-finite value (nan, inf, -inf).
+    :param entry: the observation entry that is replaced.
+    """
+
+    def __init__(self, env: gym.Env, at: int, where: str, value: float = np.nan, entry: int = 1) -> None:
+        super().__init__(env)
+        self.at, self.where, self.value, self.entry = at, where, value, entry
+        self.steps, self.resets = 0, 0
+        self.actions: list[np.ndarray] = []
+
+    def reset(self, **kwargs) -> tuple[np.ndarray, dict]:
+        obs, info = self.env.reset(**kwargs)
+        self.resets += 1
+        if self.where == "reset" and self.resets == self.at:
+            obs = obs.copy()
+            obs[self.entry] = self.value
+        return obs, info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        self.actions.append(np.array(action))
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self.steps += 1
+        if self.steps == self.at and self.where == "observation":
+            obs = obs.copy()
+            obs[self.entry] = self.value
+        if self.steps == self.at and self.where == "reward":
+            reward = self.value
+        return obs, reward, terminated, truncated, info

@@ -264,3 +264,21 @@ def test_box_twin_refuses_what_it_cannot_model():
     twin = box_twin(OBS, ACT)
     with pytest.raises(ValueError, match="maps 3 inputs to 1 actions"):
         twin.policy_cost(_random_mlp((6, 3), "ReLU"))
+
+
+def test_the_default_twin_treats_every_bounded_observation_entry_as_clipped():
+    """Pendulum-v1 clips θ̇ at ±8 (its Box bound); cos θ, sin θ are bounded by ±1 and never sit there for long.
+    Entries without finite bounds are never clipped; an explicit list or ``()`` is kept."""
+    import gymnasium as gym
+
+    from sb3_twinning.twins.box import box_twin_factory
+
+    env = gym.make("Pendulum-v1")
+    np.testing.assert_array_equal(box_twin_factory(env)().clip_bounds, [1.0, 1.0, 8.0])
+    np.testing.assert_array_equal(box_twin_factory(env, clipped=(2,))().clip_bounds, [np.inf, np.inf, 8.0])
+    assert np.all(np.isinf(box_twin_factory(env, clipped=())().clip_bounds))
+    half = spaces.Box(np.array([-1.0, -np.inf]), np.array([1.0, np.inf]), dtype=np.float64)
+    twin = box_twin_factory(env, observation_space=half, action_space=ACT)()
+    np.testing.assert_array_equal(twin.clip_bounds, [1.0, np.inf])
+    with pytest.raises(ValueError, match="clipped must be a list of observation entries or 'auto'"):
+        box_twin_factory(env, clipped="all")

@@ -7,7 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sb3_twinning.experiments.comparison import PENDULUM, first_crossing, own_model_free, summary
+from sb3_twinning.experiments.comparison import (
+    PENDULUM,
+    first_crossing,
+    own_model_free,
+    report_markdown,
+    summary,
+)
 from sb3_twinning.experiments.protocols import PeriodicEvaluation
 from sb3_twinning.experiments.runner import Job
 from sb3_twinning.experiments.study import StudyJobs
@@ -62,3 +68,12 @@ def test_summary_thresholds_use_the_seed_mean_and_time_ratios_their_own_model_fr
     assert rows["rtddpg"]["time_ratio_to_own_model_free"] == pytest.approx(1.6)
     assert rows["ddpg"]["time_ratio_to_own_model_free"] is None
     assert first_crossing(np.array([1.0, 2.0]), np.array([-900.0, -500.0]), -400.0) is None
+
+
+def test_one_seed_has_no_spread_in_the_comparison_either(tmp_path):
+    """As in the cases' report: "± —", never "± 0.0"."""
+    results = {"rtddpg": _record([[-900, -400, -100]], 0.008), "ddpg": _record([[-1200, -900, -150]], 0.005)}
+    rows = summary(results, PENDULUM.thresholds, {"rtddpg": "ddpg"})
+    assert all(np.isnan(r["final_std"]) for r in rows)
+    text = report_markdown(PENDULUM, rows, tmp_path / "figures" / "evaluation.png", tmp_path)
+    assert "| -100.0 ± — |" in text and "| -150.0 ± — |" in text and "± 0.0" not in text

@@ -169,15 +169,55 @@ def test_config_overrides_and_validation():
         ({"n_cycles": True}, "n_cycles must be an integer"),
         ({"max_abs_state": 0.0}, "max_abs_state must be a finite positive number"),
         ({"max_abs_state": -5.0}, "max_abs_state must be a finite positive number"),
-        ({"pitch_amplitude": float("nan")}, "pitch_amplitude must be in"),
+        ({"pitch_amplitude": float("nan")}, "pitch_amplitude must be a finite number, got nan"),
         ({"action_high": (1.5, 0.5, float("inf"))}, "action_high must be finite numbers"),
         ({"target": (0, 0, 0, 0, float("nan"), 0)}, "target must be finite numbers"),
-        ({"reward_eta": float("nan")}, "reward_eta must be finite"),
+        ({"pitch_amplitude": 2.0}, "pitch_amplitude must be in"),
+        ({"mass_scale": True}, "mass_scale must be a finite number, got True"),
+        ({"gravity": "9.81"}, "gravity must be a finite number, got '9.81'"),
+        ({"gravity": 10**400}, "gravity must be a finite number, got 1000"),  # no float64 holds it
+        ({"action_low": (True, 0.0, 0.0)}, "action_low must be numbers .* found True"),
+        ({"action_low": (10**400, 0.0, 0.0)}, "action_low must be numbers a float64 holds"),
+        (
+            {"action_low": (-1e300, -1.0, -1.0)},
+            "action_low = \\(-1e\\+300, -1.0, -1.0\\) is not allowed: the action space is float32, so every "
+            "bound must lie within ±3.4028235e\\+38",
+        ),
+        ({"action_high": (1e300, 1.0, 1.0)}, "action_high = \\(1e\\+300, 1.0, 1.0\\) is not allowed"),
+        (
+            {"action_low": (1.0, -1.0, -1.0), "action_high": (1.0 + 1e-12, 1.0, 1.0)},
+            "action_low must be < action_high also in float32",
+        ),
+        (
+            {"reward_eta": 1e308},
+            "reward_eta = 1e\\+308 is not allowed: .* reward_eta must be in \\[0, 1.13427e\\+32\\]",
+        ),
+        (
+            {"max_abs_state": 1e300},
+            "max_abs_state = 1e\\+300 .* max_abs_state \\+ max\\|target\\| must be <= 3.40",
+        ),
+        ({"target": (0, 0, 0, 0, 1e39, 0)}, "max_abs_state = 1000.0 with target .* beyond float32"),
+        ({"max_abs_state": 2e19}, "max_abs_state = 2e\\+19 is not allowed: the reward can reach"),
     ],
 )
 def test_config_gaps_are_closed(overrides, message):
     with pytest.raises(ValueError, match=message):
         FWMAVConfig(**overrides)
+
+
+def test_float32_bounds_and_finite_rewards_are_checked_through_gym_make():
+    with pytest.raises(ValueError, match="action_low = .* float32"):
+        gym.make("FWMAV-v0", action_low=(-1e300, -1.0, -1.0))
+    with pytest.raises(ValueError, match="reward_eta = 1e\\+308"):
+        gym.make("FWMAV-v0", reward_eta=1e308)
+    # the limits leave every reachable observation and reward finite in float32
+    env = FWMAVEnv(reward_eta=1e32, max_abs_state=0.5)
+    env.reset()
+    for _ in range(30):
+        obs, reward, terminated, _, _ = env.step(np.array([88 * DEG, 0.0, 0.0]))
+        assert np.all(np.isfinite(obs)) and np.isfinite(np.float32(reward))
+        if terminated:
+            break
 
 
 def test_numpy_integers_are_integers():

@@ -13,7 +13,6 @@ from sb3_twinning.experiments.records import (
     episode_reaching,
     final_reward,
     load_case,
-    mean_ci,
 )
 from sb3_twinning.experiments.report import case_rows, overtaking_episode, summary_rows, write_report
 from sb3_twinning.experiments.runner import Job, write_npz_atomic
@@ -133,9 +132,13 @@ def test_the_table_and_the_claim_use_one_episode_to_90(tmp_path):
     assert old_claim is not None  # the old claim line printed this number, the table None
     text = write_report(tmp_path / "report.md", {"case1": results}, {}, CASES).read_text()
     table = table_column(text, "episode to 90 %")
-    assert table == {"rt": str(rows["rt"]["episode_90"]), "ddpg": "None"}
+    assert table == {"rt": str(rows["rt"]["episode_90"]), "ddpg": "—"}  # never the word None
+    assert "— (episode to 90 %): the seed-mean reward never closed 90 % of the gap within the run." in text
     (claim,) = [line for line in text.splitlines() if "90 %" in line and line.startswith("- **")]
-    assert f"episode to 90 %: RT {table['rt']}, DDPG {table['ddpg']}" in claim and "HOLDS" in claim
+    assert (
+        f"episode to 90 %: RT {table['rt']}, DDPG {table['ddpg']})" in claim and "HOLDS" in claim
+    )  # as in the table
+    assert "None" not in text
 
 
 def test_final_reward_never_counts_the_bootstrap_episodes(tmp_path, capsys):
@@ -173,10 +176,6 @@ def test_the_extra_baselines_do_not_move_the_goal(tmp_path):
 
 
 def test_statistics():
-    values = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, np.nan]])
-    mean, lo, hi = mean_ci(values)
-    np.testing.assert_allclose(mean, [3.0, 3.0])
-    assert lo[0] < 3.0 < hi[0] and hi[0] - lo[0] == pytest.approx(2 * 4.303 * 2 / np.sqrt(3), rel=1e-3)
     assert episode_reaching(np.array([-10, -5, -2, -1.0]), -10, -1) == 4  # threshold −1.9
     assert episode_reaching(np.array([-10, -9.0]), -10, -1) is None
     lead = np.tile(np.linspace(-10, 0, 40), (2, 1))
@@ -186,3 +185,64 @@ def test_statistics():
 def test_missing_results_raise(tmp_path):
     with pytest.raises(FileNotFoundError, match="case9"):
         load_case(tmp_path, "case9")
+
+
+@pytest.mark.parametrize(
+    ("seeds", "verdict"),
+    [
+        (1, "- **CANNOT BE JUDGED** with 1 seed (at least 3 needed): "),
+        (2, "- **CANNOT BE JUDGED** with 2 seeds (at least 3 needed): "),
+        (3, "- **"),
+    ],
+)
+def test_claims_need_three_seeds_and_one_seed_has_no_spread(tmp_path, seeds, verdict):
+    runs = {"rt": synthetic_run(0, 0.3, -7.0), "ddpg": synthetic_run(1, 0.05, -12.0)}
+    results = write_case(tmp_path, "case1", runs, seeds)
+    text = write_report(tmp_path / "report.md", {"case1": results}, {}, CASES).read_text()
+    claims = [line for line in text.splitlines() if line.startswith("- **")]
+    assert len(claims) == 2 and all(line.startswith(verdict) for line in claims)
+    judged = all(line.startswith(("- **HOLDS**", "- **DOES NOT HOLD**")) for line in claims)
+    assert judged == (seeds >= 3)
+    final = table_column(text, "final reward")
+    assert final["rt"].endswith(" ± —") == (seeds == 1)  # no spread of one seed, never "± 0.00"
+    assert "mean ± sample standard deviation over seeds" in text  # what ± is
+    assert "95 % percentile-bootstrap confidence intervals of the mean" in text  # what the figures' bands are
+
+
+def test_s_per_episode_leaves_out_the_one_off_costs(tmp_path):
+    """RT's first episode compiled its kernels (11 s) and its bootstrap episodes have no updates (0.01 s);
+    DDPG played its bootstrap episodes untimed. Both learn at their own pace afterwards."""
+    episodes = N_BOOTSTRAP + 3
+    runs = {}
+    for method, seconds, first in (("rt", 0.3, 11.0), ("ddpg", 0.25, np.nan)):
+        arrays = {
+            k: (v[:episodes] if k in EPISODE_FIELDS else v) for k, v in synthetic_run(0, 0.2, -7.0).items()
+        }
+        arrays["wall_time"] = np.concatenate(
+            [[first], np.full(N_BOOTSTRAP - 1, 0.01 if method == "rt" else np.nan), np.full(3, seconds)]
+        )
+        runs[method] = arrays
+    results = write_case(tmp_path, "case1", runs, seeds=3)
+    text = write_report(tmp_path / "report.md", {"case1": results}, {}, CASES).read_text()
+    assert table_column(text, "s / episode") == {"ddpg": "0.250", "rt": "0.300"}  # the old median: rt 0.155
+    assert "here 32.1 s over all runs, at most 10.7 s (case1 rt), counted in the training time" in text
+
+
+def test_s_per_episode_starts_after_each_methods_own_bootstrap(tmp_path):
+    """The ablation without the GP bootstrap learns from its first episode (0.1 s each, then 0.3 s): all its
+    episodes count; model-free played its N_e bootstrap episodes untimed."""
+    episodes = N_BOOTSTRAP + 3
+    runs = {}
+    for method, times in (
+        ("model_free", [np.nan] * N_BOOTSTRAP + [0.25] * 3),
+        ("model_based_no_bootstrap", [0.1] * N_BOOTSTRAP + [0.3] * 3),
+    ):
+        arrays = {
+            k: (v[:episodes] if k in EPISODE_FIELDS else v) for k, v in synthetic_run(0, 0.2, -7.0).items()
+        }
+        arrays["wall_time"] = np.array(times)
+        runs[method] = arrays
+    results = write_case(tmp_path, "case2", runs, seeds=3)
+    rows = {r["method"]: r for r in case_rows(CASES["case2"], results)}
+    assert rows["model_based_no_bootstrap"]["wall_time_per_episode"] == pytest.approx(0.1)  # not 0.3
+    assert rows["model_free"]["wall_time_per_episode"] == pytest.approx(0.25)

@@ -194,3 +194,35 @@ def test_a_shared_result_is_copied_and_an_invalid_copy_replaced(tmp_path):
     assert copy.path(tmp_path).read_bytes() == source.path(tmp_path).read_bytes()
     assert copy.path(tmp_path).with_name(copy.path(tmp_path).name + ".invalid").exists()
     assert not orphan.path(tmp_path).exists()
+
+
+def test_a_rerun_says_what_it_reused_and_fresh_trains_every_run_again(tmp_path, fake_training, capsys):
+    from sb3_twinning.experiments.study import canonical_jobs
+
+    argv = reproduce_case2(tmp_path)
+    case = CASES["case2"]
+    n = len(canonical_jobs(case.study.jobs(1, EPISODES, case.run_methods(True)), {"case2": case.study})[0])
+    main(argv)
+    assert f"ran all {n} runs now (none reused from {tmp_path})" in capsys.readouterr().out
+    dropped = Job("case2", "model_based", 0, EPISODES).path(tmp_path)
+    dropped.unlink()
+    main(argv)
+    said = f"reused {n - 1} of {n} runs from {tmp_path} (from an earlier invocation); ran 1"
+    out = capsys.readouterr().out
+    assert f"reusing {n - 1} of {n} runs from {tmp_path}" in out and said in out
+    assert f"Runs: {said}." in (tmp_path / "report.md").read_text()
+    kept = Job("case2", "model_free", 0, EPISODES).path(tmp_path)
+    before = kept.read_bytes()
+    main([*argv, "--fresh"])
+    out = capsys.readouterr().out
+    (aside,) = tmp_path.glob("earlier-*")
+    assert f"--fresh: moved {n} earlier results to {aside}" in out  # moved, never deleted
+    assert (aside / kept.relative_to(tmp_path)).read_bytes() == before
+    assert (
+        f"ran all {n} runs now" in out
+        and f"Runs: ran all {n} runs now" in (tmp_path / "report.md").read_text()
+    )
+    assert kept.exists() and load_method(tmp_path / "case2" / "model_free", EPISODES)["reward"].shape == (
+        1,
+        EPISODES,
+    )

@@ -1,5 +1,5 @@
 """Case 2's ablation: model-based only without the GP bootstrap and from a 100× wider twin start, run by
-``reproduce`` unless ``--no-side-studies`` (or ``--no-ablation``), reported in an "ablation" section of its own."""
+``reproduce`` unless ``--no-side-studies``, reported in an "ablation" section of its own."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from sb3_twinning.common.defaults import N_BOOTSTRAP
 from sb3_twinning.experiments import cli, figures
 from sb3_twinning.experiments.cli import main
 from sb3_twinning.experiments.paper import CASES, NEAR_ZERO_TWIN_SCALE, PAPER_JOBS, rt
-from sb3_twinning.experiments.report import case_rows, write_report
+from sb3_twinning.experiments.report import case_rows, episode_text, write_report
 from sb3_twinning.experiments.runner import Job
 from sb3_twinning.experiments.study import build_model
 
@@ -66,13 +66,13 @@ def test_the_wide_twin_start_is_the_default_draw_scaled():
 def test_the_ablation_section_of_the_report(tmp_path):
     finals = {m: -8.0 - i for i, m in enumerate(CASE2.methods)}
     results = case_results(CASE2, finals)
-    main_figures = figures.case_figures(CASE2, results, tmp_path / "figures")
-    study_figures = figures.study_figures(CASE2, results, tmp_path / "figures")
+    main_figures = figures.case_figures(CASE2, results, tmp_path)
+    study_figures = figures.study_figures(CASE2, results, tmp_path)
     ablation_figures = study_figures["ablation"]
     assert not any("ablation" in p.parts for p in main_figures)
     assert [p.relative_to(tmp_path).as_posix() for p in ablation_figures] == [
-        "figures/ablation/rewards.png",
-        "figures/ablation/assimilation.png",
+        "case2/figures/ablation/rewards.png",
+        "case2/figures/ablation/assimilation.png",
     ]
     text = write_report(
         tmp_path / "report.md",
@@ -92,7 +92,7 @@ def test_the_ablation_section_of_the_report(tmp_path):
         "model_free",
     ]
     rows = {r["method"]: r for r in case_rows(CASE2, results)}
-    assert in_ablation == {m: str(rows[m]["episode_90"]) for m in in_ablation}  # one goal for both tables
+    assert in_ablation == {m: episode_text(rows[m]["episode_90"]) for m in in_ablation}  # one goal for both
     assert in_ablation["model_free"] == table_column(main, "episode to 90 %")["model_free"]
     assert "Hypothesis" in ablation and "Checks:" in ablation
     checks = [line for line in ablation.splitlines() if line.startswith("- **")]
@@ -135,5 +135,5 @@ def test_reproduce_runs_the_ablation_unless_told_not_to(tmp_path, fake_training,
     assert "### tuned DDPG settings" in text and "case2/figures/tuned/rewards.png" in text
     printed = capsys.readouterr().out
     assert "case2 ablation:" in printed and "case2 tuned DDPG settings:" in printed
-    main([*argv, "--no-ablation"])  # results on disk are not reported when not asked for
+    main([*argv, "--no-side-studies"])  # results on disk are not reported when not asked for
     assert "### ablation" not in (tmp_path / "report.md").read_text()

@@ -150,8 +150,9 @@ def test_the_extra_baselines_are_next_to_ddpg_in_the_reward_figures(tmp_path, mo
 
     drawn = {}
 
-    def record(results, path, title):
+    def record(results, path, title, n_bootstrap):
         drawn[title] = list(results)
+        assert n_bootstrap == N_BOOTSTRAP  # shaded: every drawn group has a method with the GP bootstrap
         return path
 
     monkeypatch.setattr(figures, "plot_rewards", record)

@@ -20,8 +20,8 @@ from sb3_twinning.experiments.study import build_model
 EPISODES, N_CYCLES = 60, 30
 
 
-def records(final: float, twinned: bool, seeds: int = 2) -> dict[str, np.ndarray]:
-    """Stacked synthetic records of one method that converges to ``final``."""
+def records(final: float, twinned: bool, seeds: int = 3) -> dict[str, np.ndarray]:
+    """Stacked synthetic records of one method that converges to ``final`` (3 seeds: enough to judge a claim)."""
     rng = np.random.default_rng(int(abs(final) * 10))
     ep = np.arange(EPISODES)
     reward = -30 + (30 + final) * (1 - np.exp(-0.1 * ep)) + rng.normal(0, 0.3, (seeds, EPISODES))
@@ -120,7 +120,7 @@ def test_case_figures_follow_the_roles(tmp_path):
         "buffer_rt_max_variance.png",  # an RT method of the case; model_based is not one
         "flight_rt_max_variance.png",  # the best final reward
     ]
-    assert all(p.parent == tmp_path and p.stat().st_size > 10_000 for p in paths)
+    assert all(p.parent == tmp_path / "case2" / "figures" and p.stat().st_size > 10_000 for p in paths)
 
 
 def test_case_without_twinned_methods_draws_no_referee_figures(tmp_path):

@@ -130,11 +130,18 @@ def test_policy_kwargs_must_be_a_dict_expression(text, match):
         ("learning_rate", "-1.0e-3", -1e-3, ">= 0"),
         ("learning_rate", ".inf", float("inf"), ">= 0"),
         ("batch_size", "0", 0, ">= 1"),
-        ("batch_size", "12.5", 12.5, ">= 1"),
         ("buffer_size", "-5", -5, ">= 1"),
         ("n_timesteps", "0", 0, ">= 1"),
         ("learning_starts", "-1", -1, ">= 0"),
         ("noise_std", "-0.1", -0.1, ">= 0"),
+        ("gradient_steps", "2.9", 2.9, "an integer >= 0, or -1"),
+        ("gradient_steps", "-2", -2, "an integer >= 0, or -1"),
+        ("n_bootstrap_episodes", "true", True, "an integer >= 0"),
+        ("assimilation_size", "0", 0, "an integer >= 1"),
+        ("n_mb_iterations", "-1", -1, "an integer >= 0"),
+        ("policy_delay", "0", 0, "an integer >= 1"),
+        ("buffer_size", "1e6", "1e6", "an integer >= 1"),  # PyYAML reads a bare 1e6 as a string
+        ("gamma", "1" + "0" * 400, 10**400, "[0, 1]"),  # an int no float64 holds
     ],
 )
 def test_values_out_of_range_are_rejected(tmp_path, key, text, value, allowed):
@@ -164,10 +171,50 @@ def test_values_on_the_boundary_are_accepted(tmp_path):
         ("FWMAV-v0: 3\n", "must map names to values"),
         ("FWMAV-v0:\n  noise_type: ou\n", "noise_type 'ou'"),
         ("FWMAV-v0:\n  noise_type: normal\n", "needs noise_std"),
+        (
+            "FWMAV-v0:\n  noise_std: 0.1\n",
+            "noise_std = 0.1 needs noise_type \\(one of normal, ornstein-uhlenbeck\\)",
+        ),
+        (
+            "FWMAV-v0:\n  noise_type: [normal]\n  noise_std: 0.1\n",
+            "noise_type \\['normal'\\] is not supported; use one of",
+        ),
+        (
+            "FWMAV-v0:\n  noise_type: {normal: 1}\n  noise_std: 0.1\n",
+            "noise_type \\{'normal': 1\\} is not supported",
+        ),
     ],
 )
 def test_malformed_files_are_rejected(tmp_path, text, match):
     conf = tmp_path / "conf.yml"
     conf.write_text(text)
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValueError, match=match) as caught:
         load_hyperparams(conf, "FWMAV-v0", 3)
+    assert str(conf) in str(caught.value)
+
+
+def test_whole_float_counts_become_ints(tmp_path):
+    """rl-zoo3 files write ``n_timesteps: !!float 1e6``; a whole float count is that int, never a float (the
+    constructors, which refuse floats, get ints)."""
+    conf = tmp_path / "conf.yml"
+    conf.write_text(
+        "FWMAV-v0:\n  n_timesteps: !!float 1e4\n  batch_size: 128.0\n  gradient_steps: -1.0\n"
+        "  buffer_size: 1.0e+6\n  n_bootstrap_episodes: 5.0\n"
+    )
+    params = load_hyperparams(conf, "FWMAV-v0", 3)
+    assert params == {
+        "n_timesteps": 10000,
+        "batch_size": 128,
+        "gradient_steps": -1,
+        "buffer_size": 1_000_000,
+        "n_bootstrap_episodes": 5,
+    }
+    assert all(type(value) is int for value in params.values())
+
+
+@pytest.mark.parametrize("value", [["normal"], "normal", 0.1])
+def test_an_action_noise_that_is_not_one_is_refused(value):
+    from sb3_twinning.common.noise import resolve_action_noise
+
+    with pytest.raises(ValueError, match="action_noise must be an SB3 ActionNoise, None or 'default', got "):
+        resolve_action_noise(value, 3)

@@ -3,6 +3,7 @@ the policy sees, several envs, corrupt save files, out-of-range DDPG settings.""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch as th
 from rt_toy import N_STEPS, ToyLinearEnv, make_toy_rt
@@ -10,6 +11,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack, VecMonitor, VecNormalize
 
 from sb3_twinning import RTDDPG, make_ddpg_baseline
+from sb3_twinning.common.validation import is_integer, is_real, real_array
 
 
 class Scaled(BaseFeaturesExtractor):
@@ -100,6 +102,19 @@ def test_a_save_whose_data_is_not_json_or_not_rt_is_named(tmp_path):
     _rewrite_member(tmp_path / "good.zip", tmp_path / "nojson.zip", "data", b"{not json")
     with pytest.raises(ValueError, match=r"nojson.zip: its 'data' member is not JSON"):
         RTDDPG.load(tmp_path / "nojson.zip", twin=model.twin)
+    _rewrite_member(tmp_path / "good.zip", tmp_path / "deep.zip", "data", b"[" * 100_000 + b"]" * 100_000)
+    with pytest.raises(
+        ValueError, match=r"deep.zip: its 'data' member is not JSON SB3 can read \(nested too deeply"
+    ):
+        RTDDPG.load(tmp_path / "deep.zip", twin=model.twin)
+    _rewrite_member(tmp_path / "good.zip", tmp_path / "latin.zip", "data", b"\xff{}")
+    with pytest.raises(ValueError, match=r"latin.zip: its 'data' member is not UTF-8 text"):
+        RTDDPG.load(tmp_path / "latin.zip", twin=model.twin)
+    _rewrite_member(tmp_path / "good.zip", tmp_path / "list.zip", "data", b"[1, 2]")
+    with pytest.raises(
+        ValueError, match=r"list.zip is not an RTDDPG save: its 'data' has no \['policy_class'"
+    ):
+        RTDDPG.load(tmp_path / "list.zip", twin=model.twin)
     DDPG("MlpPolicy", ToyLinearEnv()).save(tmp_path / "plain")
     with pytest.raises(
         ValueError, match=r"plain.zip is not a complete RTDDPG save: it has no \['rt_state.pth'\]"
@@ -153,15 +168,73 @@ def test_a_twin_state_that_a_save_cannot_hold_is_named(tmp_path):
         ("tau", 1.5, "tau must be in"),
         ("batch_size", 0, "batch_size must be an integer >= 1"),
         ("learning_rate", float("nan"), "learning_rate must be a finite number"),
-        ("gradient_steps", 2.5, "gradient_steps must be an integer"),
+        ("learning_rate", 10**400, "learning_rate must be a finite number"),  # no float holds it
+        ("tau", "0.5", "tau must be in \\[0, 1\\], got '0.5'"),
         ("gradient_steps", -2, "gradient_steps must be an integer >= 0, or -1"),
+        ("gradient_steps", 2.0, "gradient_steps must be an integer >= 0, or -1 .*, got 2.0 \\(float\\)"),
+        ("buffer_size", 1e6, "buffer_size must be an integer >= 1, got 1000000.0 \\(float\\)"),
+        ("buffer_size", True, "buffer_size must be an integer >= 1, got True \\(bool\\)"),
     ],
 )
 def test_out_of_range_ddpg_settings_are_refused(key, value, message):
+    """The constructors' rule (``sb3_twinning.common.validation``): a count is an int, never a float."""
     with pytest.raises(ValueError, match=message):
         make_toy_rt(**{key: value})
     with pytest.raises(ValueError, match=message):
         make_ddpg_baseline(ToyLinearEnv(), n_bootstrap_episodes=0, **{key: value})
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("assimilation_size", True, "assimilation_size must be an integer >= 1, got True \\(bool\\)"),
+        ("assimilation_size", 0, "assimilation_size must be an integer >= 1, got 0"),
+        ("n_bootstrap_episodes", 5.0, "n_bootstrap_episodes must be an integer >= 0, got 5.0 \\(float\\)"),
+        ("n_mb_iterations", "3", "n_mb_iterations must be an integer >= 0, got '3' \\(str\\)"),
+    ],
+)
+def test_rt_counts_are_integers(key, value, message):
+    with pytest.raises(ValueError, match=message):
+        make_toy_rt(**{key: value})
+
+
+def test_numpy_counts_and_numbers_are_accepted():
+    model = make_toy_rt(n_twin_iterations=np.int64(2), batch_size=np.int32(8))
+    assert model.n_twin_iterations == 2 and type(model.n_twin_iterations) is int
+    baseline = make_ddpg_baseline(
+        ToyLinearEnv(), n_bootstrap_episodes=np.int64(1), episode_steps=N_STEPS, buffer_size=np.int64(100)
+    )
+    assert baseline.replay_buffer.size() == N_STEPS
+
+
+def test_the_baseline_bootstrap_count_and_log_interval_are_counts():
+    with pytest.raises(ValueError, match="n_bootstrap_episodes must be an integer >= 0, got 2.0 \\(float\\)"):
+        make_ddpg_baseline(ToyLinearEnv(), n_bootstrap_episodes=2.0)
+    with pytest.raises(ValueError, match="log_interval must be an integer >= 1 or None, got 2.0 \\(float\\)"):
+        make_toy_rt().learn(N_STEPS, log_interval=2.0)
+
+
+@pytest.mark.parametrize(
+    ("value", "integer", "real"),
+    [
+        (3, True, True),
+        (np.int64(3), True, True),
+        (3.0, False, True),
+        (np.float32(0.5), False, True),
+        (True, False, False),
+        ("3", False, False),
+        (float("nan"), False, False),
+        (float("inf"), False, False),
+        (10**400, True, False),  # an int, but no float64 holds it
+    ],
+)
+def test_the_one_rule_for_counts_and_numbers(value, integer, real):
+    assert is_integer(value) is integer and is_real(value) is real
+
+
+def test_an_int_beyond_float64_in_an_array_is_named():
+    with pytest.raises(ValueError, match="weights must be numbers a float64 holds; found an integer beyond"):
+        real_array([1.0, 10**400], "weights")
 
 
 def test_policy_needs_a_flat_box_observation():

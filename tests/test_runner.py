@@ -35,6 +35,12 @@ def test_results_written_per_seed(tmp_path, backend):
     assert path.parent == tmp_path / "caseX" / "rt"
 
 
+def test_results_go_to_a_new_output_folder_whose_parents_are_made(tmp_path):
+    out = tmp_path / "new" / "dir"  # neither exists yet
+    paths = run_jobs(JOBS, fake_training, out, workers=1, backend="serial", progress=False)
+    assert paths == [job.path(out) for job in JOBS] and all(path.is_file() for path in paths)
+
+
 @pytest.mark.parametrize("backend", ["serial", "process"])
 def test_a_failing_seed_keeps_the_others(tmp_path, backend):
     with pytest.raises(JobsFailed, match="seed 1: RuntimeError: boom") as caught:

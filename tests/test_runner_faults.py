@@ -142,8 +142,10 @@ def test_a_job_that_always_kills_its_worker_fails_after_the_retries(tmp_path):
 @pytest.mark.parametrize("backend", ["serial", "process"])
 def test_an_unwritable_result_folder_fails_only_its_job(tmp_path, backend):
     jobs = [Job("c", method, 0, 3) for method in ("a", "blocked", "z")]
-    (tmp_path / "c").mkdir()
-    (tmp_path / "c" / "blocked").write_text("a file where the method's folder should be")  # works as root
+    (tmp_path / "c" / "blocked.invalid").mkdir(parents=True)
+    (tmp_path / "c" / "blocked.invalid" / "kept").write_text("an earlier one, not empty")
+    # a file where the method's folder should be, which cannot be moved aside (works as root too)
+    (tmp_path / "c" / "blocked").write_text("a file where the method's folder should be")
     with pytest.raises(JobsFailed) as caught:
         run_jobs(jobs, runner_jobs.records, tmp_path, workers=2, backend=backend, progress=False)
     assert list(caught.value.failures) == [jobs[1]]

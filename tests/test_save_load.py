@@ -104,3 +104,14 @@ def test_load_with_a_referee_configuration(tmp_path):
     assert other.referee.config.t_j == 1.3 and not other.referee.real_costs  # a fresh referee
     other.learn(2 * N_STEPS, reset_num_timesteps=False)
     assert other.referee.real_costs
+
+
+def test_the_non_finite_option_is_saved_and_checked_at_load(tmp_path):
+    model = make_toy_rt(seed=6, non_finite="skip")
+    model.learn(3 * N_STEPS)
+    model.save(tmp_path / "rt.zip")
+    loaded = RTDDPG.load(tmp_path / "rt.zip", env=ToyLinearEnv())
+    assert loaded.non_finite == "skip" and loaded.n_skipped_transitions == 0
+    assert RTDDPG.load(tmp_path / "rt.zip", non_finite="raise").non_finite == "raise"
+    with pytest.raises(ValueError, match=r"non_finite must be one of \('raise', 'skip'\), got 'ignore'"):
+        RTDDPG.load(tmp_path / "rt.zip", non_finite="ignore")

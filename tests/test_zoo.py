@@ -3,6 +3,7 @@ Optuna tuning (``-optimize``, docs/tuning.md): a 2-trial study end to end, the s
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -96,6 +97,220 @@ def test_missing_zoo_is_named(monkeypatch, capsys):
     with pytest.raises(SystemExit) as exit_info:
         zoo_module.main(["train", "--algo", "rtddpg"])
     assert exit_info.value.code == 2 and "pip install 'sb3-twinning[zoo]'" in capsys.readouterr().err
+
+
+# -- files are data (issue 19, item 2; docs/security.md) -------------------------------------------------
+PLANT = '"touch PWNED"'
+#: The same as a Python call, for a double-quoted YAML string.
+PLANT_CALL = "__import__('os').system('touch PWNED')"
+
+
+def _refused(out: subprocess.CompletedProcess, *words: str) -> None:
+    """Exit status 2 and one line on stderr that names the file and what is refused."""
+    lines = out.stderr.strip().splitlines()
+    assert out.returncode == 2, out.stderr[-3000:]
+    assert len(lines) == 1 and lines[0].startswith("sb3_twinning.zoo: refused: "), out.stderr[-3000:]
+    for word in words:
+        assert word in lines[0], (word, lines[0])
+
+
+@needs_zoo
+@pytest.mark.parametrize(
+    ("entry", "refusal"),
+    [
+        (f'policy_kwargs: "{PLANT_CALL}"', " [FWMAV-v0]: policy_kwargs: "),
+        (
+            f"policy: !!python/object/apply:os.system [{PLANT}]",
+            ", line 4: the YAML tag !!python/object/apply:os.system",
+        ),
+        (f"callback:\n    - subprocess.getoutput: {{cmd: {PLANT}}}", " [FWMAV-v0]: callback = "),
+        (f'normalize: "{PLANT_CALL}"', " [FWMAV-v0]: normalize = "),
+    ],
+    ids=["policy_kwargs", "python-tag", "callback", "normalize"],
+)
+def test_zoo_train_refuses_a_conf_that_runs_code(tmp_path, entry, refusal):
+    conf = tmp_path / "received.yml"
+    conf.write_text(f"# a file someone sent\nFWMAV-v0:\n  n_timesteps: 60\n  {entry}\n")
+    out = zoo("train", "--algo", "ddpg", "--env", "FWMAV-v0", "-conf", str(conf), "-n", "60", cwd=tmp_path)
+    assert not (tmp_path / "PWNED").exists()
+    _refused(out, f"{conf}{refusal}")
+
+
+@needs_zoo
+def test_zoo_train_refuses_a_python_conf(tmp_path):
+    conf = tmp_path / "received.py"
+    conf.write_text("open('PWNED', 'w').close()\nhyperparams = {}\n")
+    out = zoo("train", "--algo", "ddpg", "--env", "FWMAV-v0", "-conf", str(conf), cwd=tmp_path)
+    assert not (tmp_path / "PWNED").exists()
+    _refused(out, str(conf), "YAML files (.yml, .yaml) only")
+
+
+@needs_zoo
+def test_zoo_train_refuses_a_stray_vecnormalize_pickle(tmp_path):
+    """Without -i, rl-zoo3 unpickles ``<env>/vecnormalize.pkl`` of the current folder."""
+    import pickle
+
+    class Plant:
+        def __reduce__(self):
+            return __import__("os").system, ("touch PWNED",)
+
+    (tmp_path / "FWMAV-v0").mkdir()
+    (tmp_path / "FWMAV-v0" / "vecnormalize.pkl").write_bytes(pickle.dumps(Plant()))
+    conf = str(HYPERPARAMS / "ddpg.yml")
+    out = zoo("train", "--algo", "ddpg", "--env", "FWMAV-v0", "-conf", conf, "-n", "60", cwd=tmp_path)
+    assert not (tmp_path / "PWNED").exists()
+    _refused(out, str(Path("FWMAV-v0", "vecnormalize.pkl")), "would unpickle")
+
+
+@needs_zoo
+@pytest.mark.parametrize(
+    ("name", "text"),
+    [
+        ("config.yml", f"!!python/object/apply:os.system [{PLANT}]\n"),
+        (
+            "args.yml",
+            f"!!python/object/apply:collections.OrderedDict\n- - - env\n    - !!python/object/apply:os.system [{PLANT}]\n",
+        ),
+        (
+            "config.yml",
+            f"!!python/object/apply:collections.OrderedDict\n- - - env_wrapper\n    - - pydoc.pipepager: {{cmd: {PLANT}}}\n",
+        ),
+    ],
+    ids=["config-tag", "args-nested-tag", "config-wrapper"],
+)
+def test_zoo_enjoy_refuses_a_run_folder_that_runs_code(tmp_path, name, text):
+    """A received run folder (rl-zoo3 reads its config.yml and args.yml with yaml's unsafe loader, and imports
+    the wrappers config.yml names) is refused before anything of it is loaded."""
+    run = tmp_path / "logs" / "ddpg" / "FWMAV-v0_1"
+    (run / "FWMAV-v0").mkdir(parents=True)
+    (run / "FWMAV-v0.zip").write_bytes(b"")  # refused before the model (pickles, docs/security.md) is read
+    (run / "FWMAV-v0" / name).write_text(text)
+    out = zoo("enjoy", "--algo", "ddpg", "--env", "FWMAV-v0", "-f", "logs", "--no-render", cwd=tmp_path)
+    assert not (tmp_path / "PWNED").exists()
+    _refused(out, str(Path("logs", "ddpg", "FWMAV-v0_1", "FWMAV-v0", name)))
+
+
+def test_a_saved_run_reads_as_data_with_rl_zoo3s_own_tags(tmp_path):
+    """What rl-zoo3 writes (an OrderedDict; an activation class from --hyperparams) reads as plain data."""
+    from collections import OrderedDict
+
+    import yaml
+    from torch import nn
+
+    from sb3_twinning.zoo import check_saved_run, read_yaml
+
+    saved = OrderedDict(policy="RTPolicy", policy_kwargs={"activation_fn": nn.Tanh}, normalize=False)
+    (tmp_path / "config.yml").write_text(yaml.dump(saved))
+    (tmp_path / "args.yml").write_text(yaml.dump(OrderedDict(env="FWMAV-v0", env_kwargs=None)))
+    assert read_yaml(tmp_path / "config.yml") == dict(saved)
+    check_saved_run(tmp_path)
+    (tmp_path / "args.yml").write_text(yaml.dump({"x": nn.Sigmoid}))
+    with pytest.raises(ValueError, match=r"args.yml, line 1: the YAML tag !!python/name:torch.nn.*Sigmoid"):
+        check_saved_run(tmp_path)
+
+
+def _save_run(folder: Path, config: dict, args: dict) -> None:
+    """Write ``config.yml`` and ``args.yml`` as rl-zoo3's training does (its own ``_save_config``)."""
+    from argparse import Namespace
+    from collections import OrderedDict
+    from types import SimpleNamespace
+
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    folder.mkdir(parents=True, exist_ok=True)
+    manager = SimpleNamespace(params_path=str(folder), save_path=str(folder.parent), args=Namespace(**args))
+    ExperimentManager._save_config(manager, OrderedDict(sorted(config.items())))
+
+
+@needs_zoo
+def test_zoo_enjoy_replays_a_run_whose_files_hold_tuples(tmp_path):
+    """rl-zoo3 writes ``!!python/tuple`` for a tuple among the hyperparameters (``train_freq: (1, 'episode')``)
+    or the arguments (``--hyperparams``, ``--env-kwargs``): such a run reads as data and enjoys."""
+    from stable_baselines3 import DDPG
+
+    from sb3_twinning.zoo import check_saved_run, read_yaml
+
+    run = tmp_path / "logs" / "ddpg" / "Pendulum-v1_1"
+    config = {"policy": "MlpPolicy", "train_freq": (1, "episode"), "n_timesteps": 200}
+    args = {"env": "Pendulum-v1", "env_kwargs": {"g": 9.81}, "hyperparams": {"train_freq": (1, "episode")}}
+    _save_run(run / "Pendulum-v1", config, args)
+    assert "!!python/tuple" in (run / "Pendulum-v1" / "config.yml").read_text()
+    assert "!!python/tuple" in (run / "Pendulum-v1" / "args.yml").read_text()
+    assert read_yaml(run / "Pendulum-v1" / "config.yml")["train_freq"] == (1, "episode")
+    check_saved_run(run / "Pendulum-v1")
+    DDPG("MlpPolicy", "Pendulum-v1", train_freq=(1, "episode"), seed=0).save(run / "Pendulum-v1.zip")
+    out = zoo(
+        "enjoy",
+        "--algo",
+        "ddpg",
+        "--env",
+        "Pendulum-v1",
+        "-f",
+        "logs",
+        "--no-render",
+        "-n",
+        "5",
+        cwd=tmp_path,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+
+
+@needs_zoo
+def test_rl_zoo3_reads_yaml_through_the_checks_while_the_entry_point_runs(tmp_path):
+    """Checked, then swapped before rl-zoo3 reads it: rl-zoo3's own reads (``yaml.load`` with
+    ``yaml.UnsafeLoader``) go through the same loader and checks, so the swapped file is refused, not run;
+    yaml is rl-zoo3's again afterwards, and other modules' yaml is never changed."""
+    from collections import OrderedDict
+
+    import rl_zoo3.enjoy
+    import rl_zoo3.utils
+    import yaml
+
+    from sb3_twinning.zoo import RefusedFile, check_saved_data, check_saved_run, checked_yaml_reads
+
+    (tmp_path / "config.yml").write_text(yaml.dump(OrderedDict(normalize=False, train_freq=(1, "episode"))))
+    check_saved_run(tmp_path)
+    swaps = {
+        "config.yml": f'!!python/object/apply:collections.OrderedDict\n- - - normalize\n    - "{PLANT_CALL}"\n',
+        "args.yml": f"!!python/object/apply:os.system [{PLANT}]\n",
+    }
+    with checked_yaml_reads(check_saved_data):
+        assert yaml.UnsafeLoader is not rl_zoo3.enjoy.yaml.UnsafeLoader  # only rl-zoo3's view changes
+        assert rl_zoo3.utils.get_saved_hyperparams(str(tmp_path))[0]["train_freq"] == (1, "episode")
+        (tmp_path / "config.yml").write_text(swaps["config.yml"])
+        with pytest.raises(RefusedFile, match=r"config.yml: normalize = .* would evaluate"):
+            rl_zoo3.utils.get_saved_hyperparams(str(tmp_path))
+        (tmp_path / "args.yml").write_text(swaps["args.yml"])
+        with (
+            open(tmp_path / "args.yml") as f,
+            pytest.raises(RefusedFile, match="args.yml, line 1: .*os.system"),
+        ):
+            rl_zoo3.enjoy.yaml.load(f, Loader=rl_zoo3.enjoy.yaml.UnsafeLoader)
+    assert not (tmp_path / "PWNED").exists() and not Path("PWNED").exists()
+    assert rl_zoo3.enjoy.yaml is yaml and rl_zoo3.utils.yaml is yaml
+
+
+def test_train_hands_rl_zoo3_a_parsed_policy_kwargs_and_no_code():
+    from torch import nn
+
+    from sb3_twinning.zoo import RefusedFile, safe_hyperparams
+
+    params = {
+        "policy": "RTPolicy",
+        "policy_kwargs": "dict(net_arch=dict(pi=[], qf=[8]), activation_fn=nn.ReLU)",
+    }
+    safe = safe_hyperparams(params, "f.yml [X]")
+    assert safe["policy_kwargs"] == {"net_arch": {"pi": [], "qf": [8]}, "activation_fn": nn.ReLU}
+    assert safe_hyperparams({"normalize": {"norm_obs": True}}, "f") == {"normalize": {"norm_obs": True}}
+    for key, value, message in [
+        ("policy", "evil.Policy", "names a module rl-zoo3 would import"),
+        ("env_wrapper", "gymnasium.wrappers.TimeLimit", "names code rl-zoo3 would import and call"),
+        ("vec_env_wrapper", "x.Y", "names code rl-zoo3 would import and call"),
+        ("replay_buffer_class", "HerReplayBuffer", "is a string rl-zoo3 would evaluate as Python"),
+        ("monitor_kwargs", "dict(a=1)", "is a string rl-zoo3 would evaluate as Python"),
+    ]:
+        with pytest.raises(RefusedFile, match=re.escape(f"f.yml [X]: {key} = {value!r} {message}")):
+            safe_hyperparams({key: value}, "f.yml [X]")
 
 
 # -- hyperparameter tuning (-optimize, docs/tuning.md) ----------------------------------------------------
@@ -231,7 +446,12 @@ def test_register_puts_the_samplers_where_the_experiment_manager_looks(zoo_table
     from sb3_twinning.common.baseline import BootstrappedDDPG
     from sb3_twinning.zoo import ZOO_ALGORITHMS, convert_params, make_sampler, register_algorithms, tunable
 
-    assert sorted(ZOO_ALGORITHMS) == ["ddpg_bootstrap", "rtddpg", "rttd3"]  # what the registry marks in_zoo
+    assert sorted(ZOO_ALGORITHMS) == [
+        "ddpg_bootstrap",
+        "rtddpg",
+        "rtsac",
+        "rttd3",
+    ]  # what the registry marks in_zoo
     register_algorithms(tunable_classes=True)
     for name in ZOO_ALGORITHMS:
         assert exp_manager.HYPERPARAMS_SAMPLER[name] is make_sampler(name)

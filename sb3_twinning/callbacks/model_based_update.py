@@ -1,7 +1,9 @@
 """Model-based policy update callback: Algorithm 1 steps 5–6 after each real episode (``on_rollout_end``).
 
 Runs after the twin assimilation: the model-based actor π_mb is rolled out in the twin and updated with
-n_mb ADAM iterations on the adjoint gradient of J_a (eqs. 13–14). Paused while the referee's RVET fail is
+n_mb ADAM iterations on the adjoint gradient of J_a (eqs. 13–14), or of the objective the algorithm's
+model-based options make (:mod:`sb3_twinning.common.model_based`: start states from the replay buffer, the
+critic's terminal value). Paused while the referee's RVET fail is
 active (§3.4), after a failed twin fit of this episode (``pending.assimilation``) and while D_A is empty; a
 model-based policy whose twin cost is non-finite is reset to the model-free weights by the referee
 (mechanism 0), so that the fail can clear and the pause end. A result with non-finite weights or a diverged
@@ -55,7 +57,11 @@ class ModelBasedUpdateCallback(RTStepCallback):
         if reason is not None or model.n_mb_iterations == 0:
             return
         policy = model.policy.get_twin_policy(MODEL_BASED)
-        updated, report = model.twin.optimize_policy(policy, model.n_mb_iterations)
+        objective = model.model_based_objective("update")  # None: the paper's J_a (eqs. 13-14)
+        if objective is None:
+            updated, report = model.twin.optimize_policy(policy, model.n_mb_iterations)
+        else:
+            updated, report = model.twin.optimize_objective(policy, model.n_mb_iterations, objective)
         accepted = not report.diverged and bool(np.all(np.isfinite(updated.params)))
         if accepted:
             model.policy.set_twin_policy(MODEL_BASED, updated)

@@ -23,7 +23,7 @@ import numpy as np
 
 from sb3_twinning.callbacks.base import RTStepCallback
 from sb3_twinning.common.policy_types import MODEL_BASED, MODEL_FREE, POLICY_TYPES, counterpart
-from sb3_twinning.common.twin import safe_policy_cost
+from sb3_twinning.common.twin import safe_objective_cost
 
 
 def normalised_update(before: np.ndarray, after: np.ndarray) -> float:
@@ -53,7 +53,10 @@ class RefereeCallback(RTStepCallback):
             return
         model.pending_episode = None
         policy, record, log = model.policy, pending.record, self.logger.record
-        costs = {w: safe_policy_cost(model.twin, policy.get_twin_policy(w)) for w in POLICY_TYPES}
+        objective = model.model_based_objective("referee")  # None: the paper's J_a from the twin's starts
+        costs = {
+            w: safe_objective_cost(model.twin, policy.get_twin_policy(w), objective) for w in POLICY_TYPES
+        }
         live, idle = policy.live, policy.idle
         real = None if record is None or record.bootstrap else record.cost
         log("rt/bootstrap", float(record is not None and record.bootstrap))

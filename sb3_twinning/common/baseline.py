@@ -36,7 +36,7 @@ from sb3_twinning.common.noise import resolve_action_noise
 from sb3_twinning.common.rt_env import time_limit
 from sb3_twinning.common.seeding import bootstrap_rng
 from sb3_twinning.common.settings import default_settings, unwrapped_env
-from sb3_twinning.common.validation import check_ddpg_settings
+from sb3_twinning.common.validation import check_count, check_ddpg_settings
 
 #: The settings of the update schedule every baseline shares with RT on the same env: learning from the
 #: first step of ``learn`` (SB3's ``learning_starts=100`` would fly random actions first; the bootstrap
@@ -159,10 +159,7 @@ def play_bootstrap(
     :param episode_steps: N_c; inferred from the env when None.
     :raises ValueError: if ``n_bootstrap_episodes`` is not an integer >= 0.
     """
-    count = isinstance(n_bootstrap_episodes, int | np.integer) and not isinstance(n_bootstrap_episodes, bool)
-    if not count or n_bootstrap_episodes < 0:
-        raise ValueError(f"n_bootstrap_episodes must be an integer >= 0, got {n_bootstrap_episodes!r}")
-    if n_bootstrap_episodes == 0:
+    if check_count("n_bootstrap_episodes", n_bootstrap_episodes, 0) == 0:
         return
     length = episode_length(model) if episode_steps is None else int(episode_steps)
     sequences = bootstrap_sequences(

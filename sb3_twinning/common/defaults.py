@@ -63,6 +63,7 @@ PAPER_SETTINGS: dict[str, Any] = {
     "n_twin_iterations": N_TWIN_ITERATIONS,
     "n_mb_iterations": N_MB_ITERATIONS,
     "net_arch": DEFAULT_NET_ARCH,
+    "model_based": {},  # the paper's update (common/model_based.py: ModelBasedConfig())
 }
 
 #: RT's defaults on an env that recommends no settings, chosen once for Box envs and never per env: SB3's
@@ -84,6 +85,7 @@ GENERIC_SETTINGS: dict[str, Any] = {
     "n_twin_iterations": N_TWIN_ITERATIONS,
     "n_mb_iterations": N_MB_ITERATIONS,
     "net_arch": {"pi": [64, 64], "qf": [400, 300]},
+    "model_based": {},
 }
 
 

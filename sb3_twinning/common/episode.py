@@ -6,10 +6,34 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from sb3_twinning.common.trajectories import Trajectories
+
+#: Non-finite entries a message lists at most, per value.
+SHOWN_ENTRIES = 4
+
+
+def non_finite_entries(values: dict[str, Any]) -> str:
+    """The non-finite entries of named values as text (``"observation[1] = nan, reward = inf"``); empty if
+    every entry is finite.
+
+    :param values: name → a number or an array of numbers (its entries are indexed flat).
+    """
+    parts = []
+    for name, value in values.items():
+        flat = np.asarray(value, dtype=np.float64).ravel()
+        bad = np.flatnonzero(~np.isfinite(flat))
+        if np.ndim(value) == 0 and bad.size:
+            parts.append(f"{name} = {flat[0]}")
+        elif bad.size:
+            shown = ", ".join(f"{name}[{i}] = {flat[i]}" for i in bad[:SHOWN_ENTRIES])
+            parts.append(
+                shown + (f" (and {bad.size - SHOWN_ENTRIES} more)" if bad.size > SHOWN_ENTRIES else "")
+            )
+    return ", ".join(parts)
 
 
 @dataclass

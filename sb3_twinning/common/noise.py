@@ -7,10 +7,10 @@ constructors' ``action_noise="default"`` (N(0, :data:`NOISE_STD`²) per entry of
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+from sb3_twinning.common.validation import is_real
 
 #: Exploration noise σ on the scaled action in [−1, 1] (chosen; the paper does not give it).
 NOISE_STD = 0.1
@@ -32,9 +32,7 @@ def make_action_noise(noise_type: str, noise_std: float, action_dim: int) -> Act
     """
     if not isinstance(noise_type, str) or noise_type not in ACTION_NOISES:
         raise ValueError(f"noise_type {noise_type!r} is not supported; use one of {', '.join(ACTION_NOISES)}")
-    if isinstance(noise_std, bool) or not isinstance(noise_std, int | float) or not math.isfinite(noise_std):
-        raise ValueError(f"noise_std must be a finite number >= 0, got {noise_std!r}")
-    if noise_std < 0:
+    if not is_real(noise_std) or noise_std < 0:
         raise ValueError(f"noise_std must be a finite number >= 0, got {noise_std!r}")
     return ACTION_NOISES[noise_type](mean=np.zeros(action_dim), sigma=float(noise_std) * np.ones(action_dim))
 
@@ -45,8 +43,11 @@ def resolve_action_noise(action_noise: ActionNoise | str | None, action_dim: int
     :param action_noise: ``"default"``, an SB3 ``ActionNoise`` or None (no noise).
     :param action_dim: number of actions.
     """
-    if not isinstance(action_noise, str):
+    if action_noise is None or isinstance(action_noise, ActionNoise):
         return action_noise
-    if action_noise != "default":
-        raise ValueError(f"action_noise must be an ActionNoise, None or 'default', got {action_noise!r}")
+    if not isinstance(action_noise, str) or action_noise != "default":
+        raise ValueError(
+            f"action_noise must be an SB3 ActionNoise, None or 'default', got {action_noise!r} (the noise "
+            f"types {', '.join(ACTION_NOISES)} are YAML's noise_type/noise_std, or make_action_noise)"
+        )
     return NormalActionNoise(np.zeros(action_dim), NOISE_STD * np.ones(action_dim))

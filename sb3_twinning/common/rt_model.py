@@ -15,7 +15,7 @@ from sb3_twinning.common.assimilation_buffer import AssimilationBuffer
 from sb3_twinning.common.episode import PendingEpisode
 from sb3_twinning.common.health import ModelBasedHealth
 from sb3_twinning.common.referee import Referee
-from sb3_twinning.common.twin import DigitalTwin
+from sb3_twinning.common.twin import DigitalTwin, PolicyObjective
 from sb3_twinning.common.twin_policies import TwinPolicy
 
 
@@ -79,12 +79,16 @@ class RTModel(Protocol):
     num_timesteps: int
     log_interval: int | None
 
+    def model_based_objective(self, purpose: str) -> PolicyObjective | None:
+        """What the model-based update (``purpose="update"``) or the referee's twin costs (``"referee"``)
+        evaluate: None for the paper's J_a from the twin's own start states."""
+
     def dump_logs(self) -> None:
         """Write SB3's log row (rollout/ and time/ values and everything recorded since the last row)."""
 
 
 #: Attributes :func:`as_rt_model` checks.
-RT_ATTRIBUTES = (*RTModel.__annotations__, "dump_logs")
+RT_ATTRIBUTES = (*RTModel.__annotations__, "dump_logs", "model_based_objective")
 
 
 def as_rt_model(model: object) -> RTModel:

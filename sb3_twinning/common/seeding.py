@@ -19,6 +19,15 @@ def rt_rngs(seed: int | None) -> tuple[np.random.Generator, np.random.Generator]
     return np.random.default_rng(twin_seq), np.random.default_rng(bootstrap_seq)
 
 
+def starts_rng(seed: int | None) -> np.random.Generator:
+    """The generator an RT model with ``seed`` draws the replay-buffer start states of its model-based options
+    from (:mod:`sb3_twinning.common.model_based`), independent of the two of :func:`rt_rngs`.
+
+    :param seed: the model's seed.
+    """
+    return np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[2])
+
+
 def bootstrap_rng(seed: int | None) -> np.random.Generator:
     """The generator an RT model with ``seed`` draws its bootstrap sequences from (shared with the baseline).
 

@@ -17,11 +17,56 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
 from sb3_twinning.common.trajectories import Trajectories
 from sb3_twinning.common.twin_policies import TwinPolicy
+
+
+class TerminalValue(Protocol):
+    """A differentiable value of the state where a twin episode stops at its horizon (e.g. the model-free
+    critic's Q(e, π(e))): what the episode would earn beyond the horizon."""
+
+    def __call__(
+        self, e: np.ndarray, params: np.ndarray, weights: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """V_b = V(e_b; w_a) and the gradients of Σ_b weights_b V_b.
+
+        :param e: the policy's inputs at the end states, (B, d).
+        :param params: the policy's parameters w_a (its ``params``).
+        :param weights: a weight per end state, (B,).
+        :return: V (B,), ∂(Σ w V)/∂e (B, d), ∂(Σ w V)/∂w_a (P,).
+        """
+
+
+@dataclass(frozen=True)
+class PolicyObjective:
+    """What a model-based update optimises beyond the paper's J_a (eq. 13):
+    J = −(1/B) Σ_b [Σ_{k<L_b} γ^k r_k + γ^{L_b} V(e_{L_b})], over B episodes of L_b ≤ H steps, V counted only
+    for an episode that reached the horizon (not after a termination). The default is the paper's J_a.
+
+    :param starts: reported states (B, d) the episodes start from; None: the twin's own start states.
+    :param horizon: H; None: the twin's.
+    :param discount: γ (1: the paper's sum).
+    :param terminal: V, or None (the paper's: nothing beyond the horizon).
+    """
+
+    starts: np.ndarray | None = None
+    horizon: int | None = None
+    discount: float = 1.0
+    terminal: TerminalValue | None = None
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.discount) and 0.0 < self.discount <= 1.0):
+            raise ValueError(f"discount must be in (0, 1], got {self.discount!r}")
+        if self.horizon is not None and (int(self.horizon) != self.horizon or self.horizon < 1):
+            raise ValueError(f"horizon must be an integer >= 1 or None, got {self.horizon!r}")
+        if self.starts is not None:
+            starts = np.asarray(self.starts)
+            if starts.ndim != 2 or len(starts) == 0 or not np.all(np.isfinite(starts)):
+                raise ValueError(f"starts must be a non-empty finite (B, d) array, got shape {starts.shape}")
 
 
 @dataclass
@@ -99,6 +144,39 @@ class DigitalTwin(ABC):
         :return: the improved policy and a report.
         """
 
+    #: The twin also optimises and evaluates a :class:`PolicyObjective` (:meth:`optimize_objective`,
+    #: :meth:`objective_cost`, :meth:`observation_states`): what RT's model-based options (``model_based=``)
+    #: need.
+    supports_objectives: bool = False
+
+    def observation_states(self, observations: np.ndarray) -> np.ndarray:
+        """The twin's reported states at which the policy saw ``observations`` (start states of a
+        :class:`PolicyObjective` drawn from the replay buffer; only if :attr:`supports_objectives`).
+
+        :param observations: (B, observation dimension).
+        """
+        raise NotImplementedError(f"{type(self).__name__} does not map observations to states")
+
+    def optimize_objective(
+        self, policy: TwinPolicy, n_iter: int, objective: PolicyObjective
+    ) -> tuple[TwinPolicy, OptimizationReport]:
+        """:meth:`optimize_policy` on ``objective`` instead of J_a (only if :attr:`supports_objectives`).
+
+        :param policy: the starting policy (not modified).
+        :param n_iter: ADAM iterations.
+        :param objective: what to minimise.
+        """
+        raise NotImplementedError(f"{type(self).__name__} does not optimise a PolicyObjective")
+
+    def objective_cost(self, policy: TwinPolicy, objective: PolicyObjective) -> float:
+        """The value of ``objective`` for ``policy`` (inf if an episode diverges; only if
+        :attr:`supports_objectives`).
+
+        :param policy: the policy.
+        :param objective: what to evaluate.
+        """
+        raise NotImplementedError(f"{type(self).__name__} does not evaluate a PolicyObjective")
+
     @abstractmethod
     def get_weights(self) -> np.ndarray:
         """w_p as a flat copy."""
@@ -129,6 +207,19 @@ def safe_policy_cost(twin: DigitalTwin, policy: TwinPolicy) -> float:
     :param policy: a policy the twin accepts.
     """
     return _finite_or_inf(lambda: twin.policy_cost(policy))
+
+
+def safe_objective_cost(twin: DigitalTwin, policy: TwinPolicy, objective: PolicyObjective | None) -> float:
+    """:meth:`DigitalTwin.objective_cost` (the paper's J_a, :func:`safe_policy_cost`, when ``objective`` is
+    None); inf on any arithmetic failure.
+
+    :param twin: the digital twin.
+    :param policy: a policy the twin accepts.
+    :param objective: what to evaluate, or None.
+    """
+    if objective is None:
+        return safe_policy_cost(twin, policy)
+    return _finite_or_inf(lambda: twin.objective_cost(policy, objective))
 
 
 def safe_predicted_cost(twin: DigitalTwin, policy: TwinPolicy, episode: Trajectories) -> float:

@@ -11,12 +11,15 @@
 
 Starts every twin supports (:func:`apply_start`): ``"as_given"`` (keep the weights), ``"random"``
 (w_p ~ N(0, RANDOM_TWIN_STD²) from the RT seed), or the path of a weights file (``.npy``; ``.npz`` with a
-``weights`` array; ``.json`` with a ``weights`` entry).
+``weights`` array; ``.json`` with a ``weights`` entry). A weights file is data (arrays load without pickle):
+one that cannot be read, or whose weights are not the twin's number of finite numbers, is one ValueError naming
+it (:func:`read_weights`).
 """
 
 from __future__ import annotations
 
 import json
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -25,6 +28,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_twinning.common.twin import DigitalTwin
+from sb3_twinning.common.validation import real_array
 
 #: Standard deviation of the "random" twin start w_p ~ N(0, σ²).
 RANDOM_TWIN_STD = 1e-3
@@ -69,18 +73,52 @@ def apply_start(twin: DigitalTwin, start: str | Path, rng: np.random.Generator) 
         raise ValueError(
             f"twin_start must be one of {NAMED_STARTS} or an existing weights file, got {start!r}"
         )
+    twin.set_weights(read_weights(path, twin.get_weights().size))
+
+
+def _stored_weights(path: Path) -> Any:
+    """The ``weights`` a file holds, unchecked (:func:`read_weights`)."""
     if path.suffix == ".json":
-        weights = json.loads(path.read_text()).get("weights")
-        if weights is None:
-            raise ValueError(f"{path} has no 'weights' entry")
-    elif path.suffix == ".npz":
+        data = json.loads(path.read_text())
+        if not isinstance(data, dict) or "weights" not in data:
+            found = sorted(data) if isinstance(data, dict) else f"a {type(data).__name__}"
+            raise ValueError(f"a .json weights file is an object with a 'weights' entry; found {found}")
+        return data["weights"]
+    if path.suffix == ".npz":
         with np.load(path) as data:
             if "weights" not in data:
-                raise ValueError(f"{path} has no 'weights' array (found {list(data.keys())})")
-            weights = data["weights"]
-    else:
-        weights = np.load(path)
-    twin.set_weights(np.asarray(weights, dtype=np.float64).reshape(-1))
+                raise ValueError(f"a .npz weights file has a 'weights' array; found {list(data.keys())}")
+            return data["weights"]
+    return np.load(path)
+
+
+def read_weights(path: Path, size: int) -> np.ndarray:
+    """The flat float64 weights of a weights file: ``.npy``, ``.npz`` with ``weights``, ``.json`` with a
+    ``weights`` entry.
+
+    :param path: the file.
+    :param size: the twin's number of weights.
+    :raises ValueError: naming the file, if it cannot be read or decoded (numpy arrays load without pickle),
+        or its weights are not ``size`` finite numbers.
+    """
+    try:
+        weights = _stored_weights(path)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, EOFError, zipfile.BadZipFile) as exc:
+        raise ValueError(f"cannot read the weights file {path}: {exc}") from exc
+    except RecursionError as exc:
+        raise ValueError(f"cannot read the weights file {path}: its JSON is nested too deeply") from exc
+    except ValueError as exc:  # a pickled or foreign .npy, or no weights entry
+        raise ValueError(f"{path}: {exc}") from exc
+    try:
+        flat = real_array(weights, "its weights").reshape(-1)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from exc
+    if flat.size != size:
+        raise ValueError(f"{path} holds {flat.size} weights; the twin has {size}")
+    bad = np.flatnonzero(~np.isfinite(flat))
+    if bad.size:
+        raise ValueError(f"{path}: the weights must be finite; entries {bad[:10].tolist()} are not")
+    return flat
 
 
 def _with_options(make: Callable[[], Any], twin_kwargs: dict[str, Any]) -> Any:

@@ -1,35 +1,42 @@
-"""The ``sb3-twinning`` command: ``train`` one run of any registered algorithm on any env, ``reproduce`` the
-studies (the paper's cases, the comparison with rl-zoo3's peers).
+"""sb3-twinning: reinforcement twinning for Stable-Baselines3, from the shell.
 
-Examples::
+  train      one run of any registered algorithm on any env, configured by an rl-zoo3-style YAML file
+  reproduce  a study (the paper's cases, the comparison with rl-zoo3's peers): one record per method
+             and seed, figures and report.md; a rerun reuses the valid records it finds (--fresh: none)
 
-    sb3-twinning train --episodes 50 --tensorboard-log runs        # RTDDPG on FWMAV-v0, the packaged rtddpg.yml
-    sb3-twinning train --algo rttd3 --env Pendulum-v1 --steps 20000
-    sb3-twinning train --algo ddpg --conf my_ddpg.yml --episodes 50
-    sb3-twinning reproduce case1 --seeds 3 --episodes 50 --out out/
-    sb3-twinning reproduce case2 --no-side-studies --out out/   # without the ablation and tuned-DDPG runs
-    sb3-twinning reproduce all --seeds 25 --episodes 250 --out out/paper   # the paper's scale
-    sb3-twinning reproduce pendulum --seeds 10 --out out/               # RT on Pendulum-v1 vs tuned peers
+Examples:
+  sb3-twinning train --episodes 50 --tensorboard-log runs    # RTDDPG on FWMAV-v0, the packaged rtddpg.yml
+  sb3-twinning train --algo rttd3 --env Pendulum-v1 --steps 20000
+  sb3-twinning train --algo ddpg --conf my_ddpg.yml --episodes 50 --save out/ddpg --overwrite
+  sb3-twinning reproduce case1 --seeds 3 --episodes 50 --out out/
+  sb3-twinning reproduce case2 --no-side-studies --out out/    # without the ablation and tuned-DDPG runs
+  sb3-twinning reproduce case1 --fresh --out out/              # train every run again after a code change
+  sb3-twinning reproduce all --seeds 25 --episodes 250 --out out/paper   # the paper's scale
+  sb3-twinning reproduce pendulum --seeds 10 --out out/        # RT on Pendulum-v1 vs tuned peers
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_twinning.algorithms import ALGORITHMS
-from sb3_twinning.common.atomic import atomic_write
+from sb3_twinning.common.atomic import atomic_write, non_folder_entry
 from sb3_twinning.experiments.runner import Job
 
 if TYPE_CHECKING:
     from sb3_twinning.experiments.case import Case
+    from sb3_twinning.experiments.report import RunCounts
     from sb3_twinning.experiments.runner import JobFunction
     from sb3_twinning.experiments.study import Study, StudyJobs
 
@@ -76,6 +83,49 @@ def _train_arguments(args: argparse.Namespace, env: Any) -> dict[str, Any]:
         fail(str(exc))
 
 
+class ProgressLines(BaseCallback):
+    """A line on stdout at every tenth of the run: env steps done, episodes finished, the last episode's return;
+    steps and episodes are counted from the start of this ``learn`` (not the model's earlier steps).
+
+    :param name: what trains (the line's prefix).
+    """
+
+    def __init__(self, name: str) -> None:
+        super().__init__()
+        self.name = name
+        self.start = 0
+        self.total = 0
+        self.episodes = 0
+        self.last: float | None = None
+        self.tenth = 0
+
+    def _on_training_start(self) -> None:
+        self.start = self.model.num_timesteps  # e.g. a baseline's pre-filled bootstrap steps
+        self.total = int(self.locals["total_timesteps"]) - self.start
+
+    def _on_step(self) -> bool:
+        for info in self.locals.get("infos", []):
+            if "episode" in info:  # SB3's Monitor closes an episode
+                self.episodes += 1
+                self.last = float(info["episode"]["r"])
+        done = self.model.num_timesteps - self.start
+        if self.total and done * 10 >= (self.tenth + 1) * self.total:
+            self.tenth = min(10, done * 10 // self.total)
+            episodes = f"{self.episodes} episode{'' if self.episodes == 1 else 's'}"
+            last = "" if self.last is None else f", last episode return {self.last:.2f}"
+            print(f"{self.name}: {done}/{self.total} steps, {episodes}{last}", flush=True)
+        return True
+
+
+def _save_path(args: argparse.Namespace) -> Path:
+    """Where ``train`` saves the model (``--save``, ``.zip`` added); exit with status 2 if a file is there
+    and ``--overwrite`` was not given."""
+    path = args.save if args.save.suffix else Path(f"{args.save}.zip")
+    if path.exists() and not args.overwrite:
+        fail(f"--save {path}: exists; give --overwrite to replace it, or another --save")
+    return path
+
+
 def train(args: argparse.Namespace) -> None:
     """One run of ``--algo`` on ``--env`` configured by a YAML file; saves the model, prints the final rewards."""
     import gymnasium as gym
@@ -84,6 +134,7 @@ def train(args: argparse.Namespace) -> None:
     from sb3_twinning.common.rt_env import check_rt_spaces
 
     entry = ALGORITHMS[args.algo]
+    save = _save_path(args)
     try:
         env = gym.make(args.env)
     except gym.error.Error as exc:
@@ -98,8 +149,17 @@ def train(args: argparse.Namespace) -> None:
     common = {"seed": args.seed, "tensorboard_log": args.tensorboard_log, "verbose": args.verbose}
     try:
         model = entry.cls(policy, env, **common, **params)
-    except (ValueError, TypeError) as exc:
-        fail(f"{entry.cls.__name__} on {args.env}: {exc}")
+    except (
+        ValueError,
+        TypeError,
+        KeyError,
+        AssertionError,
+        RuntimeError,
+        ImportError,
+        gym.error.Error,
+    ) as exc:
+        # a bad setting, as the constructors (SB3's, torch's layers, the twin's) report it: one line, no traceback
+        fail(f"{entry.cls.__name__} on {args.env}: {type(exc).__name__}: {exc}")
     bootstrap = int(getattr(model, "n_bootstrap_episodes", 0))  # RT's, or those a baseline played when built
     if args.steps is not None:
         n_timesteps = args.steps
@@ -110,9 +170,13 @@ def train(args: argparse.Namespace) -> None:
         n_timesteps = (args.episodes - prefilled) * episode_length(model)
     if n_timesteps is None and not entry.is_rt:
         fail(f"--algo {args.algo} on {args.env}: give --steps or --episodes (no n_timesteps in its settings)")
-    model.learn(n_timesteps, progress_bar=args.progress_bar, tb_log_name=args.algo)
+    bar = sys.stderr.isatty() if args.progress_bar is None else args.progress_bar
+    budget = "the algorithm's default budget" if n_timesteps is None else f"{n_timesteps} env steps"
+    print(f"{args.algo}: training on {args.env} for {budget}", flush=True)
+    callback = None if bar else ProgressLines(args.algo)
+    model.learn(n_timesteps, callback=callback, progress_bar=bar, tb_log_name=args.algo)
     rewards = np.array(model.env.envs[0].get_episode_rewards())
-    saved = atomic_write(args.save if args.save.suffix else Path(f"{args.save}.zip"), model.save)
+    saved = atomic_write(save, model.save)
     first = (
         f"first {rewards[0]:.2f}, last-10 mean {rewards[-10:].mean():.2f}" if len(rewards) else "no episode"
     )
@@ -189,14 +253,75 @@ def reproduce(args: argparse.Namespace) -> None:
     ]
     unique, alias = canonical_jobs(jobs, studies)
     study_jobs = StudyJobs(studies, JOB_FUNCTION)
+    if args.fresh:
+        with_selection = args.study in ("model-selection", "all")
+        start_fresh(jobs, out, [out / "model-selection"] if with_selection else [])
+    runs = count_runs(unique, out, study_jobs)
     try:
         run_study(args, out, unique, alias, study_jobs)
-        report_study(args, out, cases, alias, start)
+        report_study(args, out, cases, alias, start, runs)
     except KeyboardInterrupt:
         _interrupted(jobs, out)
     except (JobsFailed, InvalidResult) as exc:
         print(f"sb3-twinning: {exc}\nrerun the same command to redo the failed seeds", file=sys.stderr)
         raise SystemExit(1) from None
+    except ImportError as exc:  # e.g. --backend ray without the [ray] extra
+        fail(str(exc))
+
+
+def count_runs(jobs: Sequence[Job], out: Path, study_jobs: StudyJobs) -> RunCounts:
+    """How many of ``jobs`` have a valid record in ``out`` already (the runner reuses them) and how many will
+    be trained now; said on stdout.
+
+    :param jobs: the runs to do (one per distinct training).
+    :param out: experiment output folder.
+    :param study_jobs: the studies' result check (the runner's).
+    """
+    from sb3_twinning.experiments.report import RunCounts
+    from sb3_twinning.experiments.runner import pending_jobs
+
+    pending = len(pending_jobs(jobs, out, study_jobs.check))
+    counts = RunCounts(len(jobs) - pending, pending, out)
+    if counts.reused:
+        print(
+            f"sb3-twinning: reusing {counts.reused} of {len(jobs)} runs from {out} (from an earlier invocation; "
+            f"--fresh trains them again); running {counts.ran}",
+            flush=True,
+        )
+    return counts
+
+
+def start_fresh(jobs: Sequence[Job], out: Path, extra: Sequence[Path] = ()) -> Path | None:
+    """``--fresh``: move the records of ``jobs`` (and the ``extra`` files or folders) that exist into a new
+    folder ``OUT/earlier-<date>-<time>/``, under the same relative paths (nothing is deleted); say so. What
+    is below a symlink in place of a folder is not in ``OUT`` and stays (the runner moves the link aside).
+
+    :param jobs: the invocation's jobs.
+    :param out: experiment output folder.
+    :param extra: other results of the invocation below ``out`` (the model selection's folder).
+    :return: the folder they were moved to, or None if there was nothing to move.
+    """
+    found = [
+        p
+        for p in (*(job.path(out) for job in jobs), *extra)
+        if os.path.lexists(p) and non_folder_entry(out, p) is None  # not below a symlink: that is not ours
+    ]
+    if not found:
+        return None
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    for i in itertools.count():
+        aside = out / f"earlier-{stamp}{f'-{i}' if i else ''}"
+        try:
+            aside.mkdir()
+            break
+        except FileExistsError:
+            continue
+    for path in found:
+        target = aside / path.relative_to(out)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(path, target)
+    print(f"sb3-twinning: --fresh: moved {len(found)} earlier results to {aside} (delete it when not needed)")
+    return aside
 
 
 def reproduce_comparison(args: argparse.Namespace, out: Path) -> None:
@@ -218,6 +343,9 @@ def reproduce_comparison(args: argparse.Namespace, out: Path) -> None:
         os.replace(report, report.with_name("report.previous.md"))
     jobs = study.jobs(args.seeds, steps)
     study_jobs = StudyJobs({study.name: study}, JOB_FUNCTION)
+    if args.fresh:
+        start_fresh(jobs, out)
+    runs = count_runs(jobs, out, study_jobs)
     try:
         run_jobs(
             jobs,
@@ -228,13 +356,15 @@ def reproduce_comparison(args: argparse.Namespace, out: Path) -> None:
             address=args.address,
             check=study_jobs.check,
         )
-        path = write_report(comparison, out, args.seeds, steps)
+        path = write_report(comparison, out, args.seeds, steps, runs)
     except KeyboardInterrupt:
         _interrupted(jobs, out)
-    except (JobsFailed, InvalidResult, ImportError) as exc:
+    except (JobsFailed, InvalidResult) as exc:
         print(f"sb3-twinning: {exc}", file=sys.stderr)
         raise SystemExit(1) from None
-    print(f"\nwrote {path}")
+    except ImportError as exc:  # the peers' rl-zoo3 files, or Ray, not installed
+        fail(str(exc))
+    print(f"\n{runs}\nwrote {path}")
 
 
 def run_study(
@@ -248,13 +378,16 @@ def run_study(
     :param alias: duplicate job → the job whose result it shares (copied, also when interrupted).
     :param study_jobs: the studies' job function and check.
     """
+    from sb3_twinning.common.atomic import real_folder
     from sb3_twinning.experiments import model_selection
     from sb3_twinning.experiments.report import model_selection_markdown
     from sb3_twinning.experiments.runner import run_jobs
 
     if args.study in ("model-selection", "all"):
-        ms_out = out / "model-selection"
-        if not (ms_out / "table.csv").exists():
+        ms_out = real_folder(out, "model-selection")
+        if model_selection_markdown(ms_out) is not None:
+            print(f"sb3-twinning: reusing the model selection in {ms_out} (--fresh runs it again)")
+        else:
             model_selection.main(["--out", str(ms_out)])
         print(model_selection_markdown(ms_out))
     if not unique:
@@ -274,7 +407,12 @@ def run_study(
 
 
 def report_study(
-    args: argparse.Namespace, out: Path, cases: list[Case], alias: dict[Job, Job], start: float
+    args: argparse.Namespace,
+    out: Path,
+    cases: list[Case],
+    alias: dict[Job, Job],
+    start: float,
+    runs: RunCounts,
 ) -> None:
     """Figures, the printed summary and ``report.md`` of the study's results.
 
@@ -283,12 +421,14 @@ def report_study(
     :param cases: the cases run.
     :param alias: duplicate job → the job whose result it shares (its training time is counted once).
     :param start: ``time.perf_counter()`` when the command started.
+    :param runs: the runs reused from disk and those trained now.
     """
     from sb3_twinning.experiments.figures import case_figures, study_figures
     from sb3_twinning.experiments.paper import CASES
     from sb3_twinning.experiments.records import load_case
     from sb3_twinning.experiments.report import (
         compute_time,
+        duration_text,
         model_selection_markdown,
         print_summary,
         write_report,
@@ -296,24 +436,41 @@ def report_study(
 
     results, figures, studies = {}, {}, {}
     for case in cases:
-        loaded = load_case(out, case.name, episodes=args.episodes, seeds=range(args.seeds))
         run = case.run_methods(args.side_studies)
+        loaded = load_case(
+            out, case.name, episodes=args.episodes, seeds=range(args.seeds), methods=case.methods
+        )
         results[case.name] = {m: r for m, r in loaded.items() if m in run}  # not stale or unasked methods
-        folder = out / case.name / "figures"
-        figures[case.name] = case_figures(case, results[case.name], folder)
-        studies[case.name] = study_figures(case, results[case.name], folder)
+        figures[case.name] = case_figures(case, results[case.name], out)
+        studies[case.name] = study_figures(case, results[case.name], out)
         print_summary(case, results[case.name])
     notes = {case.name: case.notes() for case in cases}
     model_sel = model_selection_markdown(out / "model-selection")
     training = compute_time(results, {(j.study, j.method, j.seed) for j in alias})
     elapsed = time.perf_counter() - start
     report = write_report(
-        out / "report.md", results, figures, CASES, model_sel, elapsed, notes, training, studies
+        out / "report.md", results, figures, CASES, model_sel, elapsed, notes, training, studies, runs
     )
     print(
-        f"\nwrote {report} and figures under {out}/<case>/figures in {elapsed / 60:.1f} min "
-        f"(training time of the results: {training / 60:.1f} min)"
+        f"\n{runs}\nwrote {report} and figures under {out}/<case>/figures in {duration_text(elapsed)} "
+        f"(training time of the results: {duration_text(training)})"
     )
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """``--help`` ends every option's help with its default (``(default: …)``), unless the help already says
+    it or there is none to say (None, False)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        unsaid = action.default is None or action.default is False or action.default is argparse.SUPPRESS
+        if "default" in text or unsaid or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)"
+
+
+class CommandHelpFormatter(argparse.RawDescriptionHelpFormatter, HelpFormatter):
+    """:class:`HelpFormatter` that keeps the line breaks of the description (the command's overview)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -323,48 +480,102 @@ def build_parser() -> argparse.ArgumentParser:
     from sb3_twinning.experiments.paper import CASES
 
     parser = argparse.ArgumentParser(
-        prog="sb3-twinning", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog="sb3-twinning", description=__doc__, formatter_class=CommandHelpFormatter
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    tr = sub.add_parser("train", help="one run of an algorithm on an env, from an rl-zoo3-style YAML file")
+    about = "one run of an algorithm on an env, configured by an rl-zoo3-style YAML file; saves the model"
+    tr = sub.add_parser("train", help=about, description=about, formatter_class=HelpFormatter)
     tr.add_argument(
         "--conf",
         type=Path,
         default=None,
         help="hyperparameter YAML (default: the algorithm's packaged file, if it has an entry for --env)",
     )
-    tr.add_argument("--algo", choices=tuple(ALGORITHMS), default="rtddpg")
-    tr.add_argument("--env", default="FWMAV-v0")
+    tr.add_argument("--algo", choices=tuple(ALGORITHMS), default="rtddpg", help="the algorithm")
+    tr.add_argument("--env", default="FWMAV-v0", help="a registered gymnasium env id with Box spaces")
     budget = tr.add_mutually_exclusive_group()
-    budget.add_argument("--episodes", type=int, default=None, help="override n_timesteps: episodes in all")
-    budget.add_argument("--steps", type=int, default=None, help="override n_timesteps: env steps")
-    tr.add_argument("--seed", type=int, default=0)
-    tr.add_argument("--tensorboard-log", default=None)
-    tr.add_argument("--save", type=Path, default=Path("out/model"))
-    tr.add_argument("--progress-bar", action="store_true")
-    tr.add_argument("--verbose", type=int, default=0)
+    budget.add_argument(
+        "--episodes",
+        type=int,
+        default=None,
+        help="episodes in all, GP bootstrap included (default: n_timesteps)",
+    )
+    budget.add_argument(
+        "--steps", type=int, default=None, help="env steps (default: n_timesteps of the YAML)"
+    )
+    tr.add_argument("--seed", type=int, default=0, help="random seed")
+    tr.add_argument(
+        "--tensorboard-log",
+        default=None,
+        help="TensorBoard log folder (default: none); runs are named by --algo",
+    )
+    tr.add_argument(
+        "--save", type=Path, default=Path("out/model"), help="model file, .zip added if no suffix"
+    )
+    tr.add_argument(
+        "--overwrite", action="store_true", help="replace an existing --save file (default: refuse)"
+    )
+    tr.add_argument(
+        "--progress-bar",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="SB3's progress bar (default: on when stderr is a terminal; off: a line at every tenth of the run)",
+    )
+    tr.add_argument("--verbose", type=int, default=0, help="SB3 verbosity: 0, 1 or 2")
     tr.set_defaults(func=train)
-    rp = sub.add_parser("reproduce", help="the studies: per-seed records, figures, report.md")
-    rp.add_argument("study", choices=("model-selection", *CASES, "all", *COMPARISONS))
-    rp.add_argument("--seeds", type=int, default=3, help="seeds per method (paper: 25)")
-    rp.add_argument("--episodes", type=int, default=50, help="episodes per run of a case (paper: 250)")
+    about = (
+        "run a study: one record per method and seed in OUT/<study>/<method>/, figures and OUT/report.md; "
+        "valid records of an earlier invocation are reused (said on stdout and in the report)"
+    )
+    rp = sub.add_parser("reproduce", help=about, description=about, formatter_class=HelpFormatter)
+    rp.add_argument(
+        "study",
+        choices=("model-selection", *CASES, "all", *COMPARISONS),
+        help="model-selection (paper §5.1), a paper case (§5.2–5.4), all of them, or a comparison with "
+        "rl-zoo3's tuned peers (pendulum)",
+    )
+    rp.add_argument(
+        "--seeds",
+        type=int,
+        default=3,
+        help="seeds per method; a claim needs 3 to be judged, the paper ran 25",
+    )
+    rp.add_argument(
+        "--episodes",
+        type=int,
+        default=50,
+        help="episodes per run of a case, GP bootstrap included; paper: 250",
+    )
     rp.add_argument(
         "--steps", type=int, default=None, help="comparisons only: env steps per run (default: the study's)"
     )
-    rp.add_argument("--out", type=Path, default=Path("out/reproduce"))
+    rp.add_argument(
+        "--out", type=Path, default=Path("out/reproduce"), help="output folder, created if needed"
+    )
+    rp.add_argument(
+        "--fresh",
+        action="store_true",
+        help="train every run again: first move this invocation's earlier records to OUT/earlier-<date>-<time>/ "
+        "(default: reuse the valid ones)",
+    )
     rp.add_argument("--workers", type=int, default=None, help="parallel seeds (default: all cores)")
-    rp.add_argument("--backend", choices=("auto", "ray", "process", "serial"), default="auto")
-    rp.add_argument("--address", default=None, help="address of an existing Ray cluster")
+    rp.add_argument(
+        "--backend",
+        choices=("auto", "ray", "process", "serial"),
+        default="auto",
+        help="where seeds run: auto is Ray if installed (the [ray] extra), else a process pool; serial for one "
+        "worker",
+    )
+    rp.add_argument(
+        "--address", default=None, help="address of an existing Ray cluster (implies --backend ray)"
+    )
     rp.add_argument(
         "--side-studies",
-        "--ablation",
-        dest="side_studies",
         action=argparse.BooleanOptionalAction,
         default=True,
-        help="run the cases' side studies too and report each in a section of its own: case 2's ablation "
+        help="also run the cases' side studies, each reported in a section of its own: case 2's ablation "
         "(model-based only without the GP bootstrap and from a 100x wider twin start) and, in cases 1 and 2, "
-        "the DDPG baseline and RT with the tuned DDPG settings (hyperparams/ddpg_tuned.yml) next to the "
-        "paper's; default: on",
+        "the DDPG baseline and RT with the tuned DDPG settings (hyperparams/ddpg_tuned.yml) (default: on)",
     )
     rp.set_defaults(func=reproduce)
     return parser

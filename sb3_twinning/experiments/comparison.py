@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from sb3_twinning.experiments.protocols import EVALUATION_FIELDS, PeriodicEvaluation
+from sb3_twinning.experiments.report import RunCounts, mean_std_text
 from sb3_twinning.experiments.runner import InvalidResult, read_result
 from sb3_twinning.experiments.study import Budget, HyperparamsFile, Method, Study
 
@@ -39,12 +40,14 @@ class Comparison:
     :param thresholds: returns whose first crossing (seed-mean curve) the report gives, the goal's last.
     :param title: the report section's and the figure's title.
     :param ylim: the figure's return axis, or None.
+    :param seeds: seeds per method when ``reproduce`` is not given ``--seeds``.
     """
 
     study: Study
     thresholds: tuple[float, ...]
     title: str
     ylim: tuple[float, float] | None = None
+    seeds: int = 3
 
     def __post_init__(self) -> None:
         if not isinstance(self.study.protocol, PeriodicEvaluation):
@@ -91,8 +94,9 @@ def threshold_key(threshold: float) -> str:
 def summary(
     results: ComparisonResults, thresholds: tuple[float, ...], model_free: Mapping[str, str]
 ) -> list[dict[str, Any]]:
-    """Per method: steps to each threshold (seed-mean curve), final return mean ± std over seeds, wall time
-    per env step, and for an RT method the ratio of its wall time per step to its own model-free algorithm's.
+    """Per method: steps to each threshold (seed-mean curve), final return mean ± sample std over seeds (std
+    NaN with one seed) and its worst seed, wall time per env step, and for an RT method the ratio of its wall
+    time per step to its own model-free algorithm's.
 
     :param results: method → stacked records (``(n_seeds, n_evals)`` arrays).
     :param thresholds: returns to reach.
@@ -111,7 +115,8 @@ def summary(
                 "seeds": int(rec["eval_return"].shape[0]),
                 **{threshold_key(t): first_crossing(steps, curve, t) for t in thresholds},
                 "final_mean": float(np.mean(final)),
-                "final_std": float(np.std(final, ddof=1)) if len(final) > 1 else 0.0,
+                "final_std": float(np.std(final, ddof=1)) if len(final) > 1 else np.nan,
+                "final_worst": float(np.min(final)),
                 "seconds_per_step": per_step[name],
             }
         )
@@ -145,13 +150,15 @@ def load_results(comparison: Comparison, out: Path, seeds: int, steps: int) -> C
     :param out: experiment output folder.
     :param seeds: seeds per method.
     :param steps: the budget.
+    :raises InvalidResult: naming the file, if a result is missing, unsafe to read
+        (:func:`~sb3_twinning.experiments.runner.read_result`) or invalid.
     """
     study = comparison.study
     results = {}
     for method in study.methods:
         runs = []
         for job in study.jobs(seeds, steps, [method]):
-            arrays = read_result(job.path(out))
+            arrays = read_result(job.path(out), out)
             try:
                 study.check_job(job, arrays)
             except ValueError as exc:
@@ -163,17 +170,18 @@ def load_results(comparison: Comparison, out: Path, seeds: int, steps: int) -> C
 
 
 def plot_evaluation(comparison: Comparison, results: ComparisonResults, path: Path) -> Path:
-    """Deterministic evaluation return against env steps, seed mean and 95 % CI, with the thresholds.
+    """Deterministic evaluation return against env steps, seed mean and 95 % bootstrap CI, with the thresholds.
 
     :param comparison: the comparison.
     :param results: method → stacked records.
     :param path: output PNG.
     """
-    from sb3_twinning.experiments.figures import _band, _save, plt
+    from sb3_twinning.experiments.figures import _band, _legend, _save, method_style, plt, seeds_label
 
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
     for name, rec in results.items():
-        _band(ax, rec["eval_return"], f"{name} ({rec['eval_return'].shape[0]} seeds)", x=rec["eval_steps"][0])
+        label = f"{name} ({seeds_label(rec['eval_return'].shape[0])})"
+        _band(ax, rec["eval_return"], label, x=rec["eval_steps"][0], style=method_style(name))
     for threshold in comparison.thresholds:
         ax.axhline(threshold, color="0.5", lw=0.8, ls="--")
     ax.set(
@@ -184,7 +192,7 @@ def plot_evaluation(comparison: Comparison, results: ComparisonResults, path: Pa
     if comparison.ylim is not None:
         ax.set_ylim(*comparison.ylim)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    _legend(ax)
     return _save(fig, path)
 
 
@@ -203,17 +211,20 @@ def report_markdown(comparison: Comparison, rows: list[dict[str, Any]], figure: 
         f"## {comparison.title}\n",
         f"Every method {rows[0]['seeds']} seeds; evaluation every {protocol.every} steps on {protocol.episodes} "
         "deterministic episodes (fixed seeds); steps to a return are those of the seed-mean curve.\n",
-        f"| method | seeds | {header} | return at the budget | ms / env step | time vs own model-free |",
-        "|---|---|" + "---|" * len(thresholds) + "---|---|---|",
+        f"| method | seeds | {header} | return at the budget | worst seed | ms / env step | "
+        "time vs own model-free |",
+        "|---|---|" + "---|" * len(thresholds) + "---|---|---|---|",
     ]
     for r in rows:
         ratio = (
             "" if r["time_ratio_to_own_model_free"] is None else f"{r['time_ratio_to_own_model_free']:.2f}×"
         )
-        crossings = " | ".join(str(r[threshold_key(t)]) for t in thresholds)
+        crossings = " | ".join(
+            "—" if r[threshold_key(t)] is None else str(r[threshold_key(t)]) for t in thresholds
+        )
         lines.append(
-            f"| {r['method']} | {r['seeds']} | {crossings} | {r['final_mean']:.1f} ± {r['final_std']:.1f} | "
-            f"{1e3 * r['seconds_per_step']:.2f} | {ratio} |"
+            f"| {r['method']} | {r['seeds']} | {crossings} | {mean_std_text(r['final_mean'], r['final_std'], 1)} | "
+            f"{r['final_worst']:.1f} | {1e3 * r['seconds_per_step']:.2f} | {ratio} |"
         )
     peers = [r for r in rows if not comparison.is_rt(r["method"]) and r[goal] is not None]
     best = min(peers, key=lambda r: r[goal]) if peers else None
@@ -232,24 +243,30 @@ def report_markdown(comparison: Comparison, rows: list[dict[str, Any]], figure: 
     return "\n".join(lines)
 
 
-def write_report(comparison: Comparison, out: Path, seeds: int, steps: int) -> Path:
+def write_report(
+    comparison: Comparison, out: Path, seeds: int, steps: int, runs: RunCounts | None = None
+) -> Path:
     """The figure and ``OUT/<name>/report.md`` of a comparison whose every job has a valid result.
 
     :param comparison: the comparison.
     :param out: experiment output folder.
     :param seeds: seeds per method.
     :param steps: the budget.
+    :param runs: the runs reused from disk and trained now
+        (:class:`~sb3_twinning.experiments.report.RunCounts`), said at the top; None: not said.
     :return: the report's path.
     """
-    from sb3_twinning.common.atomic import atomic_write_text
+    from sb3_twinning.common.atomic import atomic_write_text, real_folder
 
     folder = Path(out) / comparison.name
     results = load_results(comparison, out, seeds, steps)
     rows = summary(results, comparison.thresholds, own_model_free(comparison))
-    figure = plot_evaluation(comparison, results, folder / "figures" / "evaluation.png")
+    figures = real_folder(out, comparison.name, "figures")  # never a symlink to elsewhere
+    figure = plot_evaluation(comparison, results, figures / "evaluation.png")
     text = report_markdown(comparison, rows, figure, folder)
     print(text)
-    return atomic_write_text(folder / "report.md", f"# sb3-twinning: {comparison.title}\n\n" + text)
+    said = "" if runs is None else f"Runs: {runs}.\n\n"
+    return atomic_write_text(folder / "report.md", f"# sb3-twinning: {comparison.title}\n\n{said}" + text)
 
 
 def _pendulum() -> Comparison:
@@ -266,7 +283,114 @@ def _pendulum() -> Comparison:
     )
 
 
+#: The model-based options of the ablation (:mod:`sb3_twinning.common.model_based`), each added to the one
+#: before: method name → RTDDPG's arguments beyond the generic defaults (YAML form).
+MODEL_BASED_ABLATION: dict[str, dict[str, Any]] = {
+    "mb_paper": {},
+    "mb_replay": {"model_based": {"starts": "replay", "n_starts": 32}},
+    "mb_replay_lr": {"model_based": {"starts": "replay", "n_starts": 32}, "twin_kwargs": {"policy_lr": 3e-3}},
+    "mb_replay_lr_n60": {
+        "model_based": {"starts": "replay", "n_starts": 32},
+        "twin_kwargs": {"policy_lr": 3e-3},
+        "n_mb_iterations": 60,
+    },
+    "mb_replay_lr_n60_value": {
+        "model_based": {"starts": "replay", "n_starts": 32, "terminal_value": True},
+        "twin_kwargs": {"policy_lr": 3e-3},
+        "n_mb_iterations": 60,
+    },
+    "mb_replay_lr_n60_heldout": {
+        "model_based": {"starts": "replay", "n_starts": 32, "referee_starts": "replay"},
+        "twin_kwargs": {"policy_lr": 3e-3},
+        "n_mb_iterations": 60,
+    },
+}
+
+
+def _pendulum_model_based() -> Comparison:
+    env = "Pendulum-v1"
+    ours = {name: Method("rtddpg", env, hyperparams=args) for name, args in MODEL_BASED_ABLATION.items()}
+    peers = {"sac": Method("sac", env, hyperparams_file=HyperparamsFile("sac", "zoo"))}
+    protocol = PeriodicEvaluation(every=400, episodes=10, seed=10_000)
+    study = Study("pendulum-mb", {**ours, **peers}, protocol, Budget(4_000, "steps"))
+    title = "Pendulum-v1, fitted reward, generic defaults: the model-based options of RTDDPG"
+    return Comparison(study, (-400.0, -200.0), title, (-1700, 0))
+
+
+#: The RT algorithms of the benchmark suite, each with its model-free algorithm (its peer).
+SUITE_PAIRS = {"rtddpg": "ddpg", "rttd3": "td3", "rtsac": "sac"}
+
+
+def has_zoo_entry(algorithm: str, env_id: str) -> bool:
+    """Whether rl-zoo3's installed ``hyperparams/<algorithm>.yml`` has tuned settings for ``env_id``.
+
+    :param algorithm: rl-zoo3's algorithm name (``"sac"``).
+    :param env_id: the env id.
+    :raises ImportError: naming the ``[zoo]`` extra if rl-zoo3 is missing.
+    """
+    from sb3_twinning.hyperparams.reader import yaml_entries
+
+    return env_id in yaml_entries(HyperparamsFile(algorithm, "zoo").path())
+
+
+def suite_comparison(
+    env: str,
+    budget: int,
+    thresholds: tuple[float, ...],
+    protocol: PeriodicEvaluation,
+    seeds: int,
+    ylim: tuple[float, float] | None,
+) -> Comparison:
+    """One env of the benchmark suite: RTDDPG, RTTD3 and RTSAC with the generic defaults (the env
+    recommends no settings; the shipped YAML entries are not used, so every env gets the same RT) against
+    DDPG, TD3 and SAC with rl-zoo3's tuned settings for ``env`` where rl-zoo3 has them (read when a run
+    starts), else SB3's defaults (each method's ``description`` says which).
+
+    :param env: the env id.
+    :param budget: env steps per run.
+    :param thresholds: the returns whose first crossing the report gives (the goal's last).
+    :param protocol: the periodic evaluation.
+    :param seeds: seeds per method.
+    :param ylim: the figure's return axis, or None.
+    """
+    ours = {name: Method(name, env, description="generic defaults") for name in SUITE_PAIRS}
+    peers = {}
+    for name in SUITE_PAIRS.values():
+        try:
+            tuned = has_zoo_entry(name, env)
+        except ImportError:
+            tuned = True  # said when a run starts: the peers need the [zoo] extra
+        peers[name] = (
+            Method(name, env, hyperparams_file=HyperparamsFile(name, "zoo"), description="rl-zoo3 tuned")
+            if tuned
+            else Method(name, env, description="SB3 defaults (rl-zoo3 has no settings for this env)")
+        )
+    study = Study(f"suite-{env.split('-')[0].lower()}", {**ours, **peers}, protocol, Budget(budget, "steps"))
+    title = f"{env}: RTDDPG, RTTD3, RTSAC (generic defaults) against DDPG, TD3, SAC"
+    return Comparison(study, thresholds, title, ylim, seeds)
+
+
+def _suite() -> tuple[Comparison, ...]:
+    return (
+        suite_comparison(
+            "Pendulum-v1", 10_000, (-400.0, -200.0), PeriodicEvaluation(500, 10, 10_000), 10, (-1700, 0)
+        ),
+        suite_comparison(
+            "MountainCarContinuous-v0", 20_000, (90.0,), PeriodicEvaluation(2_000, 5, 10_000), 5, (-60, 100)
+        ),
+        suite_comparison(
+            "InvertedPendulum-v5", 20_000, (950.0,), PeriodicEvaluation(1_000, 5, 10_000), 5, (0, 1050)
+        ),
+    )
+
+
 #: Pendulum-v1: RTDDPG and RTTD3 against rl-zoo3's tuned DDPG, TD3 and SAC (module docstring).
 PENDULUM = _pendulum()
-#: The comparisons ``sb3-twinning reproduce`` knows, by name.
-COMPARISONS: dict[str, Comparison] = {PENDULUM.name: PENDULUM}
+#: Pendulum-v1: the ablation of RTDDPG's model-based options with the generic defaults and the fitted
+#: reward, next to rl-zoo3's tuned SAC (:data:`MODEL_BASED_ABLATION`).
+PENDULUM_MODEL_BASED = _pendulum_model_based()
+#: The benchmark suite (``reproduce suite``): Pendulum-v1 (10 seeds, 10 000 steps), MountainCarContinuous-v0 and
+#: InvertedPendulum-v5 (5 seeds, 20 000 steps each; MuJoCo: the ``[suite]`` extra) (:func:`suite_comparison`).
+SUITE: tuple[Comparison, ...] = _suite()
+#: The comparisons ``sb3-twinning reproduce`` knows, by name (the suite's envs each on its own too).
+COMPARISONS: dict[str, Comparison] = {c.name: c for c in (PENDULUM, PENDULUM_MODEL_BASED, *SUITE)}

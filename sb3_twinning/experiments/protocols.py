@@ -23,7 +23,7 @@ from stable_baselines3.common.logger import Logger
 from sb3_twinning.common.baseline import episode_length
 from sb3_twinning.common.policy_types import MODEL_FREE
 from sb3_twinning.experiments.episode_stats import EpisodeStatsCallback, RowCapture, episode_arrays
-from sb3_twinning.experiments.records import check_record
+from sb3_twinning.experiments.records import MAX_MAGNITUDE, Values, check_record
 from sb3_twinning.experiments.runner import ProgressSink
 from sb3_twinning.experiments.study import Budget, EvaluationProtocol, Method
 
@@ -105,6 +105,13 @@ class EpisodeRecords(EvaluationProtocol):
 
 #: Fields of one run of :class:`PeriodicEvaluation`.
 EVALUATION_FIELDS = ("eval_steps", "eval_return", "eval_std", "train_seconds")
+#: What each of them may hold: finite real numbers within ±MAX_MAGNITUDE (counts and times not negative).
+EVALUATION_VALUES = {
+    "eval_steps": Values(0.0, MAX_MAGNITUDE),
+    "eval_return": Values(),
+    "eval_std": Values(0.0, MAX_MAGNITUDE),
+    "train_seconds": Values(0.0, MAX_MAGNITUDE),
+}
 
 
 @dataclass(frozen=True)
@@ -176,7 +183,8 @@ class PeriodicEvaluation(EvaluationProtocol):
         }
 
     def check(self, arrays: Mapping[str, np.ndarray], method: Method, budget: Budget) -> None:
-        """Every field, one finite value per evaluation, the last at or beyond the budget.
+        """Every field, one finite real value per evaluation (:data:`EVALUATION_VALUES`), the last at or
+        beyond the budget.
 
         :param arrays: the records.
         :param method: the run's method.
@@ -185,14 +193,14 @@ class PeriodicEvaluation(EvaluationProtocol):
         missing = [f for f in EVALUATION_FIELDS if f not in arrays]
         if missing:
             raise ValueError(f"missing fields {missing}")
-        n = len(arrays["eval_steps"])
-        if any(np.shape(arrays[f]) != (n,) for f in EVALUATION_FIELDS) or n == 0:
+        n = np.shape(arrays["eval_steps"])[:1] or (0,)  # a 0-d array is as wrong as an empty one
+        if any(np.shape(arrays[f]) != n for f in EVALUATION_FIELDS) or n == (0,):
             raise ValueError(
                 f"fields of unequal length or empty: { {f: np.shape(arrays[f]) for f in EVALUATION_FIELDS} }"
             )
+        for f in EVALUATION_FIELDS:
+            EVALUATION_VALUES[f].check(f, np.asarray(arrays[f]))
         if int(arrays["eval_steps"][-1]) < budget.amount:
             raise ValueError(
                 f"the run stops at {int(arrays['eval_steps'][-1])} steps, the budget is {budget.amount}"
             )
-        if not all(np.all(np.isfinite(arrays[f])) for f in EVALUATION_FIELDS):
-            raise ValueError("non-finite values")

@@ -5,7 +5,11 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import os
+import stat
+import warnings
 from collections.abc import Collection, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -20,12 +24,82 @@ from sb3_twinning.experiments.records import (
     final_episodes,
     final_reward,
 )
+from sb3_twinning.experiments.study import Method
 
 #: What the paper reports for the model selection (§5.1), quoted in the report.
 PAPER_MODEL_SELECTION = (
     "Pearson ρ (x, z, θ): M1 0.970/0.967/0.857, M2 0.978/0.985/0.931, M3 0.999/0.996/0.991, "
     "M4 0.999/0.995/0.983, M5 0.999/0.996/0.991."
 )
+#: Seeds every method of a claim needs before the claim is judged (fewer: "cannot be judged").
+MIN_SEEDS = 3
+#: The "episode to 90 %" of a method that never got there within the run.
+NOT_REACHED = "—"
+#: How to read the tables and figures, once at the top of the report.
+READING_NOTES = [
+    "How to read the tables and figures:\n",
+    '- final reward: mean ± sample standard deviation over seeds (n − 1 in the denominator; "± —" with one '
+    "seed). The figures' lines are seed means, their bands 95 % percentile-bootstrap confidence intervals of "
+    "the mean over seeds (within the seeds' range, so within the quantity's own range).",
+    f"- episode to 90 %: the first episode at which the seed-mean reward has closed 90 % of the gap from its "
+    f"first episode to the best final reward of the paper's methods; {NOT_REACHED}: not reached within the run.",
+    "- s / episode: the median wall time of a learning episode (rollout and every update; the episodes after "
+    "the method's own GP bootstrap episodes), without the one-off costs of a run (above).",
+    f"- a claim is judged (HOLDS / DOES NOT HOLD) only when each method it compares has at least {MIN_SEEDS} seeds.",
+    "",
+]
+
+
+@dataclass(frozen=True)
+class RunCounts:
+    """Where the results of an invocation come from: runs reused from disk and runs trained now.
+
+    :param reused: runs whose valid records were already in ``folder`` (from an earlier invocation).
+    :param ran: runs trained by this invocation.
+    :param folder: the output folder.
+    """
+
+    reused: int
+    ran: int
+    folder: Path
+
+    def __str__(self) -> str:
+        total = self.reused + self.ran
+        if not total:
+            return "no training runs"
+        if not self.reused:
+            return f"ran all {total} runs now (none reused from {self.folder})"
+        return f"reused {self.reused} of {total} runs from {self.folder} (from an earlier invocation); ran {self.ran}"
+
+
+def episode_text(episode: int | None) -> str:
+    """An "episode to 90 %" as the tables print it (:data:`NOT_REACHED` for None).
+
+    :param episode: :func:`episode_to_90`.
+    """
+    return NOT_REACHED if episode is None else str(episode)
+
+
+def mean_std_text(mean: float, std: float, digits: int = 2) -> str:
+    """``-6.41 ± 0.04``; ``-6.41 ± —`` when the std is undefined (one seed).
+
+    :param mean: seed mean.
+    :param std: sample std over seeds (NaN with one seed).
+    :param digits: decimals of both.
+    """
+    return f"{mean:.{digits}f} ± {'—' if np.isnan(std) else f'{std:.{digits}f}'}"
+
+
+def method_bootstrap(method: Method) -> int:
+    """The GP bootstrap episodes a method's runs start with (:attr:`~sb3_twinning.experiments.study.Method.bootstrap_episodes`;
+    None: an RT algorithm's ``n_bootstrap_episodes`` among the method's hyperparameters, else N_e, its default
+    on every env; a plain algorithm's none).
+
+    :param method: the method.
+    """
+    if method.bootstrap_episodes is not None:
+        return int(method.bootstrap_episodes)
+    return int(method.hyperparams.get("n_bootstrap_episodes", N_BOOTSTRAP)) if method.entry.is_rt else 0
 
 
 def episode_to_90(reward: np.ndarray, goal: float) -> int | None:
@@ -44,7 +118,10 @@ def episode_to_90(reward: np.ndarray, goal: float) -> int | None:
 
 
 def summary_rows(
-    results: Results, groups: dict[str, str] | None = None, goal_methods: Collection[str] | None = None
+    results: Results,
+    groups: dict[str, str] | None = None,
+    goal_methods: Collection[str] | None = None,
+    bootstrap: Mapping[str, int] | None = None,
 ) -> list[dict[str, object]]:
     """Per method: the final reward (mean of the last 10 post-bootstrap episodes, fewer if the runs have fewer:
     :func:`~sb3_twinning.experiments.records.final_reward`; mean ± sample std over seeds), the mean reward
@@ -55,6 +132,8 @@ def summary_rows(
     :param groups: method → comparison group (default: all methods are comparable).
     :param goal_methods: the methods whose final rewards set the goal (default: all; a group without any
         of them takes the best of its own methods). :func:`case_rows` passes the case's paper methods.
+    :param bootstrap: method → the GP bootstrap episodes its runs start with, left out of its s / episode
+        (:func:`seconds_per_episode`; a method not in it: N_e).
     :return: one row per method, in results order; ``final_episodes`` is the number of episodes averaged.
     """
     groups = groups or {}
@@ -69,7 +148,7 @@ def summary_rows(
     rows = []
     for method, rec in results.items():
         key = groups.get(method, "")
-        spread = float(np.std(finals[method], ddof=1)) if len(finals[method]) > 1 else 0.0
+        spread = float(np.std(finals[method], ddof=1)) if len(finals[method]) > 1 else np.nan
         rows.append(
             {
                 "method": method,
@@ -80,12 +159,67 @@ def summary_rows(
                 "final_episodes": final_episodes(rec["reward"].shape[1]),
                 "mean_reward": float(np.mean(rec["reward"])),
                 "episode_90": episode_to_90(rec["reward"], best.get(key, fallback[key])),
-                "wall_time_per_episode": float(np.nanmedian(rec["wall_time"]))
-                if "wall_time" in rec
-                else np.nan,
+                "wall_time_per_episode": seconds_per_episode(rec, (bootstrap or {}).get(method, N_BOOTSTRAP)),
             }
         )
     return rows
+
+
+def seconds_per_episode(rec: Mapping[str, np.ndarray], n_bootstrap: int) -> float:
+    """Median wall time of a learning episode: over the seeds' episodes after the method's own GP bootstrap
+    episodes, so that no untimed or update-free bootstrap episode counts; a run's one-off costs
+    (:func:`one_off_seconds`) are in one of its episodes, which the median passes over.
+
+    :param rec: one method's stacked records.
+    :param n_bootstrap: the GP bootstrap episodes its runs start with (:func:`method_bootstrap`).
+    :return: seconds, NaN if no such episode was timed.
+    """
+    times = np.asarray(rec.get("wall_time", np.full((1, 1), np.nan)), dtype=float)[:, n_bootstrap:]
+    return float(np.nanmedian(times)) if np.any(np.isfinite(times)) else np.nan
+
+
+def one_off_seconds(rec: Mapping[str, np.ndarray], n_bootstrap: int) -> np.ndarray:
+    """Per seed: how much longer the run's first timed episode took than the method's learning episode
+    (:func:`seconds_per_episode`), never below 0: what a run pays once (the twin's kernels compiled, or loaded
+    from the disk cache, in this process; torch's warm-up).
+
+    :param rec: one method's stacked records.
+    :param n_bootstrap: the GP bootstrap episodes its runs start with (:func:`method_bootstrap`).
+    """
+    times = np.asarray(rec["wall_time"], dtype=float)
+    first = np.array([row[np.isfinite(row)][0] if np.any(np.isfinite(row)) else np.nan for row in times])
+    return np.maximum(np.nan_to_num(first - seconds_per_episode(rec, n_bootstrap)), 0.0)
+
+
+def one_off_line(results: Mapping[str, Results], cases: Mapping[str, Case]) -> str | None:
+    """The report's line on the one-off costs of the runs, which s / episode leaves out.
+
+    :param results: case name → results.
+    :param cases: case name → case (its methods' bootstrap episodes).
+    :return: Markdown, or None when no record has timings.
+    """
+    costs = {
+        (case, method): one_off_seconds(rec, _bootstraps(cases[case]).get(method, N_BOOTSTRAP))
+        for case, res in results.items()
+        for method, rec in res.items()
+        if "wall_time" in rec
+    }
+    if not costs:
+        return None
+    (case, method), worst = max(costs.items(), key=lambda item: float(np.max(item[1])))
+    total = sum(float(np.sum(c)) for c in costs.values())
+    here = (
+        f"here {total:.1f} s over all runs, at most {float(np.max(worst)):.1f} s ({case} {method}), counted in "
+        "the training time"
+        if total >= 0.05
+        else "none here (no run's first episode took longer than its method's s / episode)"
+    )
+    return (
+        f"One-off costs, not in s / episode: the first episode of a run also compiles the twin's kernels (or "
+        f"loads them from the disk cache) and warms up torch; {here}. The offline twin calibration of "
+        "twin_start='offline' (once per machine, then cached) runs when a model is built, before its first "
+        "episode: it is in no record.\n"
+    )
 
 
 def case_rows(case: Case, results: Results) -> list[dict[str, object]]:
@@ -96,7 +230,12 @@ def case_rows(case: Case, results: Results) -> list[dict[str, object]]:
     :param case: the case.
     :param results: method → stacked records of this case (its ablation methods may be among them).
     """
-    return summary_rows(results, case.comparable_groups(), case.paper_methods())
+    return summary_rows(results, case.comparable_groups(), case.paper_methods(), _bootstraps(case))
+
+
+def _bootstraps(case: Case) -> dict[str, int]:
+    """Method → the GP bootstrap episodes its runs start with (:func:`method_bootstrap`)."""
+    return {name: method_bootstrap(method) for name, method in case.methods.items()}
 
 
 def overtaking_episode(leader: np.ndarray, other: np.ndarray, window: int = 5) -> int | None:
@@ -118,8 +257,21 @@ def overtaking_episode(leader: np.ndarray, other: np.ndarray, window: int = 5) -
     return None
 
 
-def _verdict(ok: bool, text: str) -> str:
+def _verdict(ok: bool, text: str, seeds: int) -> str:
+    """A claim's line: HOLDS / DOES NOT HOLD, or "cannot be judged" with fewer than :data:`MIN_SEEDS` seeds.
+
+    :param ok: whether the data support the claim.
+    :param text: the claim and its numbers.
+    :param seeds: the fewest seeds among the methods it compares.
+    """
+    if seeds < MIN_SEEDS:
+        return f"- **CANNOT BE JUDGED** with {seeds} seed{'' if seeds == 1 else 's'} (at least {MIN_SEEDS} needed): {text}"
     return f"- **{'HOLDS' if ok else 'DOES NOT HOLD'}**: {text}"
+
+
+def _seeds(*rows: Mapping[str, object]) -> int:
+    """The fewest seeds among the rows (of the methods a claim compares)."""
+    return min(int(r["seeds"]) for r in rows)
 
 
 def _rows(case: Case, results: Results) -> dict[str, dict[str, object]]:
@@ -132,7 +284,7 @@ def offline_twin_claims(case: Case, results: Results, reference: float | None) -
     :param case: the case (its :attr:`~Case.rt_methods` and :attr:`~Case.baseline`).
     :param results: method → stacked records.
     :param reference: unused (the case is its own reference).
-    :return: Markdown bullet lines, each starting with HOLDS / DOES NOT HOLD.
+    :return: Markdown bullet lines, each starting with HOLDS / DOES NOT HOLD (or CANNOT BE JUDGED).
     """
     rows = _rows(case, results)
     if case.baseline not in rows:
@@ -146,14 +298,16 @@ def offline_twin_claims(case: Case, results: Results, reference: float | None) -
             _verdict(
                 e_rt is not None and (e_dd is None or e_rt < e_dd),
                 "RT converges faster: it closes 90 % of the gap to the best final reward sooner "
-                f"(episode to 90 %: RT {e_rt}, DDPG {e_dd}).",
+                f"(episode to 90 %: RT {episode_text(e_rt)}, DDPG {episode_text(e_dd)}).",
+                _seeds(rt, dd),
             )
         )
         lines.append(
             _verdict(
                 rt["final_mean"] >= dd["final_mean"] and rt["final_std"] <= dd["final_std"],
-                f"RT ends higher with less spread (RT {rt['final_mean']:.2f} ± {rt['final_std']:.2f}, "
-                f"DDPG {dd['final_mean']:.2f} ± {dd['final_std']:.2f}).",
+                f"RT ends higher with less spread (RT {mean_std_text(rt['final_mean'], rt['final_std'])}, "
+                f"DDPG {mean_std_text(dd['final_mean'], dd['final_std'])}).",
+                _seeds(rt, dd),
             )
         )
     return lines
@@ -178,6 +332,7 @@ def online_twin_claims(case: Case, results: Results, reference: float | None) ->
             _verdict(
                 mf[key] > mb[key],
                 f"model-free > model-based on the {label} reward ({mf[key]:.2f} vs {mb[key]:.2f}).",
+                _seeds(mf, mb),
             )
         )
     for name in (m for m in rows if m in case.rt_methods):
@@ -187,12 +342,15 @@ def online_twin_claims(case: Case, results: Results, reference: float | None) ->
                 _verdict(
                     rt[key] > mf[key],
                     f"{name} > model-free on the {label} reward ({rt[key]:.2f} vs {mf[key]:.2f}).",
+                    _seeds(rt, mf),
                 )
             )
         ep = overtaking_episode(results[name]["reward"], results[case.baseline]["reward"])
         lines.append(
             _verdict(
-                ep is not None and ep <= 60, f"{name} overtakes model-free by episode ~30–60 (ours: {ep})."
+                ep is not None and ep <= 60,
+                f"{name} overtakes model-free by episode ~30–60 (ours: {'never' if ep is None else ep}).",
+                _seeds(rt, mf),
             )
         )
         cost = results[name].get("assimilation_cost")
@@ -202,6 +360,7 @@ def online_twin_claims(case: Case, results: Results, reference: float | None) ->
                 _verdict(
                     drop >= 2.0,
                     f"{name}: J_p falls by ≥ 2 orders of magnitude in 50 episodes (paper: ~3; ours: {drop:.1f}).",
+                    _seeds(rt),
                 )
             )
     return lines
@@ -221,11 +380,12 @@ def biased_drone_claims(case: Case, results: Results, reference: float | None) -
     for name in (m for m in rows if m in case.rt_methods):
         final = rows[name]["final_mean"]
         matched = case.matched_twins.get(name)
-        for ref, label in (
-            (reference, "the unbiased RT final"),
+        for ref, label, seeds in (
+            (reference, "the unbiased RT final", _seeds(rows[name])),
             (
                 rows[matched]["final_mean"] if matched in rows else None,
                 "RT with a twin matched to this drone",
+                _seeds(rows[name], rows[matched]) if matched in rows else 0,
             ),
         ):
             if ref is None:
@@ -235,6 +395,7 @@ def biased_drone_claims(case: Case, results: Results, reference: float | None) -
                 _verdict(
                     gap <= 0.2,
                     f"{name} final reward {final:.2f} within 20 % of {label} {ref:.2f} ({100 * gap:.0f} %).",
+                    seeds,
                 )
             )
     return lines
@@ -257,10 +418,10 @@ def online_twin_ablation(case: Case, study: SideStudy, results: Results) -> list
         return []
     mf, mb = rows[case.baseline], rows.get(case.model_based)
     ablations = [m for m in rows if m in study.methods]
-    n_bootstrap = case.methods[case.baseline].bootstrap_episodes
+    n_bootstrap = method_bootstrap(case.methods[case.baseline])
     lines = []
     for name in ablations:
-        same_start = case.methods[name].bootstrap_episodes == n_bootstrap
+        same_start = method_bootstrap(case.methods[name]) == n_bootstrap
         for key, label in (("final_mean", "final"), ("mean_reward", "mean")):
             if key == "mean_reward" and not same_start:
                 lines.append(
@@ -273,6 +434,7 @@ def online_twin_ablation(case: Case, study: SideStudy, results: Results) -> list
                 _verdict(
                     mf[key] > rows[name][key],
                     f"model-free > {name} on the {label} reward ({mf[key]:.2f} vs {rows[name][key]:.2f}{standard}).",
+                    _seeds(mf, rows[name]),
                 )
             )
     shown = [m for m in (case.model_based, *ablations) if m in results]
@@ -332,8 +494,9 @@ def tuned_settings_check(case: Case, study: SideStudy, results: Results) -> list
             rows[tuned]["final_mean"] > rows[default]["final_mean"],
             f"{tuned} > {default} on the final reward ({rows[tuned]['final_mean']:.2f} vs "
             f"{rows[default]['final_mean']:.2f}; mean reward {rows[tuned]['mean_reward']:.2f} vs "
-            f"{rows[default]['mean_reward']:.2f}; episode to 90 % {rows[tuned]['episode_90']} vs "
-            f"{rows[default]['episode_90']}).",
+            f"{rows[default]['mean_reward']:.2f}; episode to 90 % {episode_text(rows[tuned]['episode_90'])} vs "
+            f"{episode_text(rows[default]['episode_90'])}).",
+            _seeds(rows[tuned], rows[default]),
         )
         for tuned, default in pairs.items()
     ]
@@ -354,6 +517,7 @@ def tuned_settings_check(case: Case, study: SideStudy, results: Results) -> list
                 after > 0,
                 f"{tuned_of[rt]} > {tuned_of[base]} on the final reward ({rows[tuned_of[rt]]['final_mean']:.2f} "
                 f"vs {rows[tuned_of[base]]['final_mean']:.2f}).",
+                _seeds(rows[tuned_of[rt]], rows[tuned_of[base]]),
             )
         )
     return lines
@@ -384,29 +548,56 @@ def _table(rows: list[dict[str, object]]) -> str:
     head += "|---|---|---|---|---|---|---|\n"
     for r in rows:
         head += (
-            f"| {r['method']} | {r['seeds']} | {r['episodes']} | {r['final_mean']:.2f} ± {r['final_std']:.2f} | "
-            f"{r['mean_reward']:.2f} | {r['episode_90']} | {r['wall_time_per_episode']:.3f} |\n"
+            f"| {r['method']} | {r['seeds']} | {r['episodes']} | {mean_std_text(r['final_mean'], r['final_std'])} | "
+            f"{r['mean_reward']:.2f} | {episode_text(r['episode_90'])} | {r['wall_time_per_episode']:.3f} |\n"
         )
+    if any(r["episode_90"] is None for r in rows):
+        head += f"\n{NOT_REACHED} (episode to 90 %): the seed-mean reward never closed 90 % of the gap within the run.\n"
     return head
+
+
+def duration_text(seconds: float) -> str:
+    """``11 s``, ``3.2 min``, ``2 h 35 min``.
+
+    :param seconds: a duration.
+    """
+    if seconds < 60:
+        return f"{seconds:.0f} s"
+    if seconds < 3600:
+        return f"{seconds / 60:.1f} min"
+    return f"{int(seconds // 3600)} h {int(seconds % 3600 // 60)} min"
 
 
 def model_selection_markdown(folder: Path) -> str | None:
     """The model-selection table (§5.1) as Markdown, from ``folder/table.csv``.
 
     :param folder: the model-selection output folder.
-    :return: the table, or None if the study was not run.
+    :return: the table, or None if the study was not run (or its table is not a regular file in a real
+        folder: a symlink or FIFO is never opened, and the study is run again).
     """
     table = folder / "table.csv"
-    if not table.exists():
+    for path in (folder, table):
+        if not os.path.lexists(path):
+            return None
+    if not (stat.S_ISDIR(os.lstat(folder).st_mode) and stat.S_ISREG(os.lstat(table).st_mode)):
+        warnings.warn(f"{table}: not a regular file in a real folder; not read", stacklevel=2)
         return None
-    with table.open() as handle:
-        rows = list(csv.DictReader(handle))
+    if os.lstat(table).st_size > 1 << 20:
+        warnings.warn(f"{table}: larger than 1 MiB, not a model-selection table; not read", stacklevel=2)
+        return None
     lines = ["| model | weights | ρ_x | ρ_z | ρ_θ | test error |", "|---|---|---|---|---|---|"]
-    for r in rows:
-        rho = [float(r[k]) for k in ("rho_x", "rho_z", "rho_theta")]
-        lines.append(
-            f"| {r['model']} | {r['n_weights']} | {rho[0]:.4f} | {rho[1]:.4f} | {rho[2]:.4f} | {float(r['test_error']):.3f} |"
-        )
+    try:
+        with table.open() as handle:
+            rows = list(csv.DictReader(handle))
+        for r in rows:
+            rho = [float(r[k]) for k in ("rho_x", "rho_z", "rho_theta")]
+            error = float(r["test_error"])
+            lines.append(
+                f"| {r['model']} | {int(r['n_weights'])} | {rho[0]:.4f} | {rho[1]:.4f} | {rho[2]:.4f} | {error:.3f} |"
+            )
+    except (KeyError, ValueError, TypeError, UnicodeDecodeError, csv.Error) as exc:
+        warnings.warn(f"{table}: not a model-selection table ({exc!r}); not read", stacklevel=2)
+        return None
     return "\n".join(lines) + "\n"
 
 
@@ -429,10 +620,14 @@ def print_summary(case: Case, results: Results) -> None:
             f"\n{title}: {'method':<{name}} {'seeds':>5} {final_head:>{width}} {'mean':>8} {'ep→90%':>7} {'s/ep':>6}"
         )
         for r in (rows[m] for m in shown):
-            final = f"{r['final_mean']:.2f} ± {r['final_std']:.2f}"
+            final = mean_std_text(r["final_mean"], r["final_std"])
             print(
-                f"{'':{len(title) + 2}}{r['method']:<{name}} {r['seeds']:>5} {final:>{width}} {r['mean_reward']:>8.2f} {r['episode_90']!s:>7} {r['wall_time_per_episode']:>6.3f}"
+                f"{'':{len(title) + 2}}{r['method']:<{name}} {r['seeds']:>5} {final:>{width}} {r['mean_reward']:>8.2f} {episode_text(r['episode_90']):>7} {r['wall_time_per_episode']:>6.3f}"
             )
+    print(
+        f"  (± sample std over seeds; ep→90%: first episode at 90 % of the gap to the best final, {NOT_REACHED} not "
+        "reached; s/ep: median learning episode, one-off costs excluded)"
+    )
 
 
 def reference_final(results: Mapping[str, Results], cases: Mapping[str, Case]) -> float | None:
@@ -476,6 +671,7 @@ def write_report(
     notes: Mapping[str, list[str]] | None = None,
     training_time: float | None = None,
     study_figures: Mapping[str, Mapping[str, Sequence[Path]]] | None = None,
+    runs: RunCounts | None = None,
 ) -> Path:
     """Write ``report.md`` atomically: per case, the paper's claim, our table (:func:`case_rows`: methods
     compared within the drone they fly), the claim checks, the notes (with the methods' descriptions) and the
@@ -490,16 +686,23 @@ def write_report(
     :param notes: case name → extra Markdown lines (findings that explain a claim).
     :param training_time: training time of all the results, resumed ones included [s] (:func:`compute_time`).
     :param study_figures: case name → study title → figure paths of that study's section.
+    :param runs: how many runs were reused from disk and how many were trained by the invocation.
     """
     path = Path(path)
     parts = ["# sb3-twinning: reproduction report\n"]
+    if runs is not None:
+        parts.append(f"Runs: {runs}.\n")
     if training_time is not None:
         parts.append(
-            f"Training time of these results: {training_time / 60:.1f} min (the seed runs' wall times summed, "
+            f"Training time of these results: {duration_text(training_time)} (the seed runs' wall times summed, "
             "those reused from earlier runs included).\n"
         )
     if wall_time is not None:
-        parts.append(f"Wall time of the run that wrote this report: {wall_time / 60:.1f} min.\n")
+        parts.append(f"Wall time of the run that wrote this report: {duration_text(wall_time)}.\n")
+    one_off = one_off_line(results, cases)
+    if one_off is not None:
+        parts.append(one_off)
+    parts += READING_NOTES
     if model_selection is not None:
         parts += [
             "## Model selection (paper §5.1)\n",

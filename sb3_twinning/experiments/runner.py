@@ -4,7 +4,17 @@ Each finished job's arrays are written atomically (:mod:`sb3_twinning.common.ato
 ``OUT/<study>/<method>/seed_<seed>_<unit><budget>.npz`` by the driver, so an interrupted run resumes by
 skipping the valid files that exist (a different episode budget is a different file), and a worker on a
 remote Ray cluster needs no shared file system. A file that cannot be read, or that the caller's ``check``
-rejects, is moved aside to ``<name>.invalid`` (said on stderr) and its job runs again.
+rejects, is moved aside to ``<name>.invalid`` (said on stderr) and its job runs again; so is anything but a
+real folder in place of a study or method folder (a symlink, a file, a FIFO: renamed, never followed or
+opened, so what a link points to is never read or written).
+
+A result folder may come from someone else, so a result file is data to check, never to trust
+(:func:`read_result`): it is read only if it is a regular file (not a symlink, FIFO or device: checked with
+``lstat`` before it is opened) in real folders below ``OUT``; the zip archive may hold at most
+:data:`MAX_ARRAYS` arrays, stored or deflated, in a file of at most :data:`MAX_RESULT_BYTES`; and the size
+every array declares (its zip entry and its ``.npy`` header: shape × item size) is checked against
+:data:`MAX_ARRAY_BYTES` and :data:`MAX_RESULT_BYTES` before anything is decompressed. Results are
+written only into real folders (:func:`~sb3_twinning.common.atomic.real_folder`).
 
 A job that fails does not stop the others: a job that raises, returns records that ``check`` rejects, or
 whose result cannot be written is a failure; the others' results are still written, and the failures are
@@ -27,14 +37,18 @@ driver shows two progress bars (seeds, episodes).
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
 import queue as queue_module
 import signal
+import stat
+import struct
 import sys
 import threading
 import time
 import warnings
+import zipfile
 from collections import Counter, deque
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -43,13 +57,34 @@ from multiprocessing.connection import Connection
 from multiprocessing.connection import wait as wait_for
 from multiprocessing.context import SpawnContext, SpawnProcess
 from pathlib import Path
-from typing import Any, Protocol
+from typing import IO, Any, Protocol
 
 import numpy as np
-from numpy.lib.npyio import NpzFile
+from numpy.lib import format as npy_format
 from tqdm.auto import tqdm
 
-from sb3_twinning.common.atomic import atomic_write
+from sb3_twinning.common.atomic import atomic_write, entry_kind, non_folder_entry, real_folder
+
+#: Largest result file read [bytes], and the most its arrays may declare in all (a paper-scale record is
+#: below 1 MB; a forged archive cannot make the reader allocate more than this).
+MAX_RESULT_BYTES = 64 * 2**20
+#: Largest array of a result file, as its ``.npy`` header declares it, checked before it is read [bytes].
+MAX_ARRAY_BYTES = 32 * 2**20
+#: Most arrays a result file may hold (a record has 17).
+MAX_ARRAYS = 256
+#: Flags of the one ``open`` of a result file: never through a symlink, never blocking (a FIFO that slipped
+#: past the ``lstat`` check is refused by ``fstat``, not waited on).
+_OPEN_FLAGS = (
+    os.O_RDONLY
+    | getattr(os, "O_NOFOLLOW", 0)
+    | getattr(os, "O_NONBLOCK", 0)
+    | getattr(os, "O_CLOEXEC", 0)
+    | getattr(os, "O_BINARY", 0)
+)
+#: Room for an ``.npy`` header in a zip entry (numpy reads headers of at most 10 000 bytes).
+_HEADER_BYTES = 2**16
+#: The end record of a zip archive without a comment, as ``np.savez`` writes it (22 bytes).
+_END_RECORD = struct.Struct("<4s4H2LH")
 
 
 class ProgressSink(Protocol):
@@ -140,26 +175,148 @@ def write_npz_atomic(path: Path, arrays: dict[str, np.ndarray]) -> Path:
     return atomic_write(path, lambda handle: np.savez(handle, **arrays))
 
 
-def read_result(path: Path) -> dict[str, np.ndarray]:
-    """All arrays of a result file.
+def read_result(path: Path, root: Path | None = None) -> dict[str, np.ndarray]:
+    """All arrays of a result file, read only if it is safe to (module docstring).
 
     :param path: a file written by :func:`write_npz_atomic`.
-    :raises InvalidResult: naming ``path``, if it is not a readable ``.npz`` archive (e.g. truncated).
+    :param root: the folder it must be inside, every folder between them a real one (default: its folder).
+    :raises InvalidResult: naming ``path``, if it is not a regular file in real folders inside ``root``
+        (nothing is opened then), exceeds the size limits (nothing is decompressed then), or is not a
+        readable ``.npz`` archive (e.g. truncated).
     """
+    path = Path(path)
     try:
-        data = np.load(path, allow_pickle=False)
-        if not isinstance(data, NpzFile):  # an .npy file loads as one plain array
-            raise ValueError("not an .npz archive")
-        with data:
-            return {key: data[key] for key in data.files}
+        expected = _regular_file(path, path.parent if root is None else Path(root))
+        if expected.st_size > MAX_RESULT_BYTES:
+            raise InvalidResult(
+                f"{path}: {expected.st_size} bytes, more than the {MAX_RESULT_BYTES} a result file may have"
+            )
+        with _open_regular(path, expected) as handle:
+            return _read_archive(path, handle, expected.st_size)
+    except InvalidResult:
+        raise
     except Exception as exc:  # whatever the bytes make the parser raise, the file holds no result
         raise InvalidResult(f"{path}: cannot be read ({type(exc).__name__}: {exc})") from exc
 
 
-def _why_invalid(job: Job, path: Path, check: ResultCheck | None) -> str | None:
-    """What is wrong with ``job``'s existing result file ``path`` (naming it), or None if it is valid."""
+def _regular_file(path: Path, root: Path) -> os.stat_result:
+    """``lstat`` of ``path`` if it is a regular file and every folder from ``root`` to it a real one.
+
+    :raises InvalidResult: naming what is not (nothing is opened).
+    """
+    parts = path.relative_to(root).parts if path.is_relative_to(root) else ("..",)
+    if ".." in parts:
+        raise InvalidResult(f"{path}: not inside {root}; results are read only from inside it")
+    folder = root
+    for part in parts[:-1]:
+        folder = folder / part
+        mode = os.lstat(folder).st_mode
+        if not stat.S_ISDIR(mode):
+            raise InvalidResult(
+                f"{path}: {folder} is {entry_kind(mode)}; results are read only from real folders inside {root}"
+            )
+    found = os.lstat(path)
+    if not stat.S_ISREG(found.st_mode):
+        raise InvalidResult(
+            f"{path}: {entry_kind(found.st_mode)}, not a regular file; results are read only from regular files"
+        )
+    return found
+
+
+@contextmanager
+def _open_regular(path: Path, expected: os.stat_result) -> Iterator[IO[bytes]]:
+    """``path`` opened for reading, if it is still the regular file ``expected`` (no symlink followed)."""
+    with os.fdopen(os.open(path, _OPEN_FLAGS), "rb") as handle:
+        opened = os.fstat(handle.fileno())
+        if not stat.S_ISREG(opened.st_mode) or (opened.st_dev, opened.st_ino) != (
+            expected.st_dev,
+            expected.st_ino,
+        ):
+            raise InvalidResult(f"{path}: replaced while it was opened; not read")
+        yield handle
+
+
+def _read_archive(path: Path, handle: IO[bytes], size: int) -> dict[str, np.ndarray]:
+    """The arrays of the zip archive ``handle``, each checked before it is read (module docstring)."""
+    handle.seek(max(size - _END_RECORD.size, 0))
+    end = _END_RECORD.unpack(handle.read(_END_RECORD.size).rjust(_END_RECORD.size, b"\0"))
+    if end[0] != b"PK\x05\x06":
+        raise zipfile.BadZipFile("no zip end record where np.savez writes it (the file's last 22 bytes)")
+    if end[4] > MAX_ARRAYS:
+        raise InvalidResult(f"{path}: {end[4]} arrays, more than the {MAX_ARRAYS} a result file may hold")
+    handle.seek(0)
+    with zipfile.ZipFile(handle) as archive:
+        members = archive.infolist()
+        _check_members(path, members)
+        return {
+            member.filename.removesuffix(".npy"): _read_member(path, archive, member) for member in members
+        }
+
+
+def _check_members(path: Path, members: list[zipfile.ZipInfo]) -> None:
+    """InvalidResult unless every entry is a distinctly named ``.npy`` array, stored or deflated, and their
+    declared sizes stay within the limits (checked before anything is decompressed)."""
+    names = [m.filename for m in members]
+    if len(members) > MAX_ARRAYS or len(set(names)) != len(names):
+        raise InvalidResult(f"{path}: {len(members)} entries, some named twice or more than {MAX_ARRAYS}")
+    for member in members:
+        if member.file_size > MAX_ARRAY_BYTES + _HEADER_BYTES:
+            raise InvalidResult(
+                f"{path}: entry {member.filename!r} declares {member.file_size} bytes, more than a result "
+                f"array may have ({MAX_ARRAY_BYTES} and its header)"
+            )
+        if not member.filename.endswith(".npy"):
+            raise InvalidResult(f"{path}: entry {member.filename!r} is not an .npy array")
+        if member.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
+            raise InvalidResult(
+                f"{path}: entry {member.filename!r} uses zip compression {member.compress_type}; "
+                "results are stored or deflated"
+            )
+    declared = sum(m.file_size for m in members)
+    if declared > MAX_RESULT_BYTES:
+        raise InvalidResult(
+            f"{path}: its arrays declare {declared} bytes, more than the {MAX_RESULT_BYTES} a result may hold"
+        )
+
+
+def _read_member(path: Path, archive: zipfile.ZipFile, member: zipfile.ZipInfo) -> np.ndarray:
+    """One array, read as ``np.load`` reads it once its ``.npy`` header (shape, dtype) agrees with the entry's
+    declared size and stays within :data:`MAX_ARRAY_BYTES`."""
+    name = member.filename.removesuffix(".npy")
+    with archive.open(member) as stream:
+        version = npy_format.read_magic(stream)
+        if version not in ((1, 0), (2, 0)):
+            raise InvalidResult(
+                f"{path}: array {name!r} has .npy format version {version}; 1.0 or 2.0 expected"
+            )
+        read_header = (
+            npy_format.read_array_header_1_0 if version == (1, 0) else npy_format.read_array_header_2_0
+        )
+        shape, _, dtype = read_header(stream)
+        header = stream.tell()
+    if dtype.hasobject or dtype.kind == "V" or any(n < 0 for n in shape):
+        raise InvalidResult(
+            f"{path}: array {name!r} has dtype {dtype} and shape {shape}; plain arrays expected"
+        )
+    nbytes = math.prod(shape) * dtype.itemsize
+    if nbytes > MAX_ARRAY_BYTES:
+        raise InvalidResult(
+            f"{path}: array {name!r} declares {nbytes} bytes (shape {shape}, dtype {dtype}), more than the "
+            f"{MAX_ARRAY_BYTES} a result array may have"
+        )
+    if header + nbytes != member.file_size:
+        raise InvalidResult(
+            f"{path}: array {name!r} declares {nbytes} bytes of data, its entry holds {member.file_size - header}"
+        )
+    with archive.open(member) as stream:
+        return npy_format.read_array(stream, allow_pickle=False)
+
+
+def _why_invalid(job: Job, out: Path, check: ResultCheck | None) -> str | None:
+    """What is wrong with ``job``'s existing result file (naming it), or None if it is valid."""
+    path = job.path(out)
     try:
-        arrays = read_result(path)
+        arrays = read_result(path, out)
         if check is not None:
             check(job, arrays)
     except InvalidResult as exc:
@@ -169,41 +326,49 @@ def _why_invalid(job: Job, path: Path, check: ResultCheck | None) -> str | None:
     return None
 
 
+def _has_entry(job: Job, out: Path) -> bool:
+    """Whether something is at ``job``'s result path or in place of one of its folders (links not followed)."""
+    path = job.path(out)
+    return os.path.lexists(path) or non_folder_entry(out, path) is not None
+
+
 def pending_jobs(jobs: Sequence[Job], out: Path, check: ResultCheck | None = None) -> list[Job]:
-    """The jobs without a valid result file: none yet, an unreadable one, or one ``check`` rejects.
+    """The jobs without a valid result file: none yet, an unreadable or unsafe one (:func:`read_result`), or
+    one ``check`` rejects.
 
     :param jobs: all jobs.
     :param out: experiment output folder.
     :param check: validates a readable result (default: any readable ``.npz`` is valid).
     """
-    return [
-        job
-        for job in jobs
-        if not job.path(out).exists() or _why_invalid(job, job.path(out), check) is not None
-    ]
+    out = Path(out)
+    return [job for job in jobs if not _has_entry(job, out) or _why_invalid(job, out, check) is not None]
 
 
 def resume_jobs(jobs: Sequence[Job], out: Path, check: ResultCheck | None = None) -> list[Job]:
-    """The jobs to (re)run, as :func:`pending_jobs`; an invalid result file is moved aside to
-    ``<name>.invalid`` (replacing an older one) and reported on stderr.
+    """The jobs to (re)run, as :func:`pending_jobs`; what holds an invalid result is moved aside to
+    ``<name>.invalid`` (replacing an older one) and reported on stderr: the file, or what is in place of its
+    study or method folder if that is not a real folder (:func:`~sb3_twinning.common.atomic.non_folder_entry`:
+    renamed; what a symlink points to is left untouched).
 
     :param jobs: all jobs.
     :param out: experiment output folder.
     :param check: validates a readable result.
     """
+    out = Path(out)
     todo = []
     for job in jobs:
         path = job.path(out)
-        problem = _why_invalid(job, path, check) if path.exists() else None
+        problem = _why_invalid(job, out, check) if _has_entry(job, out) else None
         if problem is not None:
-            aside = path.with_name(path.name + ".invalid")
+            entry = non_folder_entry(out, path) or path
+            aside = entry.with_name(entry.name + ".invalid")
             try:
-                os.replace(path, aside)
-                done = f"moved it to {aside.name}"
+                os.replace(entry, aside)
+                done = f"moved it to {aside.name}" if entry == path else f"moved {entry} to {aside.name}"
             except OSError as exc:  # then writing the new result fails too: that job's failure
                 done = f"cannot move it aside ({exc.strerror})"
             print(f"sb3-twinning: invalid result {problem}; {done}; rerunning", file=sys.stderr)
-        if problem is not None or not path.exists():
+        if problem is not None or not os.path.lexists(path):
             todo.append(job)
     return todo
 
@@ -275,6 +440,7 @@ def run_jobs(
             arrays = result()
             if check is not None:
                 check(job, arrays)
+            real_folder(out, job.study, job.method)  # no result is written through a symlink
             write_npz_atomic(job.path(out), arrays)
         except Exception as exc:  # keep going: the other seeds' results must not be lost
             failures[job] = exc

@@ -128,7 +128,9 @@ class Method:
     :param bootstrap_episodes: the GP bootstrap episodes the run starts with: an RT algorithm's
         ``n_bootstrap_episodes``; a plain algorithm plays them into its replay buffer first
         (:func:`~sb3_twinning.common.baseline.make_baseline`, which also gives it the paper's update
-        schedule); None: the algorithm's own setting (RT: its ``n_bootstrap_episodes``; plain: none).
+        schedule); None: the algorithm's own setting (RT: its ``n_bootstrap_episodes``; plain: none), as
+        the report and figures count them (:func:`~sb3_twinning.experiments.report.method_bootstrap`). The
+        paper's DDPG, TD3 and SAC baselines set N_e: they play the same bootstrap episodes as RT.
     :param description: what the method is, for the report's notes (not part of the training: two methods
         that differ only here train identically).
     """

@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 from sb3_twinning.common.atomic import atomic_write  # noqa: E402
 from sb3_twinning.common.trajectories import Trajectories  # noqa: E402
 from sb3_twinning.envs.fwmav.config import FWMAVConfig  # noqa: E402
+from sb3_twinning.experiments.figures import method_style  # noqa: E402
 
 _LABELS = (("x", 3, "m"), ("z", 4, "m"), ("θ", 5, "rad"))
 
@@ -49,9 +50,8 @@ def trajectory_figure(
     ax_xz = fig.add_subplot(1, 2, 1)
     axes_t = [fig.add_subplot(3, 2, 2 * r + 2) for r in range(3)]
     styles = {"real": dict(color="k", lw=1.8)}
-    palette = ("tab:blue", "tab:red", "tab:green", "tab:orange", "tab:purple")
-    for i, model in enumerate(models):
-        styles[model] = dict(color=palette[i % len(palette)], lw=1.2, ls=("--", ":", "-.")[i % 3])
+    for i, model in enumerate(models):  # each model in its colour of every figure, dashed against the real
+        styles[model] = dict(color=method_style(model)["color"], lw=1.2, ls=("--", ":", "-.")[i % 3])
     for n, idx in enumerate(shown):
         series = [("real", test.states[idx])] + [(m, predictions[m][0][idx]) for m in models]
         for name, states in series:

@@ -3,12 +3,15 @@
 A ``policy_kwargs`` string such as ``"dict(net_arch=dict(pi=[], qf=[256, 256]), n_critics=1)"`` (rl-zoo3's
 format) is evaluated by :func:`parse_policy_kwargs`, which accepts literals, ``dict(...)`` with keyword
 arguments and the activation classes of :data:`ALLOWED_NAMES` only: the file is data, never code.
+
+Values are checked with the package's one rule for counts and numbers (:mod:`sb3_twinning.common.validation`),
+after one conversion only this reader makes: a whole float count (:data:`COUNTS`; rl-zoo3's
+``n_timesteps: !!float 1e6``, YAML's only way to write a big int) becomes its int (:func:`yaml_count`).
 """
 
 from __future__ import annotations
 
 import ast
-import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -17,6 +20,7 @@ import yaml
 from torch import nn
 
 from sb3_twinning.common.noise import ACTION_NOISES, make_action_noise
+from sb3_twinning.common.validation import is_integer, is_real
 
 _ACTIVATIONS: dict[str, type[nn.Module]] = {
     "ReLU": nn.ReLU,
@@ -41,25 +45,46 @@ _ALLOWED = (
 DDPG_SETTINGS = ("learning_rate", "batch_size", "tau", "gamma", "gradient_steps", "action_noise")
 
 
-def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def _is_count(value: Any) -> bool:
-    return _is_number(value) and float(value).is_integer()
-
-
 #: Hyperparameter → (what it must be, the check), for the values that can be checked without the model.
 RULES: dict[str, tuple[str, Callable[[Any], bool]]] = {
-    "gamma": ("a number in [0, 1]", lambda v: _is_number(v) and 0 <= v <= 1),
-    "tau": ("a number in [0, 1]", lambda v: _is_number(v) and 0 <= v <= 1),
-    "learning_rate": ("a number >= 0", lambda v: _is_number(v) and v >= 0),
-    "batch_size": ("an integer >= 1", lambda v: _is_count(v) and v >= 1),
-    "buffer_size": ("an integer >= 1", lambda v: _is_count(v) and v >= 1),
-    "n_timesteps": ("an integer >= 1", lambda v: _is_count(v) and v >= 1),
-    "learning_starts": ("an integer >= 0", lambda v: _is_count(v) and v >= 0),
-    "noise_std": ("a number >= 0", lambda v: _is_number(v) and v >= 0),
+    "gamma": ("a number in [0, 1]", lambda v: is_real(v) and 0 <= v <= 1),
+    "tau": ("a number in [0, 1]", lambda v: is_real(v) and 0 <= v <= 1),
+    "learning_rate": ("a number >= 0", lambda v: is_real(v) and v >= 0),
+    "batch_size": ("an integer >= 1", lambda v: is_integer(v) and v >= 1),
+    "buffer_size": ("an integer >= 1", lambda v: is_integer(v) and v >= 1),
+    "n_timesteps": ("an integer >= 1", lambda v: is_integer(v) and v >= 1),
+    "learning_starts": ("an integer >= 0", lambda v: is_integer(v) and v >= 0),
+    "gradient_steps": ("an integer >= 0, or -1", lambda v: is_integer(v) and v >= -1),
+    "n_bootstrap_episodes": ("an integer >= 0", lambda v: is_integer(v) and v >= 0),
+    "assimilation_size": ("an integer >= 1", lambda v: is_integer(v) and v >= 1),
+    "n_twin_iterations": ("an integer >= 0", lambda v: is_integer(v) and v >= 0),
+    "n_mb_iterations": ("an integer >= 0", lambda v: is_integer(v) and v >= 0),
+    "policy_delay": ("an integer >= 1", lambda v: is_integer(v) and v >= 1),
+    "noise_std": ("a number >= 0", lambda v: is_real(v) and v >= 0),
 }
+#: The hyperparameters of :data:`RULES` that are counts: a whole float such as rl-zoo3's ``!!float 1e6``
+#: becomes its int (:func:`yaml_count`) before :data:`RULES` checks it (``2.9`` and ``true`` stay refused).
+COUNTS = (
+    "batch_size",
+    "buffer_size",
+    "n_timesteps",
+    "learning_starts",
+    "gradient_steps",
+    "n_bootstrap_episodes",
+    "assimilation_size",
+    "n_twin_iterations",
+    "n_mb_iterations",
+    "policy_delay",
+)
+
+
+def yaml_count(value: Any) -> Any:
+    """A whole float (YAML's ``!!float 1e6``, ``1.0e+6``, ``128.0``) as its int, any other value unchanged
+    (for the strict count check, :func:`~sb3_twinning.common.validation.is_integer`, to judge).
+
+    :param value: the value read for a count (:data:`COUNTS`).
+    """
+    return int(value) if isinstance(value, float) and value.is_integer() else value
 
 
 def _dotted_name(node: ast.expr) -> str | None:
@@ -84,7 +109,7 @@ def _literal(node: ast.expr) -> Any:
         return {_literal(k): _literal(v) for k, v in zip(node.keys, node.values, strict=True)}
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
         operand = _literal(node.operand)
-        if _is_number(operand):
+        if is_real(operand):
             return -operand
     if (
         isinstance(node, ast.Call)
@@ -122,14 +147,14 @@ def parse_policy_kwargs(text: str) -> dict[str, Any]:
 
 
 def check_values(params: dict[str, Any], source: str) -> None:
-    """Check the hyperparameters of :data:`RULES` that are present.
+    """Check the hyperparameters of :data:`RULES` that are present (a count as :func:`yaml_count` reads it).
 
     :param params: hyperparameter → value.
     :param source: where they come from, for the error message.
     :raises ValueError: naming the first key whose value is out of range, the value and the allowed range.
     """
     for key, (allowed, ok) in RULES.items():
-        if key in params and not ok(params[key]):
+        if key in params and not ok(yaml_count(params[key]) if key in COUNTS else params[key]):
             raise ValueError(f"{source}: {key} = {params[key]!r} is not allowed; {key} must be {allowed}")
 
 
@@ -142,6 +167,18 @@ def _read_yaml(path: Path) -> Any:
         raise ValueError(f"{path} is not valid YAML: {exc.problem or exc.context}{where}") from exc
     except yaml.YAMLError as exc:
         raise ValueError(f"{path} is not valid YAML: {' '.join(str(exc).split())}") from exc
+
+
+def yaml_entries(path: Path) -> list[str]:
+    """The env ids an rl-zoo3-style YAML file has entries for.
+
+    :param path: YAML file keyed by env id.
+    :raises ValueError: naming the file, if it is not YAML or not a mapping.
+    """
+    data = _read_yaml(path)
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} must map env ids to hyperparameters, got {type(data).__name__}")
+    return [str(key) for key in data]
 
 
 def read_entry(path: Path, env_id: str) -> dict[str, Any]:
@@ -170,8 +207,8 @@ def to_arguments(params: dict[str, Any], source: str, action_dim: int) -> dict[s
 
     ``policy_kwargs`` may be a ``"dict(...)"`` string as in rl-zoo3 (:func:`parse_policy_kwargs`);
     ``noise_type`` (:data:`~sb3_twinning.common.noise.ACTION_NOISES`) with ``noise_std`` becomes SB3's
-    ``NormalActionNoise`` or ``OrnsteinUhlenbeckActionNoise``, as in rl-zoo3; a ``train_freq`` list becomes
-    a tuple.
+    ``NormalActionNoise`` or ``OrnsteinUhlenbeckActionNoise``, as in rl-zoo3 (one without the other is an
+    error); a ``train_freq`` list becomes a tuple; a whole float count (:data:`COUNTS`) becomes an int.
 
     :param params: the raw values (not modified).
     :param source: where they come from, for the error message (a file and entry).
@@ -180,6 +217,7 @@ def to_arguments(params: dict[str, Any], source: str, action_dim: int) -> dict[s
     """
     params = dict(params)
     check_values(params, source)
+    params.update({key: yaml_count(params[key]) for key in COUNTS if key in params})
     if isinstance(params.get("policy_kwargs"), str):
         try:
             params["policy_kwargs"] = parse_policy_kwargs(params["policy_kwargs"])
@@ -189,6 +227,10 @@ def to_arguments(params: dict[str, Any], source: str, action_dim: int) -> dict[s
     if noise_type is not None and (not isinstance(noise_type, str) or noise_type not in ACTION_NOISES):
         raise ValueError(
             f"{source}: noise_type {noise_type!r} is not supported; use one of {', '.join(ACTION_NOISES)}"
+        )
+    if noise_type is None and noise_std is not None:
+        raise ValueError(
+            f"{source}: noise_std = {noise_std!r} needs noise_type (one of {', '.join(ACTION_NOISES)})"
         )
     if noise_type is not None:
         if noise_std is None:

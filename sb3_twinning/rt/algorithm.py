@@ -27,36 +27,42 @@ from __future__ import annotations
 import functools
 import io
 import pickle
+import time
+import warnings
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
+import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3.common.base_class import maybe_make_env
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
+from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 
 from sb3_twinning.callbacks import ModelBasedUpdateCallback, RefereeCallback, TwinAssimilationCallback
 from sb3_twinning.common import defaults
 from sb3_twinning.common.assimilation_buffer import AssimilationBuffer
 from sb3_twinning.common.bootstrap import BootstrapFn, bootstrap_sequences
 from sb3_twinning.common.critic_q import MeanQMonitor
-from sb3_twinning.common.episode import EpisodeRecorder, PendingEpisode
+from sb3_twinning.common.episode import EpisodeRecorder, PendingEpisode, non_finite_entries
 from sb3_twinning.common.health import ModelBasedHealth
+from sb3_twinning.common.model_based import CriticTerminalValue, ModelBasedConfig, replay_observations
 from sb3_twinning.common.noise import resolve_action_noise
 from sb3_twinning.common.policy_types import MODEL_BASED, POLICY_TYPES
 from sb3_twinning.common.referee import Referee, RefereeConfig
 from sb3_twinning.common.rt_env import check_rt_env, check_rt_spaces, time_limit
-from sb3_twinning.common.seeding import rt_rngs
+from sb3_twinning.common.seeding import rt_rngs, starts_rng
 from sb3_twinning.common.settings import default_settings, unwrapped_env
-from sb3_twinning.common.twin import DigitalTwin, safe_predicted_cost
+from sb3_twinning.common.twin import DigitalTwin, PolicyObjective, safe_predicted_cost
 from sb3_twinning.common.twin_start import DefaultTwinProvider, resolve_twin
-from sb3_twinning.common.validation import check_ddpg_settings
+from sb3_twinning.common.validation import check_count, check_ddpg_settings
 from sb3_twinning.rt.policies import MlpPolicy, RTPolicy
 from sb3_twinning.rt.save_file import RTState, check_save_file
 from sb3_twinning.twins.box import box_twin_factory
@@ -74,12 +80,86 @@ STATE_INFO_KEY = "state"
 #: The info key of a step whose data stand in for a state the system lost (``FWMAV-v0`` sets it when the
 #: drone leaves its valid range): such an episode is not assimilated.
 DIVERGED_INFO_KEY = "diverged"
+#: RT's counts and their minima (:func:`~sb3_twinning.common.validation.check_count`: an int, 5.0 is refused).
+COUNT_SETTINGS = (
+    ("n_bootstrap_episodes", 0),
+    ("assimilation_size", 1),
+    ("n_twin_iterations", 0),
+    ("n_mb_iterations", 0),
+)
+#: ``non_finite`` values: what a transition with a non-finite observation or reward does (see RTAlgorithm).
+NON_FINITE = ("raise", "skip")
+
+
+def check_non_finite(value: Any) -> str:
+    """``value`` if it is one of :data:`NON_FINITE`, else a ValueError naming it.
+
+    :param value: the ``non_finite`` option.
+    """
+    if not isinstance(value, str) or value not in NON_FINITE:
+        raise ValueError(f"non_finite must be one of {NON_FINITE}, got {value!r}")
+    return value
 
 
 def _is_policy_spec(policy: Any, aliases: dict[str, type[BasePolicy]]) -> bool:
     return (isinstance(policy, str) and policy in aliases) or (
         isinstance(policy, type) and issubclass(policy, BasePolicy)
     )
+
+
+def _observed(observation: np.ndarray, info: dict[str, Any]) -> dict[str, Any]:
+    """What a step gives RT: the observation, and the twin's state when ``info`` has it (by name)."""
+    state = {f"info[{STATE_INFO_KEY!r}]": info[STATE_INFO_KEY]} if STATE_INFO_KEY in info else {}
+    return {"observation": observation, **state}
+
+
+def _close_monitored_episode(venv: VecEnv, info: dict[str, Any]) -> None:
+    """Close the running episode in the monitors of ``venv`` as their step closes one the env ends (SB3's
+    ``Monitor.step`` and ``VecMonitor.step_wait``): its return, length and time are recorded (and written to
+    their file) and ``info["episode"]`` is set to the summary SB3 reads (the outermost monitor's, as after a
+    step). Reachable: the gym ``Monitor`` wrappers of a ``DummyVecEnv``'s env and the ``VecMonitor`` wrappers
+    (a ``Monitor`` inside a ``SubprocVecEnv`` is not: it drops the episode at the reset).
+
+    :param venv: the training VecEnv (one env).
+    :param info: the info of the episode's last step (updated in place).
+    """
+    vec_monitors: list[VecMonitor] = []
+    while isinstance(venv, VecEnvWrapper):
+        if isinstance(venv, VecMonitor):
+            vec_monitors.append(venv)
+        venv = venv.venv
+    monitors: list[Monitor] = []
+    for env in getattr(venv, "envs", ())[:1]:
+        while isinstance(env, gym.Wrapper):
+            if isinstance(env, Monitor):
+                monitors.append(env)
+            env = env.env
+    for monitor in reversed(monitors):  # the innermost first, as a step returns through them
+        episode_return, length = sum(monitor.rewards), len(monitor.rewards)
+        elapsed = time.time() - monitor.t_start
+        summary: dict[str, Any] = {"r": round(episode_return, 6), "l": length, "t": round(elapsed, 6)}
+        summary.update({key: info[key] for key in monitor.info_keywords})
+        monitor.episode_returns.append(episode_return)
+        monitor.episode_lengths.append(length)
+        monitor.episode_times.append(elapsed)
+        summary.update(monitor.current_reset_info)
+        if monitor.results_writer:
+            monitor.results_writer.write_row(summary)
+        monitor.needs_reset = True
+        info["episode"] = summary
+    for vec_monitor in reversed(vec_monitors):
+        summary = {
+            "r": vec_monitor.episode_returns[0],
+            "l": vec_monitor.episode_lengths[0],
+            "t": round(time.time() - vec_monitor.t_start, 6),
+        }
+        summary.update({key: info[key] for key in vec_monitor.info_keywords})
+        vec_monitor.episode_count += 1
+        vec_monitor.episode_returns[0] = 0
+        vec_monitor.episode_lengths[0] = 0
+        if vec_monitor.results_writer:
+            vec_monitor.results_writer.write_row(summary)
+        info["episode"] = summary
 
 
 class RTAlgorithm(OffPolicyAlgorithm):
@@ -120,11 +200,26 @@ class RTAlgorithm(OffPolicyAlgorithm):
     :param n_twin_iterations: n_G, ADAM iterations of the twin fit per episode.
     :param n_mb_iterations: n_mb, ADAM iterations of the model-based policy per episode.
     :param referee: :class:`~sb3_twinning.common.referee.RefereeConfig` or a dict of its fields.
+    :param model_based: the model-based branch's options beyond the paper's update
+        (:class:`~sb3_twinning.common.model_based.ModelBasedConfig` or a dict of its fields: start states from
+        the replay buffer, the critic's terminal value, the update's horizon, the referee's held-out starts);
+        None: the env's recommendation (``FWMAV-v0``: the paper's update) or the generic default.
     :param action_noise: SB3 action noise; ``"default"`` is N(0, 0.1²) per action on the scaled action,
         None disables exploration noise. The GP bootstrap episodes are never noised.
     :param policy_kwargs: the policy's arguments; default the settings' ``net_arch`` (FWMAV-v0: the eq. 6
         actor and the §3.2 critic; generic: 64 × 64 and 400 × 300) with :attr:`default_n_critics` critics
         (any ``net_arch["pi"]`` is accepted, see :class:`~sb3_twinning.rt.policies.RTPolicy`).
+    :param non_finite: what a transition whose observation, reward or ``info["state"]`` has a non-finite
+        entry does: ``"raise"`` (default) refuses it with a ValueError naming the env step, the real episode
+        and the entries; ``"skip"`` leaves it out of the replay buffer, keeps its episode from the twin (the
+        episode is invalid: ``rt/real_episode_invalid``), warns and counts it (``rt/skipped_transitions``).
+        After a non-finite reward or ``info["state"]`` the episode goes on; after a non-finite observation the
+        policy has nothing to act on, so the episode ends at that step as SB3 ends a truncated one (the env's
+        ``Monitor``, SB3's episode count and RT's count it) and the env is reset (``docs/rtddpg.md``, "Non-finite
+        data"). Either way no non-finite value reaches the weights. Always refused, in both modes: a
+        non-finite first observation (after a reset: there is no transition to skip) and a non-finite action
+        (it never reaches the env). The model-free baselines are plain SB3, which checks nothing: wrap their
+        env in SB3's ``VecCheckNan(venv, raise_exception=True)``.
     :param algorithm_kwargs: further arguments of the SB3 algorithm (``replay_buffer_class``,
         ``replay_buffer_kwargs``, ``optimize_memory_usage``, ``n_steps``; TD3's ``policy_delay``, ...).
 
@@ -164,11 +259,13 @@ class RTAlgorithm(OffPolicyAlgorithm):
         n_twin_iterations: int | None = None,
         n_mb_iterations: int | None = None,
         referee: RefereeConfig | dict[str, Any] | None = None,
+        model_based: ModelBasedConfig | dict[str, Any] | None = None,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
         verbose: int = 0,
         seed: int | None = None,
         device: th.device | str = "auto",
+        non_finite: str = "raise",
         _init_setup_model: bool = True,
         **algorithm_kwargs: Any,
     ) -> None:
@@ -177,6 +274,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
             policy, env = "RTPolicy", policy
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        check_non_finite(non_finite)
         env = maybe_make_env(env, verbose) if env is not None else None
         if env is not None and _init_setup_model:
             check_rt_spaces(env, name)
@@ -202,10 +300,8 @@ class RTAlgorithm(OffPolicyAlgorithm):
                 for k in ("learning_rate", "buffer_size", "batch_size", "tau", "gamma", "gradient_steps")
             )
         )
-        for setting in ("n_bootstrap_episodes", "n_twin_iterations", "n_mb_iterations"):
-            value = chosen[setting]
-            if isinstance(value, bool) or int(value) != value or value < 0:
-                raise ValueError(f"{setting} must be an integer >= 0, got {value!r}")
+        for setting, minimum in COUNT_SETTINGS:
+            check_count(setting, chosen[setting], minimum)
         train_freq = chosen["train_freq"]
         train_freq = tuple(train_freq) if isinstance(train_freq, list) else train_freq  # YAML lists
         if _init_setup_model and train_freq != (1, "episode"):
@@ -237,16 +333,23 @@ class RTAlgorithm(OffPolicyAlgorithm):
             _init_setup_model=False,
             **algorithm_kwargs,
         )
-        if not issubclass(self.policy_class, RTPolicy):
+        expected = self.policy_aliases["RTPolicy"]
+        if not issubclass(self.policy_class, expected):
             raise ValueError(
-                f"{name} needs an RTPolicy (or 'RTPolicy'/'MlpPolicy'), got {self.policy_class!r}"
+                f"{name} needs an {expected.__name__} (or 'RTPolicy'/'MlpPolicy'), got {self.policy_class!r}"
             )
         self.mode = mode
+        self.non_finite = non_finite
+        self.n_skipped_transitions = 0
         self.n_bootstrap_episodes = int(chosen["n_bootstrap_episodes"])
         self.n_twin_iterations = int(chosen["n_twin_iterations"])
         self.n_mb_iterations = int(chosen["n_mb_iterations"])
         self.referee = Referee(RefereeConfig.of(referee))
-        self.assimilation_buffer = AssimilationBuffer(chosen["assimilation_size"], assimilation_strategy)
+        self.model_based = ModelBasedConfig.of(
+            settings["model_based"] if model_based is None else model_based
+        )
+        self._starts_rng = starts_rng(seed)
+        self.assimilation_buffer = AssimilationBuffer(int(chosen["assimilation_size"]), assimilation_strategy)
         self.twin: DigitalTwin | None = None
         self.twin_factory: Callable[[], DigitalTwin] | None = None
         self.n_real_episodes = 0
@@ -293,6 +396,11 @@ class RTAlgorithm(OffPolicyAlgorithm):
         self.twin, self.twin_factory = resolve_twin(
             self.env, twin, twin_start, self.seed, rng_twin, fallback, self.twin_kwargs
         )
+        if not self.model_based.is_papers and not self.twin.supports_objectives:
+            raise ValueError(
+                f"model_based={self.model_based} needs a twin that optimises a PolicyObjective "
+                f"(DigitalTwin.supports_objectives; the polynomial twins do), got {type(self.twin).__name__}"
+            )
         if self.twin.action_dim != action_dim:
             raise ValueError(f"twin.action_dim = {self.twin.action_dim} but the env has {action_dim} actions")
         own_twin = isinstance(self.env.get_attr("unwrapped")[0], DefaultTwinProvider)
@@ -340,7 +448,33 @@ class RTAlgorithm(OffPolicyAlgorithm):
         else:
             action, buffer_action = super()._sample_action(learning_starts, action_noise, n_envs)
         self._last_action = np.asarray(action[0], dtype=np.float64)
+        self._check_action()
         return action, buffer_action
+
+    def _step_label(self, step: int) -> str:
+        """``"env step 25 (step 5 of real episode 3)"``: env step ``step``, the next one of the running episode.
+
+        :param step: the env step count (SB3's ``num_timesteps`` once the step is taken).
+        """
+        return f"env step {step} (step {len(self._recorder) + 1} of real episode {self.n_real_episodes + 1})"
+
+    def _check_action(self) -> None:
+        """A ValueError, before the env sees it, for a non-finite action, naming the step and its cause."""
+        bad = non_finite_entries({"action": self._last_action})
+        if not bad:
+            return
+        assert self._last_obs is not None
+        source = "the bootstrap sequence" if self.in_bootstrap else f"the {self.policy.live} actor"
+        observation = non_finite_entries({"observation": self._last_obs[0]})  # type: ignore[index]
+        weights = non_finite_entries({"weights": self.policy.flat_weights(self.policy.live)})
+        cause = (
+            f"it acted on {observation}" if observation else ("its weights are not finite" if weights else "")
+        )
+        where = self._step_label(self.num_timesteps + 1)
+        raise ValueError(
+            f"{type(self).__name__}: {source} chose a non-finite action at {where}: {bad}"
+            f"{'; ' + cause if cause else ''}; it is not sent to the env"
+        )
 
     def _store_transition(
         self,
@@ -351,16 +485,88 @@ class RTAlgorithm(OffPolicyAlgorithm):
         dones: np.ndarray,
         infos: list[dict[str, Any]],
     ) -> None:
+        """SB3's ``_store_transition`` for a finite transition, and the step recorded for the twin; a transition
+        with non-finite data raises or, with ``non_finite="skip"``, is left out of the replay buffer: after a
+        non-finite reward or state the episode goes on, after a non-finite observation (the env did not end
+        the episode) it ends there (:meth:`_end_episode_early`; ``dones`` is set, in place, so that SB3's
+        rollout closes it).
+
+        :param replay_buffer: D_R.
+        :param buffer_action: the scaled action.
+        :param new_obs: the next observation (the reset one when the episode ended).
+        :param reward: the reward.
+        :param dones: the episode ended.
+        :param infos: the step's info.
+        """
         info = infos[0]
         obs_after = info.get("terminal_observation", new_obs[0]) if dones[0] else new_obs[0]
         state_after = info.get(STATE_INFO_KEY, obs_after)
         if self._episode_start_state is None:
             self._episode_start_state = np.asarray(self._last_obs[0], dtype=np.float64)  # type: ignore[index]
+        bad = non_finite_entries({**_observed(obs_after, info), "reward": reward[0]})
+        if bad:
+            self._refuse_transition(bad)
         diverged = bool(info.get(DIVERGED_INFO_KEY, False))
         self._recorder.add(
             self._episode_start_state, self._last_action, float(reward[0]), state_after, diverged
         )
+        if bad:  # skipped: out of D_R, and the recorded episode is invalid (not finite)
+            ended_by_env = bool(dones[0])
+            if not ended_by_env and non_finite_entries({"observation": new_obs[0]}):
+                self._end_episode_early(new_obs, dones, infos)
+            self._skip_transition(new_obs, dones, ended_by_env=ended_by_env)
+            return
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
+        if dones[0]:
+            self._finish_episode(new_obs)
+
+    def _refuse_transition(self, bad: str) -> None:
+        """Raise for a non-finite transition (``non_finite="raise"``), or warn and count it (``"skip"``).
+
+        :param bad: its non-finite entries (:func:`~sb3_twinning.common.episode.non_finite_entries`).
+        """
+        step = self._step_label(self.num_timesteps)
+        where = f"{type(self).__name__}: the env returned non-finite data at {step}"
+        if self.non_finite == "raise":
+            raise ValueError(
+                f"{where}: {bad}; the transition is refused (non_finite='skip' leaves such transitions out of "
+                "the replay buffer and their episodes out of the twin)"
+            )
+        self.n_skipped_transitions += 1
+        self.logger.record("rt/skipped_transitions", self.n_skipped_transitions)
+        warnings.warn(f"{where}: {bad}; skipped (non_finite='skip')", RuntimeWarning, stacklevel=2)
+
+    def _end_episode_early(self, new_obs: np.ndarray, dones: np.ndarray, infos: list[dict[str, Any]]) -> None:
+        """End the running episode at this step (its observation is not finite: the policy has nothing to act
+        on) as SB3 ends one the env truncates: ``dones`` is set and the info gets ``terminal_observation`` and
+        ``TimeLimit.truncated`` (in place), the env's monitors record the episode and SB3's ``ep_info_buffer``
+        gets it; SB3's rollout then counts it (``_episode_num``) and resets the action noise, and
+        :meth:`_skip_transition` resets the env.
+
+        :param new_obs: the step's (non-finite) observation.
+        :param dones: SB3's ``dones`` of the step.
+        :param infos: the step's info.
+        """
+        assert self.env is not None
+        dones[0] = True
+        infos[0]["terminal_observation"] = new_obs[0]
+        infos[0]["TimeLimit.truncated"] = True
+        _close_monitored_episode(self.env, infos[0])
+        self._update_info_buffer(infos, dones)  # SB3 read the step's info before: without the episode
+
+    def _skip_transition(self, new_obs: np.ndarray, dones: np.ndarray, ended_by_env: bool) -> None:
+        """Go on without storing the transition, from ``new_obs``; an episode :meth:`_end_episode_early` ended
+        (``dones`` set, not by the env) goes on from a reset of the env. ``_last_obs`` and ``_last_original_obs``
+        (the same: RT refuses ``VecNormalize``) become the observation the next step acts on.
+
+        :param new_obs: the next observation (the reset one when the env ended the episode).
+        :param dones: SB3's ``dones`` of the step.
+        :param ended_by_env: the env ended the episode at this step.
+        """
+        assert self.env is not None
+        if dones[0] and not ended_by_env:
+            new_obs = self.env.reset()  # type: ignore[assignment]
+        self._last_obs = self._last_original_obs = new_obs
         if dones[0]:
             self._finish_episode(new_obs)
 
@@ -379,9 +585,21 @@ class RTAlgorithm(OffPolicyAlgorithm):
         self._episode_start_state = self._reset_state(reset_obs)
 
     def _reset_state(self, reset_obs: np.ndarray) -> np.ndarray:
+        """The state the next episode starts from; a ValueError (whatever ``non_finite`` says: there is no
+        transition to skip) if the reset gave a non-finite observation or state.
+
+        :param reset_obs: the VecEnv's observation after the reset.
+        """
         assert self.env is not None
         info = self.env.reset_infos[0] if getattr(self.env, "reset_infos", None) else {}
-        return np.asarray(info.get(STATE_INFO_KEY, reset_obs[0]), dtype=np.float64)
+        state = info.get(STATE_INFO_KEY, reset_obs[0])
+        bad = non_finite_entries(_observed(reset_obs[0], info))
+        if bad:
+            raise ValueError(
+                f"{type(self).__name__}: the env's reset after env step {self.num_timesteps} gave real episode "
+                f"{self.n_real_episodes + 1} a non-finite start: {bad}; RT cannot act on it"
+            )
+        return np.asarray(state, dtype=np.float64)
 
     # -- step 2: the model-free update --------------------------------------------------------------
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
@@ -406,6 +624,46 @@ class RTAlgorithm(OffPolicyAlgorithm):
             self.logger.record("rt/mean_q", monitor.pop_mean())
 
     # -- learn ---------------------------------------------------------------------------------------
+    # -- steps 5-7: the model-based options ------------------------------------------------------------
+    def model_based_objective(self, purpose: str) -> PolicyObjective | None:
+        """What the model-based update (``purpose="update"``) or the referee's twin costs (``"referee"``)
+        evaluate under :attr:`model_based` (:class:`~sb3_twinning.common.model_based.ModelBasedConfig`); None
+        for the paper's J_a from the twin's own start states.
+
+        The update draws its start states from the replay buffer afresh each time (``starts="replay"``), adds
+        the model-free critic's terminal value once the model-free branch has trained, and uses its
+        ``horizon`` and ``discount``; the referee draws its own start states (``referee_starts="replay"``) and
+        evaluates the undiscounted J_a over the twin's horizon, without a terminal value.
+
+        :param purpose: ``"update"`` or ``"referee"``.
+        """
+        if purpose not in ("update", "referee"):
+            raise ValueError(f"purpose must be 'update' or 'referee', got {purpose!r}")
+        config, update = self.model_based, purpose == "update"
+        terminal = update and config.terminal_value and self.n_real_episodes > self.n_bootstrap_episodes
+        horizon = config.horizon if update else None
+        discount = 1.0
+        if update:
+            discount = (
+                config.discount if config.discount is not None else (float(self.gamma) if terminal else 1.0)
+            )
+        observations = None
+        if (
+            config.starts if update else config.referee_starts
+        ) == "replay" and self.replay_buffer is not None:
+            observations = replay_observations(self.replay_buffer, config.n_starts, self._starts_rng)
+        if observations is None and not terminal and horizon is None and discount == 1.0:
+            return None
+        assert self.twin is not None
+        return PolicyObjective(
+            starts=None if observations is None else self.twin.observation_states(observations),
+            horizon=horizon,
+            discount=discount,
+            terminal=CriticTerminalValue(self.critic, self.policy.mb_actor, self.policy._act)
+            if terminal
+            else None,
+        )
+
     def rt_callbacks(self) -> list[BaseCallback]:
         """The RT steps as callbacks, in running order (the referee first: it closes the previous episode)."""
         return [RefereeCallback(), TwinAssimilationCallback(), ModelBasedUpdateCallback()]
@@ -446,10 +704,8 @@ class RTAlgorithm(OffPolicyAlgorithm):
             total_timesteps = defaults.N_EPISODES * self.episode_steps
         user = callback if isinstance(callback, list) else ([] if callback is None else [callback])
         user = [c if isinstance(c, BaseCallback) else ConvertCallback(c) for c in user]
-        if log_interval is not None and (
-            isinstance(log_interval, bool) or int(log_interval) != log_interval or log_interval < 1
-        ):
-            raise ValueError(f"log_interval must be an integer >= 1 or None, got {log_interval!r}")
+        if log_interval is not None:
+            check_count("log_interval", log_interval, 1, "an integer >= 1 or None")
         self.log_interval = log_interval
         return super().learn(
             total_timesteps=total_timesteps,
@@ -524,11 +780,16 @@ class RTAlgorithm(OffPolicyAlgorithm):
         :param kwargs: SB3's ``load`` arguments (``device``, ``custom_objects``, ...) and attributes to change
             (SB3 sets them on the loaded model). ``referee`` (a RefereeConfig or a dict of its fields, as
             rl-zoo3's ``train -i`` passes the YAML's) keeps the saved referee if it has that configuration and
-            starts a fresh referee with it otherwise.
+            starts a fresh referee with it otherwise. ``non_finite`` is checked (the saved model keeps its own
+            otherwise), ``model_based`` (a ModelBasedConfig or a dict of its fields) replaces the saved options.
         """
         if isinstance(path, (str, Path)):
             check_save_file(path, cls.__name__)
+        if "non_finite" in kwargs:  # SB3 sets it on the loaded model unchecked
+            check_non_finite(kwargs["non_finite"])
         referee = kwargs.pop("referee", None)
+        if "model_based" in kwargs:  # SB3 would set the dict as the attribute
+            kwargs["model_based"] = ModelBasedConfig.of(kwargs["model_based"])
         try:
             model = super().load(path, env=env, **kwargs)
         except (zipfile.BadZipFile, EOFError, pickle.UnpicklingError) as exc:  # the bytes, not our code

@@ -18,8 +18,9 @@ the one SB3's update (``train()``) trains: export ``policy`` itself (its ``forwa
 or ``policy.live_actor``, not ``policy.actor``, once the model-based actor may be live (``docs/rtddpg.md``).
 
 :class:`RTPolicy` is the mixin on SB3's ``TD3Policy`` (RTDDPG, RTTD3): deterministic actors ``mu`` with a
-target actor, the §3.2 critic; a stochastic actor (SAC's) takes the same mixin on ``SACPolicy`` with
-:meth:`~DualActorMixin._act` passing ``deterministic`` through.
+target actor, the §3.2 critic. :class:`RTSACPolicy` is the mixin on ``SACPolicy`` (RTSAC): two stochastic
+actors of the same class; the live one acts as SAC acts (sampled in training, its mean squashed with
+``deterministic=True``), and the twin sees and optimises each actor's deterministic action.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.torch_layers import FlattenExtractor
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 
@@ -199,3 +201,32 @@ class RTPolicy(DualActorMixin, TD3Policy):
 
 #: SB3's habitual policy name: ``RTDDPG("MlpPolicy", env)`` builds an :class:`RTPolicy`.
 MlpPolicy = RTPolicy
+
+
+class RTSACPolicy(DualActorMixin, SACPolicy):
+    """SAC policy with a second (model-based) SAC actor and a live selector (RTSAC).
+
+    Takes the ``SACPolicy`` arguments (``net_arch`` as in SAC; gSDE is refused: the twin evaluates the
+    deterministic action tanh(mu)). The model-based actor has its own log-std head, which the twin does not
+    train: while it is live, RTSAC explores with the head's initial spread. The model-free actor is live at
+    the start.
+
+    :param observation_space: observation space.
+    :param action_space: Box action space [a_min, a_max].
+    :param lr_schedule: learning-rate schedule of the SAC optimisers.
+    :param kwargs: further ``SACPolicy`` arguments.
+    """
+
+    def __init__(
+        self, observation_space: spaces.Space, action_space: spaces.Box, lr_schedule: Schedule, **kwargs: Any
+    ) -> None:
+        check_rt_policy_arguments(observation_space, kwargs)
+        if kwargs.get("use_sde", False):
+            raise ValueError(
+                "RTSAC's twin evaluates the deterministic action tanh(mu); use_sde=True is not supported"
+            )
+        super().__init__(observation_space, action_space, lr_schedule, **kwargs)
+
+    def _act(self, actor: nn.Module, observation: PyTorchObs, deterministic: bool) -> th.Tensor:
+        """SAC's action of ``actor``: sampled, or the squashed mean if ``deterministic``."""
+        return actor(observation, deterministic=deterministic)

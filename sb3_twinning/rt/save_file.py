@@ -123,6 +123,20 @@ class RTState:
         restore_rng(decoded["rng"])
 
 
+def _data_member(raw: bytes, file: Path) -> Any:
+    """The decoded JSON of SB3's ``data`` member; a ValueError naming ``file`` if it is not UTF-8 JSON."""
+    try:
+        return json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ValueError(
+            f"{file}: its 'data' member is not UTF-8 text ({exc.reason} at byte {exc.start})"
+        ) from exc
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{file}: its 'data' member is not JSON ({exc.msg} at position {exc.pos})") from exc
+    except RecursionError as exc:
+        raise ValueError(f"{file}: its 'data' member is not JSON SB3 can read (nested too deeply)") from exc
+
+
 def check_save_file(path: str | Path, algorithm: str) -> None:
     """ValueError naming ``path`` unless it is a readable zip of an RT save: SB3's ``data`` (JSON with the
     entries of :data:`RT_DATA_KEYS`), ``policy.pth`` and ``rt_state.pth``.
@@ -140,17 +154,14 @@ def check_save_file(path: str | Path, algorithm: str) -> None:
     try:
         with zipfile.ZipFile(file) as archive:
             names, broken = set(archive.namelist()), archive.testzip()
-            text = archive.read("data").decode("utf-8") if "data" in names and broken is None else None
-    except (zipfile.BadZipFile, OSError, EOFError, UnicodeDecodeError) as exc:
+            raw = archive.read("data") if "data" in names and broken is None else b""
+    except (zipfile.BadZipFile, OSError, EOFError) as exc:
         raise ValueError(f"{file} is a damaged zip file: {exc}") from exc
     missing = sorted({"data", "policy.pth", "rt_state.pth"} - names)
     if broken is not None or missing:
         what = f"a corrupt member {broken!r}" if broken is not None else f"no {missing}"
         raise ValueError(f"{file} is not a complete {algorithm} save: it has {what}")
-    try:
-        data = json.loads(text or "")
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{file}: its 'data' member is not JSON ({exc.msg} at position {exc.pos})") from exc
+    data = _data_member(raw, file)
     if not isinstance(data, dict) or any(key not in data for key in RT_DATA_KEYS):
         lacking = [k for k in RT_DATA_KEYS if not isinstance(data, dict) or k not in data]
         raise ValueError(f"{file} is not an {algorithm} save: its 'data' has no {lacking}")

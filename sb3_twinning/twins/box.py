@@ -313,6 +313,7 @@ def box_twin_factory(
     termination: str | SymbolicTermination | None = None,
     observation_space: spaces.Box | None = None,
     action_space: spaces.Box | None = None,
+    clipped: Sequence[int] | str = "auto",
     **kwargs: Any,
 ) -> Callable[[], PolynomialTwin]:
     """A picklable factory of the default twin of an env that has no twin of its own: :func:`box_twin` on the
@@ -320,7 +321,8 @@ def box_twin_factory(
     windows of 10 steps for J_p, the model-based ADAM rate :data:`GENERIC_POLICY_LR`, the fitted polynomial
     reward unless ``reward`` names one of
     :data:`KNOWN_REWARDS` or is a :class:`SymbolicReward`, and no termination unless ``termination`` names
-    one of :data:`KNOWN_TERMINATIONS` or is a :class:`SymbolicTermination`.
+    one of :data:`KNOWN_TERMINATIONS` or is a :class:`SymbolicTermination`; every observation entry with
+    finite Box bounds is treated as one the env may clip there (``clipped="auto"``).
 
     :param env: the (unwrapped or wrapped) gymnasium env.
     :param seed: seed of the near-zero initial weights.
@@ -330,6 +332,12 @@ def box_twin_factory(
     :param observation_space: the observation space the agent sees (default ``env.observation_space``: give
         the wrapped one when wrappers such as ``FlattenObservation`` change it).
     :param action_space: the action space the agent sees (default ``env.action_space``).
+    :param clipped: observation entries the env clips at their bounds (:func:`box_twin`), or ``"auto"``: every
+        entry with finite bounds (a window in which one sits at its bound is left out of the fit; an entry
+        that only approaches its bound costs nothing). On Pendulum-v1 (θ̇ clipped at ±8) the twin fitted
+        with the clipped windows had spurious closure terms up to 0.95 (scaled) in d cos θ/dt, and the
+        model-based actor optimised in it swung up in the twin but not in reality (real −1 341 after 600
+        iterations); with them left out, −108.
     :param kwargs: :func:`box_twin` overrides (``horizon``, ``degree``, ``dt``, ``fit_window``, ``lr``, ...).
     """
     if isinstance(reward, str):
@@ -340,8 +348,15 @@ def box_twin_factory(
         if termination not in KNOWN_TERMINATIONS:
             raise ValueError(f"unknown twin termination {termination!r}; known: {sorted(KNOWN_TERMINATIONS)}")
         termination = SymbolicTermination(termination, KNOWN_TERMINATIONS[termination])
+    space = env.observation_space if observation_space is None else observation_space
+    if isinstance(clipped, str):
+        if clipped != "auto":
+            raise ValueError(f"clipped must be a list of observation entries or 'auto', got {clipped!r}")
+        bounded = np.isfinite(space.low) & np.isfinite(space.high) if isinstance(space, spaces.Box) else []
+        clipped = tuple(int(j) for j in np.flatnonzero(bounded))
     options: dict[str, Any] = {
         "dt": float(getattr(env.unwrapped, "dt", 1.0)),
+        "clipped": clipped,
         "horizon": min(50, episode_length) if episode_length else 50,
         "fit_window": 10,
         "policy_lr": GENERIC_POLICY_LR,
@@ -350,7 +365,7 @@ def box_twin_factory(
     }
     return functools.partial(
         box_twin,
-        env.observation_space if observation_space is None else observation_space,
+        space,
         env.action_space if action_space is None else action_space,
         reward=reward,
         termination=termination,

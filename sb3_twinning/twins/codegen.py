@@ -11,6 +11,12 @@ only imported to write a missing module) nor recompiles (numba's on-disk cache) 
 
 The generated text contains only the printed expressions, fixed code and the hexadecimal key: no name or
 other string from the model (which may come from a file) reaches it.
+
+A module is imported only from files no other user can write (:func:`check_trusted`, ``docs/security.md``):
+the cache folders, the module, its bytecode and numba's cache files (pickles) must be yours, else
+:class:`PermissionError`, and are made not writable by group or others (``chmod go-w``: earlier versions and
+the umask made them 0o775); when the configured folder cannot be created or written, the cache is a private
+temporary folder (:func:`cache_dir`).
 """
 
 from __future__ import annotations
@@ -20,9 +26,11 @@ import hashlib
 import importlib.util
 import inspect
 import os
+import stat
 import sys
 import tempfile
-from collections.abc import Callable
+import warnings
+from collections.abc import Callable, Iterable
 from importlib.metadata import version
 from pathlib import Path
 from types import CodeType, ModuleType
@@ -277,14 +285,17 @@ def generic_kernels(
 
 
 def _import(name: str, text: str | Callable[[], str]) -> ModuleType:
-    """Write ``text`` as module ``name`` of the cache (if missing) and import it.
+    """Write ``text`` as module ``name`` of the cache (if missing) and import it, once its files are
+    trusted (:func:`check_module`).
 
     :param name: the module's name (its file in :func:`cache_dir`).
     :param text: its source, or a function that makes it (called only if the file is missing).
+    :raises PermissionError: the module, its bytecode or numba cache files may be another user's.
     """
     path = cache_dir() / f"{name}.py"
     if not path.exists():
         atomic_write_text(path, text() if callable(text) else text)
+    check_module(path)
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
@@ -315,20 +326,206 @@ def module_source(system: PolynomialSystem, model: ClosureModel, reward: Symboli
     return header + kernels + "\n\n" + loop_source()
 
 
+#: Whether files have owners and permission bits to check (not on Windows).
+_POSIX = os.name == "posix"
+#: Write permission of the group and of others: a cache folder or file with either is not trusted.
+_WRITE_BY_OTHERS = stat.S_IWGRP | stat.S_IWOTH
+#: Search permission of the group and of others on a folder: without it they cannot reach its files.
+_SEARCH_BY_OTHERS = stat.S_IXGRP | stat.S_IXOTH
+
+
 def cache_dir(kind: str = "kernels") -> Path:
     """Folder ``kind`` of the package's disk cache: under ``$SB3_TWINNING_CACHE_DIR``, else
-    ``~/.cache/sb3_twinning``, else (home not writable) the system temporary directory.
+    ``~/.cache/sb3_twinning``; if that cannot be created or written, under a private temporary folder
+    (:func:`_private_folder`, with a warning). Missing levels are created with mode 0o700
+    (:func:`_make_folders`); the root and ``kind`` are checked (:func:`check_trusted`: a folder of yours
+    that the group or others can write, as earlier versions and the umask made them, is tightened).
 
     :param kind: sub-folder (``"kernels"``: generated modules; ``"offline"``: calibrated weights).
+    :raises PermissionError: the root or the folder may be another user's (owned by another user, or
+        writable by the group or others and not tightenable).
     """
     root = os.environ.get("SB3_TWINNING_CACHE_DIR") or os.path.join(Path.home(), ".cache", "sb3_twinning")
-    try:
-        path = Path(root) / kind
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        path = Path(tempfile.gettempdir()) / "sb3_twinning" / kind
-        path.mkdir(parents=True, exist_ok=True)
+    path = Path(root) / kind
+    if not _usable(path):
+        path = _private_folder(root, tempfile.gettempdir()) / kind
+        path.mkdir(mode=0o700, exist_ok=True)
+    check_trusted(path.parent)
+    check_trusted(path)
     return path
+
+
+def _make_folders(folder: Path) -> None:
+    """Create ``folder`` and each missing folder above it with mode 0o700 (``mkdir(parents=True)`` gives the
+    levels above the last the umask's mode, e.g. 0o775, and whoever can write there can rename the rest).
+
+    :param folder: the folder to create.
+    :raises OSError: a level cannot be created (or is a file).
+    """
+    missing: list[Path] = []
+    for level in (folder, *folder.parents):
+        if level.is_dir():
+            break
+        missing.append(level)
+    for level in reversed(missing):
+        level.mkdir(mode=0o700, exist_ok=True)
+
+
+def _usable(folder: Path) -> bool:
+    """Create ``folder`` (:func:`_make_folders`) if missing; whether this process can write to it.
+
+    :param folder: a cache folder.
+    """
+    try:
+        _make_folders(folder)
+    except OSError:
+        return False
+    return os.access(folder, os.W_OK | os.X_OK)
+
+
+@functools.cache
+def _private_folder(unusable: str, tempdir: str) -> Path:
+    """A folder of the temporary directory only this user can use, with a warning (once per arguments):
+    ``<tempdir>/sb3_twinning-<uid>`` if it is (or can be made) a folder, not a link, of this user without
+    access for the group or others, else a new ``tempfile.mkdtemp`` folder (someone else made that name).
+
+    :param unusable: the cache root that cannot be used (named in the warning).
+    :param tempdir: the temporary directory (``tempfile.gettempdir()``).
+    """
+    path = Path(tempdir) / f"sb3_twinning-{os.geteuid()}" if _POSIX else None
+    if path is None or not _is_private(path):
+        path = Path(tempfile.mkdtemp(prefix="sb3_twinning-", dir=tempdir))
+    warnings.warn(
+        f"sb3_twinning: the cache folder {unusable} cannot be created or written, so the kernels are "
+        f"compiled (and the offline weights calibrated) in the private temporary folder {path}, and again "
+        "whenever it is cleaned; set SB3_TWINNING_CACHE_DIR to a folder of yours to keep them.",
+        stacklevel=3,
+    )
+    return path
+
+
+def _is_private(path: Path) -> bool:
+    """Whether ``path``, created (mode 0o700) if missing, is a folder, not a link, of this user without
+    access for the group or others.
+
+    :param path: a name in the temporary directory.
+    """
+    try:
+        path.mkdir(mode=0o700)
+    except FileExistsError:  # a folder, a file or a link someone made
+        pass
+    info = path.lstat()
+    return stat.S_ISDIR(info.st_mode) and info.st_uid == os.geteuid() and not info.st_mode & 0o077
+
+
+def _distrust(info: os.stat_result, forbidden: int) -> str | None:
+    """Why a folder or file may hold another user's code, or None.
+
+    :param info: its ``stat``.
+    :param forbidden: the write bits (:data:`_WRITE_BY_OTHERS` or some of them) it must not have.
+    """
+    if info.st_uid != os.geteuid():
+        return f"is owned by uid {info.st_uid}, not by you (uid {os.geteuid()})"
+    writers = [
+        who
+        for bit, who in ((stat.S_IWGRP, "the group"), (stat.S_IWOTH, "others"))
+        if info.st_mode & forbidden & bit
+    ]
+    if writers:
+        return f"is writable by {' and '.join(writers)} (mode {stat.S_IMODE(info.st_mode):#o})"
+    return None
+
+
+def _tighten(path: Path, info: os.stat_result, forbidden: int) -> str | None:
+    """Why ``path`` may hold another user's code (:func:`_distrust`), or None; a folder or file of yours with
+    forbidden write bits (earlier versions, Python and numba made them with the umask's mode, 0o775 under
+    umask 002) loses them first (``chmod go-w`` of those bits, the others kept) and is then trusted.
+
+    :param path: the folder or file (a file: a regular file in a folder no one else can write).
+    :param info: its ``stat`` (a file's ``lstat``).
+    :param forbidden: the write bits it must not have.
+    """
+    problem = _distrust(info, forbidden)
+    if problem is None or info.st_uid != os.geteuid():
+        return problem
+    try:
+        os.chmod(path, stat.S_IMODE(info.st_mode) & ~forbidden)
+    except FileNotFoundError:  # a writer's temporary file, gone meanwhile
+        return None
+    except OSError as exc:
+        return f"{problem} and cannot be tightened (chmod go-w: {exc.strerror or exc})"
+    return None
+
+
+def _refuse(path: Path, problem: str | None) -> None:
+    """Raise :class:`PermissionError` for ``path`` if there is a ``problem`` (:func:`_distrust`).
+
+    :param path: the folder or file.
+    :param problem: why it may hold another user's code, or None.
+    """
+    if problem is not None:
+        raise PermissionError(
+            f"{path} {problem}: sb3_twinning reads its disk cache (generated kernels, numba's pickled cache, "
+            "offline weights) only from files no other user can write; remove it, or make it yours and not "
+            "writable by the group or others (chown, chmod go-w), or set SB3_TWINNING_CACHE_DIR to a folder "
+            "of yours"
+        )
+
+
+def check_trusted(folder: Path, files: Iterable[Path] = ()) -> None:
+    """Refuse ``folder`` and ``files`` of it unless no other user can have written them: the folder is this
+    user's and not writable by the group or others; each file is a regular file, this user's, and not
+    writable by the group or others where the folder lets them reach its files (search permission). Those
+    write bits of a folder or file of this user are removed (:func:`_tighten`), the folder's first; only
+    another user's folder or file, or one that cannot be tightened, is refused. On POSIX only (elsewhere
+    there are no owners and modes to check).
+
+    :param folder: an existing folder.
+    :param files: files of it (one that vanished meanwhile, a writer's temporary file, is skipped).
+    :raises PermissionError: naming the first folder or file that fails, why, and how to fix it.
+    """
+    if not _POSIX:
+        return
+    info = folder.stat()
+    _refuse(folder, _tighten(folder, info, _WRITE_BY_OTHERS))
+    forbidden = (info.st_mode & _SEARCH_BY_OTHERS) << 1  # g+x -> g+w, o+x -> o+w
+    for path in files:
+        try:
+            file_info = path.lstat()
+        except FileNotFoundError:
+            continue
+        regular = stat.S_ISREG(file_info.st_mode)
+        _refuse(path, _tighten(path, file_info, forbidden) if regular else "is not a regular file")
+
+
+def _module_folders(path: Path) -> list[Path]:
+    """The existing folders module file ``path``, its bytecode and its numba cache are read from: its own,
+    its ``__pycache__`` (made here with mode 0o700, before Python or numba make it with the umask's mode),
+    ``PYTHONPYCACHEPREFIX``'s and, with ``NUMBA_CACHE_DIR``, that folder and numba's sub-folders for it.
+
+    :param path: a module file of :func:`cache_dir`.
+    """
+    from numba.core import config
+
+    pycache = path.parent / "__pycache__"
+    pycache.mkdir(mode=0o700, exist_ok=True)
+    folders = [path.parent, pycache, Path(importlib.util.cache_from_source(str(path))).parent]
+    if config.CACHE_DIR:
+        numba_root = Path(config.CACHE_DIR)
+        folders += [numba_root, *numba_root.glob(f"{path.parent.name}_*")]
+    return [folder for folder in dict.fromkeys(folders) if folder.is_dir()]
+
+
+def check_module(path: Path) -> None:
+    """Refuse to import generated module ``path`` unless it and the files its bytecode and numba cache
+    (pickles: loading them runs code) may be read from are trusted (:func:`check_trusted`): every
+    ``<module name>.*`` file of :func:`_module_folders`.
+
+    :param path: a module file of :func:`cache_dir`.
+    :raises PermissionError: naming the folder or file that may be another user's.
+    """
+    for folder in _module_folders(path):
+        check_trusted(folder, folder.glob(f"{path.stem}.*"))
 
 
 def _value_identity(value: object, seen: frozenset[int] = frozenset()) -> str:

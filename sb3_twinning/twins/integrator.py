@@ -577,16 +577,17 @@ def _mlp_backward(params, sizes, code, e, low, high, z, hid, a_bar, params_bar, 
 
 
 def forward_closed_mlp(
-    s0s, params, sizes, code, low, high, target, n_cyc, wp, c, substeps, h, quad, bound, rp, store
+    s0s, params, sizes, code, low, high, target, n_cyc, wp, c, substeps, h, quad, bound, rp, gamma, store
 ):
-    """Closed-loop episodes of an MLP actor from each start state, J_a = −(1/B) Σ_b Σ_k r_k (eq. 13).
+    """Closed-loop episodes of an MLP actor from each start state, J_a = −(1/B) Σ_b Σ_k γ^k r_k (eq. 13;
+    the paper's γ = 1).
 
     The policy sees e_k = ȳ_k − s̃; r_k = r(ȳ_k, a_k, ȳ_{k+1}) (generated). An episode ends after the step
     whose state ``terminated`` holds (the twin's termination condition; never, without one). Returns nodes
     (B, G+1, d), stages (B, G, 4, d), ȳ (B, N+1, d), actions (B, N, m), pre-activations and activations
     (B, N, units), J_a (inf if any episode diverged), the status of each episode (0, or 1 + the diverging
-    step) and its steps (N, or fewer if it terminated; the arrays are zero beyond); nodes and stages only
-    if ``store``.
+    step), its steps (N, or fewer if it terminated; the arrays are zero beyond) and whether it terminated
+    (1) or reached the horizon (0); nodes and stages only if ``store``.
     """
     scratch = kernel_scratch(c)  # the kernels' scratch space
     n_b, d, m = s0s.shape[0], state_size(s0s[0]), action_size(low)
@@ -602,11 +603,13 @@ def forward_closed_mlp(
     hs = np.zeros((n_b, n_cyc, units))
     status = np.zeros(n_b, dtype=np.int64)
     lengths = np.zeros(n_b, dtype=np.int64)
+    ended = np.zeros(n_b, dtype=np.int64)
     work = np.empty((7, d))
     e, x, ks, y = work[0], work[1], work[2:6], work[6]
     r = np.zeros(1)
     total = 0.0
     for b in range(n_b):
+        weight = 1.0  # γ^k
         s = s0s[b].copy()
         if store:
             _copy(s, nodes[b, 0])
@@ -638,15 +641,17 @@ def forward_closed_mlp(
                 status[b] = k + 1
                 break
             reward_value(ybar[b, k], actions[b, k], ybar[b, k + 1], rp, c, r, scratch)
-            total -= r[0]
+            total -= weight * r[0]
+            weight *= gamma
             lengths[b] = k + 1
             if terminated(ybar[b, k + 1], c):
+                ended[b] = 1
                 break
     cost = total / n_b
     for b in range(n_b):
         if status[b] != 0 or not math.isfinite(cost):
             cost = np.inf
-    return nodes, stages, ybar, actions, zs, hs, cost, status, lengths
+    return nodes, stages, ybar, actions, zs, hs, cost, status, lengths, ended
 
 
 def backward_closed_mlp(
@@ -668,13 +673,16 @@ def backward_closed_mlp(
     h,
     quad,
     rp,
+    gamma,
     lengths,
+    end_bar,
 ):
     """dJ_a/dw_a of :func:`forward_closed_mlp` (eq. 14) through the MLP's Jacobians, incl. the feedback of e_k.
 
     The adjoint of the twin (λ, as in :func:`backward_closed`) accumulates ∂J/∂a_k over each step; the
-    reward adds ∂r_k/∂(ȳ_k, a_k, ȳ_{k+1}) over the steps each episode has (``lengths``: after a termination
-    nothing depends on the policy); the MLP's reverse pass turns ∂J/∂a_k into ∂J/∂w_a and ∂J/∂e_k.
+    reward adds γ^k ∂r_k/∂(ȳ_k, a_k, ȳ_{k+1}) over the steps each episode has (``lengths``: after a
+    termination nothing depends on the policy) and ``end_bar`` (B, d) ∂J/∂ȳ at each episode's last state
+    (a terminal value's, zeros without one); the MLP's reverse pass turns ∂J/∂a_k into ∂J/∂w_a and ∂J/∂e_k.
     """
     scratch = kernel_scratch(c)  # the kernels' scratch space
     n_b, n_nodes, d = stages.shape[0], stages.shape[1], state_size(nodes[0, 0])
@@ -695,10 +703,14 @@ def backward_closed_mlp(
     for b in range(n_b):
         yb[:, :] = 0.0
         ab[:, :] = 0.0
+        weight = scale  # −γ^k / B
         for k in range(lengths[b]):  # no reward after a termination
             reward_vjp(
-                ybar[b, k], actions[b, k], ybar[b, k + 1], rp, c, scale, yb[k], ab[k], yb[k + 1], scratch
+                ybar[b, k], actions[b, k], ybar[b, k + 1], rp, c, weight, yb[k], ab[k], yb[k + 1], scratch
             )
+            weight *= gamma
+        for j in range(d):
+            yb[lengths[b], j] += end_bar[b, j]
         lam[:] = 0.0
         a_bar[:] = 0.0
         for g in range(min(n_nodes, lengths[b] * substeps), -1, -1):  # λ = 0 after the episode's end

@@ -29,7 +29,7 @@ import numpy as np
 from sb3_twinning.common.adam import Adam, descend
 from sb3_twinning.common.reward import TrackingReward
 from sb3_twinning.common.trajectories import Trajectories
-from sb3_twinning.common.twin import DigitalTwin, OptimizationReport
+from sb3_twinning.common.twin import DigitalTwin, OptimizationReport, PolicyObjective
 from sb3_twinning.common.twin_policies import LinearTanhPolicy, SquashedMLP, TwinPolicy
 from sb3_twinning.twins.codegen import compiled, generic_kernels
 from sb3_twinning.twins.library import ClosureModel
@@ -553,9 +553,15 @@ class PolynomialTwin(DigitalTwin):
         return SquashedMLP(sizes, "Identity", policy.params, policy.low, policy.high)
 
     def _forward_mlp(
-        self, policy: TwinPolicy, store: bool, starts: np.ndarray | None = None, length: int | None = None
+        self,
+        policy: TwinPolicy,
+        store: bool,
+        starts: np.ndarray | None = None,
+        length: int | None = None,
+        discount: float = 1.0,
     ) -> tuple:
-        """The general closed loop from ``starts`` (default :meth:`_starts`) for ``length`` steps (default H)."""
+        """The general closed loop from ``starts`` (internal states; default :meth:`_starts`) for ``length``
+        steps (default H), rewards discounted by ``discount``."""
         mlp = self._as_mlp(policy)
         starts = self._starts() if starts is None else starts
         length = self.horizon if length is None else length
@@ -575,13 +581,34 @@ class PolynomialTwin(DigitalTwin):
             self._quadrature,
             self.max_abs_state,
             self._reward.params,
+            float(discount),
             store,
         )
 
-    def _policy_gradient_mlp(self, policy: TwinPolicy) -> tuple:
-        mlp, (nodes, stages, ybar, actions, zs, hs, cost, status, lengths) = self._forward_mlp(policy, True)
+    def _objective_starts(self, objective: PolicyObjective) -> np.ndarray | None:
+        """The objective's start states as internal states, or None (the twin's own)."""
+        if objective.starts is None:
+            return None
+        starts = np.asarray(objective.starts, dtype=np.float64)
+        if starts.shape[1] != self.state_dim:
+            raise ValueError(f"objective starts must have {self.state_dim} entries, got {starts.shape[1]}")
+        return np.ascontiguousarray(self.system.internal_state(starts.copy()))
+
+    def _policy_gradient_mlp(self, policy: TwinPolicy, objective: PolicyObjective | None = None) -> tuple:
+        """J and dJ/dw_a on the general path: the paper's J_a, or ``objective`` (its starts, horizon, γ and the
+        terminal value V at each episode that reached the horizon: ∂V/∂ȳ seeds the adjoint there)."""
+        objective = PolicyObjective() if objective is None else objective
+        starts = self._objective_starts(objective)
+        mlp, out = self._forward_mlp(policy, True, starts, objective.horizon, objective.discount)
+        nodes, stages, ybar, actions, zs, hs, cost, status, lengths, ended = out
         if np.any(status) or not math.isfinite(cost):
             return math.inf, None
+        end_bar = np.zeros((len(lengths), self.state_dim))
+        terminal_grad = None
+        if objective.terminal is not None:
+            cost, end_bar, terminal_grad = self._terminal(objective, mlp, ybar, lengths, ended, cost)
+            if not math.isfinite(cost):
+                return math.inf, None
         grad = self._kernels.backward_closed_mlp(
             nodes,
             stages,
@@ -601,11 +628,34 @@ class PolynomialTwin(DigitalTwin):
             self._substep,
             self._quadrature,
             self._reward.params,
+            float(objective.discount),
             lengths,
+            end_bar,
         )
+        if terminal_grad is not None:
+            grad = grad + terminal_grad
         if not np.all(np.isfinite(grad)):
             return math.inf, None
         return cost, grad
+
+    def _terminal(
+        self,
+        objective: PolicyObjective,
+        mlp: SquashedMLP,
+        ybar: np.ndarray,
+        lengths: np.ndarray,
+        ended: np.ndarray,
+        cost: float,
+    ) -> tuple[float, np.ndarray, np.ndarray]:
+        """J with −(1/B) Σ_b γ^{L_b} V_b added over the episodes that reached the horizon, ∂J/∂ȳ_{L_b} (B, d)
+        and ∂J/∂w_a of that term."""
+        assert objective.terminal is not None
+        n_b = len(lengths)
+        e = ybar[np.arange(n_b), lengths] - self._target
+        weights = np.where(ended == 0, -(objective.discount ** lengths.astype(np.float64)) / n_b, 0.0)
+        values, de, dparams = objective.terminal(e, mlp.flat_params, weights)
+        total = cost + float(np.sum(weights * values))
+        return total, np.ascontiguousarray(de, dtype=np.float64), np.asarray(dparams, dtype=np.float64)
 
     def _forward_closed(self, policy: LinearTanhPolicy) -> tuple:
         self._check_policy(policy)
@@ -736,6 +786,71 @@ class PolynomialTwin(DigitalTwin):
         )
         return policy.with_params(params), OptimizationReport(np.array(costs), rejected, False)
 
+    supports_objectives = True
+
+    def observation_states(self, observations: np.ndarray) -> np.ndarray:
+        """ȳ = e + s̃: the policy's input is the tracking error e = ȳ − s̃ (eq. 6), and an RT env's observation
+        is that input (the drone's e; a box twin's observation itself, s̃ = 0).
+
+        :param observations: (B, d).
+        """
+        observations = np.asarray(observations, dtype=np.float64)
+        if observations.ndim != 2 or observations.shape[1] != self.state_dim:
+            raise ValueError(f"observations must be (B, {self.state_dim}), got shape {observations.shape}")
+        return observations + self._target
+
+    def objective_cost(self, policy: TwinPolicy, objective: PolicyObjective) -> float:
+        """The value of ``objective`` (:class:`~sb3_twinning.common.twin.PolicyObjective`) for ``policy`` on the
+        general path; inf if an episode diverges.
+
+        :param policy: the policy of eq. (6) or an MLP actor.
+        :param objective: starts, horizon, γ and terminal value.
+        """
+        self._check_policy(policy)
+        if objective.terminal is not None:
+            cost, _ = self._policy_gradient_mlp(policy, objective)
+            return cost
+        starts = self._objective_starts(objective)
+        cost = self._forward_mlp(policy, False, starts, objective.horizon, objective.discount)[1][6]
+        return cost if math.isfinite(cost) else math.inf
+
+    def objective_gradient(self, policy: TwinPolicy, objective: PolicyObjective) -> tuple:
+        """``objective`` and its gradient in w_a (adjoint of the twin, the MLP's reverse pass, the terminal
+        value's gradient); (inf, None) if an episode diverges or the gradient is not finite.
+
+        :param policy: the policy of eq. (6) or an MLP actor.
+        :param objective: starts, horizon, γ and terminal value.
+        """
+        self._check_policy(policy)
+        return self._policy_gradient_mlp(policy, objective)
+
+    def optimize_objective(
+        self, policy: TwinPolicy, n_iter: int, objective: PolicyObjective
+    ) -> tuple[TwinPolicy, OptimizationReport]:
+        """:meth:`optimize_policy` on ``objective``: ``n_iter`` ADAM iterations (rate ``policy_lr``, fresh
+        moments), diverging steps rejected; the policy is returned unchanged if it diverges from the start.
+
+        :param policy: the starting policy (not modified).
+        :param n_iter: ADAM iterations ≥ 0.
+        :param objective: starts, horizon, γ and terminal value.
+        """
+        if int(n_iter) != n_iter or n_iter < 0:
+            raise ValueError(f"n_iter must be an integer >= 0, got {n_iter!r}")
+        params = policy.params
+        cost, grad = self.objective_gradient(policy, objective)
+        if grad is None:
+            return policy.with_params(params), OptimizationReport(np.array([cost]), 0, True)
+        adam = Adam(params.size, self.policy_lr)
+        params, costs, rejected = descend(
+            adam,
+            params,
+            cost,
+            grad,
+            lambda x: self.objective_gradient(policy.with_params(x), objective),
+            n_iter,
+        )
+        return policy.with_params(params), OptimizationReport(np.array(costs), rejected, False)
+
     def rollout(self, policy: TwinPolicy) -> Trajectories:
         """The closed-loop twin episode(s) of ``policy`` in the real environment's reporting convention
         (one per start state).
@@ -748,7 +863,7 @@ class PolynomialTwin(DigitalTwin):
         """
         self._check_policy(policy)
         if not self._fast_path(policy):
-            _, (_, _, ybar, actions, _, _, _, status, lengths) = self._forward_mlp(policy, False)
+            _, (_, _, ybar, actions, _, _, _, status, lengths, _) = self._forward_mlp(policy, False)
             if np.any(status):
                 raise TwinDivergenceError(f"closed-loop twin episodes diverged in steps {status.tolist()}")
             for b, steps in enumerate(lengths):  # after a termination: the padding of Trajectories

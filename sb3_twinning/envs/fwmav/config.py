@@ -8,12 +8,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from sb3_twinning.common.validation import check_count, is_real, real_array
+
 DEG = math.pi / 180.0
+#: The largest float32: the action and observation spaces are float32, and so are SB3's stored rewards.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 def _floats(*values: float) -> tuple[float, ...]:
@@ -85,7 +88,12 @@ class FWMAVConfig:
 
     def __post_init__(self) -> None:
         for name in ("action_low", "action_high", "target", "reward_sigma"):
-            object.__setattr__(self, name, _floats(*np.ravel(getattr(self, name))))
+            values = real_array(getattr(self, name), f"FWMAVConfig.{name}")
+            object.__setattr__(self, name, _floats(*values.ravel()))
+        for item in dataclasses.fields(self):
+            value = getattr(self, item.name)
+            if item.type == "float" and not is_real(value):
+                raise ValueError(f"FWMAVConfig.{item.name} must be a finite number, got {value!r}")
         for name in ("action_low", "action_high", "target", "reward_sigma"):
             values = getattr(self, name)
             if not all(math.isfinite(v) for v in values):
@@ -101,29 +109,21 @@ class FWMAVConfig:
         )
         for name in positive:
             value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
+            if not value > 0:
                 raise ValueError(f"FWMAVConfig.{name} must be a finite positive number, got {value!r}")
         for name in ("gravity", "air_density", "root_offset", "lift_slope", "drag_base", "drag_slope"):
             value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
+            if not value >= 0:
                 raise ValueError(f"FWMAVConfig.{name} must be finite and >= 0, got {value!r}")
-        for name in ("cop_shift", "cop_shift_body", "reward_eta"):
-            if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"FWMAVConfig.{name} must be finite, got {getattr(self, name)!r}")
-        if not (math.isfinite(self.pitch_amplitude) and abs(self.pitch_amplitude) < math.pi / 2):
+        if not abs(self.pitch_amplitude) < math.pi / 2:
             raise ValueError(
                 "FWMAVConfig.pitch_amplitude must be in (-π/2, π/2) rad (negative flips the pitch sign), "
                 f"got {self.pitch_amplitude!r}"
             )
         if not self.reward_eta >= 0:
             raise ValueError(f"FWMAVConfig.reward_eta must be >= 0, got {self.reward_eta!r}")
-        for name, minimum in (("n_cycles", 1), ("substeps", 1), ("n_blade", 1)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-                raise ValueError(
-                    f"FWMAVConfig.{name} must be an integer >= {minimum}, got {value!r} ({type(value).__name__})"
-                )
-            object.__setattr__(self, name, int(value))
+        for name in ("n_cycles", "substeps", "n_blade"):
+            object.__setattr__(self, name, check_count(f"FWMAVConfig.{name}", getattr(self, name), 1))
         if len(self.action_low) != 3 or len(self.action_high) != 3:
             raise ValueError(
                 "action bounds must have 3 entries [A_phi, beta, A_off], "
@@ -135,6 +135,51 @@ class FWMAVConfig:
             raise ValueError(f"target must have 6 entries [xd, zd, thd, x, z, th], got {self.target}")
         if len(self.reward_sigma) != 3 or min(self.reward_sigma) <= 0:
             raise ValueError(f"reward_sigma must be 3 positive numbers, got {self.reward_sigma}")
+        self._check_action_space()
+        self._check_observations_and_rewards()
+
+    def _check_action_space(self) -> None:
+        """The action bounds are float32 numbers (the action space's dtype), in order once rounded."""
+        for name in ("action_low", "action_high"):
+            values = getattr(self, name)
+            if any(abs(v) > FLOAT32_MAX for v in values):
+                raise ValueError(
+                    f"FWMAVConfig.{name} = {values} is not allowed: the action space is float32, so every "
+                    f"bound must lie within ±{FLOAT32_MAX:.8g}"
+                )
+        low, high = np.float32(self.action_low), np.float32(self.action_high)
+        if not np.all(low < high):
+            raise ValueError(
+                f"action_low must be < action_high also in float32 (the action space's dtype), got "
+                f"{self.action_low} / {self.action_high}, i.e. {low.tolist()} / {high.tolist()}"
+            )
+
+    def _check_observations_and_rewards(self) -> None:
+        """Every observation and reward of a step is finite in float32 (the observation space's dtype, and
+        SB3's replay buffer's for rewards): |e_i| <= max_abs_state + |s̃_i| (a state beyond ends the episode),
+        so the error is bounded and the reward r(e) >= -(3 B_pos² + η 3 B_vel²), eqs. (2)–(3)."""
+        velocity = self.max_abs_state + max(abs(v) for v in self.target[:3])
+        position = self.max_abs_state + max(abs(v) for v in self.target[3:])
+        if max(velocity, position) > FLOAT32_MAX:
+            raise ValueError(
+                f"FWMAVConfig.max_abs_state = {self.max_abs_state!r} with target {self.target} is not allowed: "
+                f"the tracking error can reach {max(velocity, position):.3g}, beyond float32 (the observation "
+                f"space's dtype); max_abs_state + max|target| must be <= {FLOAT32_MAX:.8g}"
+            )
+        position_cost = 3.0 * position * position
+        if position_cost > FLOAT32_MAX:
+            raise ValueError(
+                f"FWMAVConfig.max_abs_state = {self.max_abs_state!r} is not allowed: the reward can reach "
+                f"-{position_cost:.3g}, beyond float32 (SB3's replay buffer); max_abs_state must be <= "
+                f"{math.sqrt(FLOAT32_MAX / 3.0) - max(abs(v) for v in self.target[3:]):.6g}"
+            )
+        if position_cost + self.reward_eta * 3.0 * velocity * velocity > FLOAT32_MAX:
+            allowed = (FLOAT32_MAX - position_cost) / (3.0 * velocity * velocity)
+            raise ValueError(
+                f"FWMAVConfig.reward_eta = {self.reward_eta!r} is not allowed: with max_abs_state = "
+                f"{self.max_abs_state!r} a reward can be beyond float32 (SB3's replay buffer) or -inf; "
+                f"reward_eta must be in [0, {allowed:.6g}]"
+            )
 
     # Derived quantities -------------------------------------------------------------------------
     @property

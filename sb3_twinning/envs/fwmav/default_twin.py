@@ -37,7 +37,7 @@ from sb3_twinning.envs.fwmav.closure import get_model
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.database import generate_database
 from sb3_twinning.envs.fwmav.twin import FWMAVTwin
-from sb3_twinning.envs.fwmav.twin_io import twin_from_dict, twin_to_dict
+from sb3_twinning.envs.fwmav.twin_io import read_twin_file, twin_from_dict, twin_to_dict
 from sb3_twinning.twins.calibration import calibrate
 from sb3_twinning.twins.codegen import cache_dir
 
@@ -168,9 +168,7 @@ def default_twin(
         factory = functools.partial(twin_from_dict, nominal_offline_twin(), config, **twin_kwargs)
         return factory(), factory, True
     if isinstance(start, (str, Path)) and Path(start).suffix == ".json":
-        factory = functools.partial(
-            twin_from_dict, json.loads(Path(start).read_text()), config, **twin_kwargs
-        )
+        factory = functools.partial(twin_from_dict, read_twin_file(start), config, **twin_kwargs)
         return factory(), factory, True
     factory = functools.partial(FWMAVTwin, DEFAULT_MODEL_SET, config, seed=seed, **twin_kwargs)
     twin = factory()
