@@ -69,8 +69,15 @@ PAPER_SETTINGS: dict[str, Any] = {
 #: RT's defaults on an env that recommends no settings, chosen once for Box envs and never per env: SB3's
 #: off-policy habits (a replay buffer of 10⁶, one update per env step, τ = 0.005, mini-batch 256; the
 #: GP bootstrap episodes are the warm-up, so the updates start after them), an MLP actor of 64 × 64 ReLU
-#: units (the twin differentiates it: its cost grows with the actor) and SB3's 400 × 300 critic, and the
-#: paper's RT loop (N_e = 5 bootstrap episodes and D_A, n_G = 50, n_mb = 30, the referee's Table 1).
+#: units (the twin differentiates it: its cost grows with the actor) and SB3's 400 × 300 critic, the paper's
+#: RT loop (N_e = 5 bootstrap episodes and D_A, n_G = 50, the referee's Table 1), and the model-based update
+#: that won the ablation of ``docs/any-env.md`` (``reproduce pendulum-mb``): n_mb = 100 ADAM iterations per
+#: episode (:data:`GENERIC_N_MB_ITERATIONS`) from 32 start states drawn from the replay buffer, with the
+#: model-free critic's terminal value (:data:`GENERIC_MODEL_BASED`).
+#: n_mb of the generic defaults (the paper's 30 with the paper's update).
+GENERIC_N_MB_ITERATIONS = 100
+#: The generic model-based update (:class:`~sb3_twinning.common.model_based.ModelBasedConfig` fields).
+GENERIC_MODEL_BASED: dict[str, Any] = {"starts": "replay", "n_starts": 32, "terminal_value": True}
 GENERIC_SETTINGS: dict[str, Any] = {
     "learning_rate": 1e-3,
     "buffer_size": 1_000_000,
@@ -83,9 +90,9 @@ GENERIC_SETTINGS: dict[str, Any] = {
     "n_bootstrap_episodes": N_BOOTSTRAP,
     "assimilation_size": N_BOOTSTRAP,
     "n_twin_iterations": N_TWIN_ITERATIONS,
-    "n_mb_iterations": N_MB_ITERATIONS,
+    "n_mb_iterations": GENERIC_N_MB_ITERATIONS,
     "net_arch": {"pi": [64, 64], "qf": [400, 300]},
-    "model_based": {},
+    "model_based": GENERIC_MODEL_BASED,
 }
 
 

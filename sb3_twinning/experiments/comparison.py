@@ -283,26 +283,23 @@ def _pendulum() -> Comparison:
     )
 
 
-#: The model-based options of the ablation (:mod:`sb3_twinning.common.model_based`), each added to the one
-#: before: method name → RTDDPG's arguments beyond the generic defaults (YAML form).
+#: The ablation of the generic model-based update (:data:`~sb3_twinning.common.defaults.GENERIC_MODEL_BASED`,
+#: n_mb = 100, policy_lr 5e-3): method name → RTDDPG's arguments beyond the generic defaults (YAML form), each
+#: taking one part away (or adding one option) with the rest as the default.
 MODEL_BASED_ABLATION: dict[str, dict[str, Any]] = {
-    "mb_paper": {},
-    "mb_replay": {"model_based": {"starts": "replay", "n_starts": 32}},
-    "mb_replay_lr": {"model_based": {"starts": "replay", "n_starts": 32}, "twin_kwargs": {"policy_lr": 3e-3}},
-    "mb_replay_lr_n60": {
-        "model_based": {"starts": "replay", "n_starts": 32},
-        "twin_kwargs": {"policy_lr": 3e-3},
-        "n_mb_iterations": 60,
-    },
-    "mb_replay_lr_n60_value": {
-        "model_based": {"starts": "replay", "n_starts": 32, "terminal_value": True},
-        "twin_kwargs": {"policy_lr": 3e-3},
-        "n_mb_iterations": 60,
-    },
-    "mb_replay_lr_n60_heldout": {
-        "model_based": {"starts": "replay", "n_starts": 32, "referee_starts": "replay"},
-        "twin_kwargs": {"policy_lr": 3e-3},
-        "n_mb_iterations": 60,
+    "generic": {},
+    "papers_update": {"model_based": {}, "n_mb_iterations": 30, "twin_kwargs": {"policy_lr": 1e-3}},
+    "twin_starts": {"model_based": {"terminal_value": True}},
+    "no_terminal_value": {"model_based": {"starts": "replay", "n_starts": 32}},
+    "n_mb_30": {"n_mb_iterations": 30},
+    "policy_lr_1e-3": {"twin_kwargs": {"policy_lr": 1e-3}},
+    "held_out_referee": {
+        "model_based": {
+            "starts": "replay",
+            "n_starts": 32,
+            "terminal_value": True,
+            "referee_starts": "replay",
+        }
     },
 }
 

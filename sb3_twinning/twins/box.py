@@ -295,10 +295,10 @@ def closure_weights(twin: PolynomialTwin, terms: dict[tuple[int, str], float]) -
     return weights.ravel()
 
 
-#: The model-based update's ADAM rate on the weights of an MLP actor (the generic default: SB3's actor rate;
-#: the drone's 0.02 is for its linear eq.-6 actor, and saturates a 64 × 64 actor within one update of
-#: 30 iterations: on Pendulum-v1 both actors then stayed at −1589 after a clone).
-GENERIC_POLICY_LR = 1e-3
+#: The model-based update's ADAM rate on the weights of an MLP actor (the generic default, from the ablation of
+#: ``docs/any-env.md`` with 100 iterations per episode from replay-buffer starts: 1e-3 and 3e-3 learn slower,
+#: 1e-2 does not learn; the drone's 0.02 is for its linear eq.-6 actor).
+GENERIC_POLICY_LR = 5e-3
 #: Exact rewards shipped with the package, by name (what a YAML file's ``twin_kwargs.reward`` may select).
 KNOWN_REWARDS: dict[str, Callable[[Any, Any, Any], Any]] = {"pendulum": pendulum_reward}
 #: Termination conditions shipped with the package, by name (``twin_kwargs.termination``).
