@@ -1,7 +1,7 @@
 """sb3-twinning: reinforcement twinning for Stable-Baselines3, from the shell.
 
   train      one run of any registered algorithm on any env, configured by an rl-zoo3-style YAML file
-  reproduce  a study (the paper's cases, the comparison with rl-zoo3's peers): one record per method
+  reproduce  a study (the paper's cases, the comparisons with rl-zoo3's peers, the benchmark suite): one record per method
              and seed, figures and report.md; a rerun reuses the valid records it finds (--fresh: none)
 
 Examples:
@@ -13,6 +13,7 @@ Examples:
   sb3-twinning reproduce case1 --fresh --out out/              # train every run again after a code change
   sb3-twinning reproduce all --seeds 25 --episodes 250 --out out/paper   # the paper's scale
   sb3-twinning reproduce pendulum --seeds 10 --out out/        # RT on Pendulum-v1 vs tuned peers
+  sb3-twinning reproduce suite --out out/                      # three envs, RT vs DDPG/TD3/SAC (~3 h)
 """
 
 from __future__ import annotations
@@ -43,6 +44,8 @@ if TYPE_CHECKING:
 #: What ``reproduce`` trains a job with: None is the studies' own (:func:`~sb3_twinning.experiments.study.run_job`);
 #: the tests put a picklable function of synthetic records here.
 JOB_FUNCTION: JobFunction | None = None
+#: Seeds per method of ``reproduce`` without ``--seeds`` (a comparison has its own: :attr:`Comparison.seeds`).
+DEFAULT_SEEDS = 3
 
 
 def fail(message: str) -> NoReturn:
@@ -239,9 +242,10 @@ def reproduce(args: argparse.Namespace) -> None:
 
     start = time.perf_counter()
     out = output_folder(args.out)
-    if args.study in COMPARISONS:
+    if args.study in COMPARISONS or args.study == "suite":
         reproduce_comparison(args, out)
         return
+    args.seeds = args.seeds or DEFAULT_SEEDS
     if (out / "report.md").exists():
         os.replace(out / "report.md", out / "report.previous.md")
     cases = [case for name, case in CASES.items() if args.study in (name, "all")]
@@ -325,24 +329,27 @@ def start_fresh(jobs: Sequence[Job], out: Path, extra: Sequence[Path] = ()) -> P
 
 
 def reproduce_comparison(args: argparse.Namespace, out: Path) -> None:
-    """``reproduce pendulum``: RT against rl-zoo3's tuned peers (:mod:`sb3_twinning.experiments.comparison`),
-    through the same runner; ``OUT/<name>/report.md``.
+    """``reproduce pendulum`` or ``reproduce suite``: RT against its peers on envs beyond the drone
+    (:mod:`sb3_twinning.experiments.comparison`), every comparison's seeds through one run of the runner;
+    ``OUT/<name>/report.md`` per comparison, and for the suite ``OUT/suite-report.md`` with its goals and cost.
 
-    :param args: the ``reproduce`` arguments (``--steps`` is the budget; ``--episodes`` is not used).
+    :param args: the ``reproduce`` arguments (``--steps`` replaces every comparison's budget, ``--seeds``
+        its own seeds; ``--episodes`` is not used).
     :param out: experiment output folder.
     """
-    from sb3_twinning.experiments.comparison import COMPARISONS, write_report
+    from sb3_twinning.experiments.comparison import COMPARISONS, SUITE, write_report, write_suite_report
     from sb3_twinning.experiments.runner import InvalidResult, JobsFailed, run_jobs
     from sb3_twinning.experiments.study import StudyJobs
 
-    comparison = COMPARISONS[args.study]
-    study = comparison.study
-    steps = study.budget_of(args.steps).amount
-    report = out / comparison.name / "report.md"
-    if report.exists():
-        os.replace(report, report.with_name("report.previous.md"))
-    jobs = study.jobs(args.seeds, steps)
-    study_jobs = StudyJobs({study.name: study}, JOB_FUNCTION)
+    start = time.perf_counter()
+    comparisons = SUITE if args.study == "suite" else (COMPARISONS[args.study],)
+    sizes = {c.name: (args.seeds or c.seeds, c.study.budget_of(args.steps).amount) for c in comparisons}
+    for comparison in comparisons:
+        report = out / comparison.name / "report.md"
+        if report.exists():
+            os.replace(report, report.with_name("report.previous.md"))
+    jobs = [job for c in comparisons for job in c.study.jobs(*sizes[c.name])]
+    study_jobs = StudyJobs({c.name: c.study for c in comparisons}, JOB_FUNCTION)
     if args.fresh:
         start_fresh(jobs, out)
     runs = count_runs(jobs, out, study_jobs)
@@ -356,15 +363,17 @@ def reproduce_comparison(args: argparse.Namespace, out: Path) -> None:
             address=args.address,
             check=study_jobs.check,
         )
-        path = write_report(comparison, out, args.seeds, steps, runs)
+        paths = [write_report(c, out, *sizes[c.name], runs) for c in comparisons]
+        if args.study == "suite":
+            paths.append(write_suite_report(comparisons, out, sizes, runs, time.perf_counter() - start))
     except KeyboardInterrupt:
         _interrupted(jobs, out)
     except (JobsFailed, InvalidResult) as exc:
         print(f"sb3-twinning: {exc}", file=sys.stderr)
         raise SystemExit(1) from None
-    except ImportError as exc:  # the peers' rl-zoo3 files, or Ray, not installed
+    except ImportError as exc:  # the peers' rl-zoo3 files, MuJoCo, or Ray, not installed
         fail(str(exc))
-    print(f"\n{runs}\nwrote {path}")
+    print(f"\n{runs}\nwrote {', '.join(map(str, paths))}")
 
 
 def run_study(
@@ -530,15 +539,17 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("reproduce", help=about, description=about, formatter_class=HelpFormatter)
     rp.add_argument(
         "study",
-        choices=("model-selection", *CASES, "all", *COMPARISONS),
-        help="model-selection (paper §5.1), a paper case (§5.2–5.4), all of them, or a comparison with "
-        "rl-zoo3's tuned peers (pendulum)",
+        choices=("model-selection", *CASES, "all", *COMPARISONS, "suite"),
+        help="model-selection (paper §5.1), a paper case (§5.2–5.4), all of them, a comparison with "
+        "rl-zoo3's tuned peers (pendulum; pendulum-mb: the model-based options), or the benchmark suite "
+        "(suite: Pendulum-v1, MountainCarContinuous-v0, InvertedPendulum-v5; each env also on its own)",
     )
     rp.add_argument(
         "--seeds",
         type=int,
-        default=3,
-        help="seeds per method; a claim needs 3 to be judged, the paper ran 25",
+        default=None,
+        help=f"seeds per method; a claim needs 3 to be judged, the paper ran 25 (default: {DEFAULT_SEEDS}; "
+        "the suite: 10 on Pendulum-v1, 5 on the others)",
     )
     rp.add_argument(
         "--episodes",
@@ -589,7 +600,7 @@ def main(argv: list[str] | None = None) -> None:
     from sb3_twinning.common.defaults import N_BOOTSTRAP
 
     args = build_parser().parse_args(argv)
-    if getattr(args, "seeds", 1) < 1:
+    if getattr(args, "seeds", None) is not None and args.seeds < 1:
         fail(f"--seeds {args.seeds}: must be >= 1")
     if getattr(args, "workers", None) is not None and args.workers < 1:
         fail(f"--workers {args.workers}: must be >= 1")

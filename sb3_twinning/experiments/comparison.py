@@ -41,6 +41,8 @@ class Comparison:
     :param title: the report section's and the figure's title.
     :param ylim: the figure's return axis, or None.
     :param seeds: seeds per method when ``reproduce`` is not given ``--seeds``.
+    :param goal_by: env steps by which the seed-mean curve should reach the goal (the last threshold), said in
+        the suite's report; None: no such goal.
     """
 
     study: Study
@@ -48,6 +50,7 @@ class Comparison:
     title: str
     ylim: tuple[float, float] | None = None
     seeds: int = 3
+    goal_by: int | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.study.protocol, PeriodicEvaluation):
@@ -204,12 +207,14 @@ def report_markdown(comparison: Comparison, rows: list[dict[str, Any]], figure: 
     :param figure: the evaluation figure.
     :param folder: the folder of the report (figure links are relative to it).
     """
+    from sb3_twinning.experiments.figures import seeds_label
+
     protocol, thresholds = comparison.protocol, comparison.thresholds
     goal = threshold_key(thresholds[-1])
     header = " | ".join(f"steps to {t:g}" for t in thresholds)
     lines = [
         f"## {comparison.title}\n",
-        f"Every method {rows[0]['seeds']} seeds; evaluation every {protocol.every} steps on {protocol.episodes} "
+        f"Every method {seeds_label(rows[0]['seeds'])}; evaluation every {protocol.every} steps on {protocol.episodes} "
         "deterministic episodes (fixed seeds); steps to a return are those of the seed-mean curve.\n",
         f"| method | seeds | {header} | return at the budget | worst seed | ms / env step | "
         "time vs own model-free |",
@@ -232,13 +237,16 @@ def report_markdown(comparison: Comparison, rows: list[dict[str, Any]], figure: 
     for r in rows:
         if not comparison.is_rt(r["method"]):
             continue
-        if best is None or r[goal] is None:
-            verdict = f"not measurable (a curve never reached {thresholds[-1]:g})"
+        if r[goal] is None:
+            verdict = f"never reaches {thresholds[-1]:g}"
+        elif best is None:
+            verdict = f"reaches {thresholds[-1]:g} at {r[goal]} steps; no peer does"
         else:
             verdict = (
-                f"{r[goal] / best[goal]:.2f} of the steps of the best peer ({best['method']}, {best[goal]})"
+                f"reaches {thresholds[-1]:g} in {r[goal] / best[goal]:.2f} of the steps of the best peer "
+                f"({best['method']}, {best[goal]})"
             )
-        lines.append(f"- {r['method']} reaches {thresholds[-1]:g} in {verdict}; goal ≤ 0.5.")
+        lines.append(f"- {r['method']} {verdict}; goal ≤ 0.5.")
     lines += ["", f"![evaluation]({Path(figure).relative_to(folder)})", ""]
     return "\n".join(lines)
 
@@ -269,6 +277,108 @@ def write_report(
     return atomic_write_text(folder / "report.md", f"# sb3-twinning: {comparison.title}\n\n{said}" + text)
 
 
+def suite_goals(comparison: Comparison, results: ComparisonResults, rows: list[dict[str, Any]]) -> list[str]:
+    """The suite's goals for one env, each with the figure it is judged on: per RT method, its steps to the
+    goal threshold against the best peer's (≤ 0.5×), its return at the budget against the peers' spread
+    (at or above the lowest peer's mean − std), its wall time per step against its own model-free
+    algorithm's (≤ 2×), and the seed-mean return at :attr:`Comparison.goal_by` (≥ the goal).
+
+    :param comparison: one env of the suite.
+    :param results: its stacked records.
+    :param rows: their :func:`summary`.
+    """
+    goal = comparison.thresholds[-1]
+    key = threshold_key(goal)
+    peers = [r for r in rows if not comparison.is_rt(r["method"])]
+    reached = [r for r in peers if r[key] is not None]
+    best = min(reached, key=lambda r: r[key]) if reached else None
+    floor = min(r["final_mean"] - np.nan_to_num(r["final_std"]) for r in peers) if peers else -np.inf
+    lines = []
+    for r in rows:
+        if not comparison.is_rt(r["method"]):
+            continue
+        if r[key] is None:
+            speed = f"never reached {goal:g} (goal ≤ 0.5× the best peer's steps): **missed**"
+        elif best is None:
+            speed = f"reached {goal:g} at {r[key]}; no peer did: **met**"
+        else:
+            share = r[key] / best[key]
+            verdict = "met" if share <= 0.5 else "missed"
+            speed = f"{share:.2f}× the steps of {best['method']} ({r[key]} vs {best[key]}; goal ≤ 0.5): **{verdict}**"
+        level = "met" if r["final_mean"] >= floor else "missed"
+        ratio = r["time_ratio_to_own_model_free"]
+        timing = (
+            "no model-free peer"
+            if ratio is None
+            else f"{ratio:.2f}× its model-free peer's time per step (goal ≤ 2): **{'met' if ratio <= 2 else 'missed'}**"
+        )
+        parts = [
+            speed,
+            f"return at the budget {r['final_mean']:.1f} vs the peers' floor {floor:.1f}: **{level}**",
+            timing,
+        ]
+        if comparison.goal_by is not None:
+            rec = results[r["method"]]
+            steps = rec["eval_steps"][0]
+            at = np.flatnonzero(steps <= comparison.goal_by)
+            if at.size:
+                value = float(np.mean(rec["eval_return"][:, at[-1]]))
+                hit = "met" if value >= goal else "missed"
+                parts.append(
+                    f"seed mean {value:.1f} at {int(steps[at[-1]])} steps (goal ≥ {goal:g} by {comparison.goal_by}): **{hit}**"
+                )
+        lines.append(f"- {r['method']}: " + "; ".join(parts) + ".")
+    return lines
+
+
+def write_suite_report(
+    comparisons: tuple[Comparison, ...],
+    out: Path,
+    sizes: Mapping[str, tuple[int, int]],
+    runs: RunCounts | None,
+    elapsed: float,
+) -> Path:
+    """``OUT/suite-report.md``: per env the goals (:func:`suite_goals`) and a link to its report, and what the
+    suite cost (this invocation's wall time, and the training time of every record, evaluation excluded).
+
+    :param comparisons: the suite's envs.
+    :param out: experiment output folder.
+    :param sizes: comparison name → (seeds, budget).
+    :param runs: the runs reused from disk and trained now, or None.
+    :param elapsed: this invocation's wall time in seconds.
+    """
+    from sb3_twinning.common.atomic import atomic_write_text
+    from sb3_twinning.experiments.figures import seeds_label
+    from sb3_twinning.experiments.report import duration_text
+
+    lines = ["# sb3-twinning: the benchmark suite\n"]
+    if runs is not None:
+        lines.append(f"Runs: {runs}.\n")
+    training = 0.0
+    for comparison in comparisons:
+        results = load_results(comparison, out, *sizes[comparison.name])
+        rows = summary(results, comparison.thresholds, own_model_free(comparison))
+        training += sum(float(np.sum(rec["train_seconds"][:, -1])) for rec in results.values())
+        seeds, steps = sizes[comparison.name]
+        lines += [
+            f"## {next(iter(comparison.study.methods.values())).env_id}\n",
+            f"{seeds_label(seeds)} per method, {steps} env steps; [report]({comparison.name}/report.md). "
+            + "; ".join(
+                f"{name}: {m.description}" for name, m in comparison.study.methods.items() if m.description
+            )
+            + ".\n",
+            *suite_goals(comparison, results, rows),
+            "",
+        ]
+    lines.append(
+        f"Cost: {duration_text(elapsed)} of wall time for this invocation; {duration_text(training)} of training "
+        "in all the records (evaluation excluded), on the workers the runner used."
+    )
+    text = "\n".join(lines) + "\n"
+    print(text)
+    return atomic_write_text(Path(out) / "suite-report.md", text)
+
+
 def _pendulum() -> Comparison:
     env = "Pendulum-v1"
     ours = {name: Method(name, env, hyperparams_file=HyperparamsFile(name)) for name in ("rtddpg", "rttd3")}
@@ -296,6 +406,11 @@ MODEL_BASED_ABLATION: dict[str, dict[str, Any]] = {
     },
     "mb_replay_lr_n60_value": {
         "model_based": {"starts": "replay", "n_starts": 32, "terminal_value": True},
+        "twin_kwargs": {"policy_lr": 3e-3},
+        "n_mb_iterations": 60,
+    },
+    "mb_replay_lr_n60_value_h50": {
+        "model_based": {"starts": "replay", "n_starts": 32, "terminal_value": True, "horizon": 50},
         "twin_kwargs": {"policy_lr": 3e-3},
         "n_mb_iterations": 60,
     },
@@ -340,6 +455,7 @@ def suite_comparison(
     protocol: PeriodicEvaluation,
     seeds: int,
     ylim: tuple[float, float] | None,
+    goal_by: int | None = None,
 ) -> Comparison:
     """One env of the benchmark suite: RTDDPG, RTTD3 and RTSAC with the generic defaults (the env
     recommends no settings; the shipped YAML entries are not used, so every env gets the same RT) against
@@ -352,6 +468,7 @@ def suite_comparison(
     :param protocol: the periodic evaluation.
     :param seeds: seeds per method.
     :param ylim: the figure's return axis, or None.
+    :param goal_by: :attr:`Comparison.goal_by`.
     """
     ours = {name: Method(name, env, description="generic defaults") for name in SUITE_PAIRS}
     peers = {}
@@ -367,19 +484,25 @@ def suite_comparison(
         )
     study = Study(f"suite-{env.split('-')[0].lower()}", {**ours, **peers}, protocol, Budget(budget, "steps"))
     title = f"{env}: RTDDPG, RTTD3, RTSAC (generic defaults) against DDPG, TD3, SAC"
-    return Comparison(study, thresholds, title, ylim, seeds)
+    return Comparison(study, thresholds, title, ylim, seeds, goal_by)
 
 
 def _suite() -> tuple[Comparison, ...]:
     return (
         suite_comparison(
-            "Pendulum-v1", 10_000, (-400.0, -200.0), PeriodicEvaluation(500, 10, 10_000), 10, (-1700, 0)
+            "Pendulum-v1",
+            20_000,
+            (-400.0, -200.0),
+            PeriodicEvaluation(400, 10, 10_000),
+            10,
+            (-1700, 0),
+            1_600,
         ),
         suite_comparison(
             "MountainCarContinuous-v0", 20_000, (90.0,), PeriodicEvaluation(2_000, 5, 10_000), 5, (-60, 100)
         ),
         suite_comparison(
-            "InvertedPendulum-v5", 20_000, (950.0,), PeriodicEvaluation(1_000, 5, 10_000), 5, (0, 1050)
+            "InvertedPendulum-v5", 15_000, (950.0,), PeriodicEvaluation(1_000, 5, 10_000), 5, (0, 1050)
         ),
     )
 
@@ -389,8 +512,9 @@ PENDULUM = _pendulum()
 #: Pendulum-v1: the ablation of RTDDPG's model-based options with the generic defaults and the fitted
 #: reward, next to rl-zoo3's tuned SAC (:data:`MODEL_BASED_ABLATION`).
 PENDULUM_MODEL_BASED = _pendulum_model_based()
-#: The benchmark suite (``reproduce suite``): Pendulum-v1 (10 seeds, 10 000 steps), MountainCarContinuous-v0 and
-#: InvertedPendulum-v5 (5 seeds, 20 000 steps each; MuJoCo: the ``[suite]`` extra) (:func:`suite_comparison`).
+#: The benchmark suite (``reproduce suite``): Pendulum-v1 (10 seeds, rl-zoo3's 20 000 steps: its DDPG and TD3 act
+#: randomly for the first 10 000), MountainCarContinuous-v0 (5 seeds, 20 000 steps) and InvertedPendulum-v5
+#: (5 seeds, 15 000 steps; MuJoCo: the ``[suite]`` extra) (:func:`suite_comparison`).
 SUITE: tuple[Comparison, ...] = _suite()
 #: The comparisons ``sb3-twinning reproduce`` knows, by name (the suite's envs each on its own too).
 COMPARISONS: dict[str, Comparison] = {c.name: c for c in (PENDULUM, PENDULUM_MODEL_BASED, *SUITE)}
