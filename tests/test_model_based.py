@@ -8,6 +8,7 @@ import pytest
 from rt_toy import N_STEPS, ToyTwin
 from test_generic_kernels import central, twin_of
 
+from sb3_twinning.common.defaults import GENERIC_MODEL_BASED
 from sb3_twinning.common.trajectories import Trajectories
 from sb3_twinning.common.twin import OptimizationReport, PolicyObjective
 from sb3_twinning.common.twin_policies import SquashedMLP
@@ -75,7 +76,7 @@ def test_the_terminal_value_counts_once_per_episode_that_reached_the_horizon():
 @pytest.mark.parametrize(
     ("field", "value", "message"),
     [
-        ("discount", 0.0, "discount must be in"),
+        ("discount", 1.5, "discount must be in"),
         ("horizon", 0, "horizon must be"),
         ("starts", np.zeros((0, 3)), "starts"),
     ],
@@ -133,3 +134,22 @@ def test_the_clone_is_judged_on_start_states_the_model_based_actor_was_not_optim
     assert (MODEL_BASED in sources) is locks  # the model-free actor overwritten by the model-based one
     if not locks:
         assert model.policy.live == MODEL_FREE
+
+
+def test_the_generic_options_fall_back_to_the_papers_update_for_a_twin_without_objectives():
+    """A user's own twin (no PolicyObjective) on an env without settings: the defaults' options need what it
+    lacks, so it gets the paper's update; asking for an option explicitly is refused."""
+    from box_envs import LinearBoxEnv
+    from gymnasium.wrappers import TimeLimit
+
+    from sb3_twinning import RTDDPG
+    from sb3_twinning.common.model_based import ModelBasedConfig
+
+    def build(**kwargs):
+        return RTDDPG(TimeLimit(LinearBoxEnv(2, 1), 5), twin=ToyTwin(), seed=0, device="cpu", **kwargs)
+
+    model = build()
+    assert model.settings_source == "generic" and model.model_based == ModelBasedConfig()
+    assert not ModelBasedConfig.of(GENERIC_MODEL_BASED).is_papers  # the generic default has options
+    with pytest.raises(ValueError, match="needs a twin that optimises a PolicyObjective"):
+        build(model_based={"starts": "replay"})

@@ -59,8 +59,8 @@ class PolicyObjective:
     terminal: TerminalValue | None = None
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.discount) and 0.0 < self.discount <= 1.0):
-            raise ValueError(f"discount must be in (0, 1], got {self.discount!r}")
+        if not (math.isfinite(self.discount) and 0.0 <= self.discount <= 1.0):  # 0: an algorithm's gamma = 0
+            raise ValueError(f"discount must be in [0, 1], got {self.discount!r}")
         if self.horizon is not None and (int(self.horizon) != self.horizon or self.horizon < 1):
             raise ValueError(f"horizon must be an integer >= 1 or None, got {self.horizon!r}")
         if self.starts is not None:

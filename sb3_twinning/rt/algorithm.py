@@ -203,7 +203,9 @@ class RTAlgorithm(OffPolicyAlgorithm):
     :param model_based: the model-based branch's options beyond the paper's update
         (:class:`~sb3_twinning.common.model_based.ModelBasedConfig` or a dict of its fields: start states from
         the replay buffer, the critic's terminal value, the update's horizon, the referee's held-out starts);
-        None: the env's recommendation (``FWMAV-v0``: the paper's update) or the generic default.
+        None: the env's recommendation (``FWMAV-v0``: the paper's update) or the generic default, which falls
+        back to the paper's update for a twin without
+        :attr:`~sb3_twinning.common.twin.DigitalTwin.supports_objectives`.
     :param action_noise: SB3 action noise; ``"default"`` is N(0, 0.1²) per action on the scaled action,
         None disables exploration noise. The GP bootstrap episodes are never noised.
     :param policy_kwargs: the policy's arguments; default the settings' ``net_arch`` (FWMAV-v0: the eq. 6
@@ -348,6 +350,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
         self.model_based = ModelBasedConfig.of(
             settings["model_based"] if model_based is None else model_based
         )
+        self._model_based_given = model_based is not None
         self._starts_rng = starts_rng(seed)
         self.assimilation_buffer = AssimilationBuffer(int(chosen["assimilation_size"]), assimilation_strategy)
         self.twin: DigitalTwin | None = None
@@ -396,6 +399,13 @@ class RTAlgorithm(OffPolicyAlgorithm):
         self.twin, self.twin_factory = resolve_twin(
             self.env, twin, twin_start, self.seed, rng_twin, fallback, self.twin_kwargs
         )
+        if not (
+            self.model_based.is_papers
+            or self.twin.supports_objectives
+            or getattr(self, "_model_based_given", True)
+        ):
+            # the defaults' options need what this twin does not have: the paper's update (docs/any-env.md)
+            self.model_based = ModelBasedConfig()
         if not self.model_based.is_papers and not self.twin.supports_objectives:
             raise ValueError(
                 f"model_based={self.model_based} needs a twin that optimises a PolicyObjective "
