@@ -402,7 +402,8 @@ def load_complete(path: Path, steps: int) -> dict[str, np.ndarray] | None:
 
 
 def write_atomic(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    """Write ``arrays`` with ``np.savez`` to a temporary file in ``path``'s folder, then ``os.replace`` it.
+    """Write ``arrays`` with ``np.savez`` to a temporary file in ``path``'s folder, then ``os.replace`` it (what
+    ``sb3_twinning.common.atomic.atomic_write`` does; this venv cannot import ``sb3_twinning``).
 
     :param path: destination.
     :param arrays: the records.

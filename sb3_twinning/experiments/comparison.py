@@ -199,6 +199,17 @@ def plot_evaluation(comparison: Comparison, results: ComparisonResults, path: Pa
     return _save(fig, path)
 
 
+def best_peer(comparison: Comparison, rows: list[dict[str, Any]], key: str) -> dict[str, Any] | None:
+    """The peer (not an RT method) that reached a threshold first, or None if none did.
+
+    :param comparison: the comparison.
+    :param rows: :func:`summary` rows.
+    :param key: the threshold's key (:func:`threshold_key`).
+    """
+    reached = [r for r in rows if not comparison.is_rt(r["method"]) and r[key] is not None]
+    return min(reached, key=lambda r: r[key]) if reached else None
+
+
 def report_markdown(comparison: Comparison, rows: list[dict[str, Any]], figure: Path, folder: Path) -> str:
     """The comparison's section of the report: the table, RT's share of the best peer's steps, the figure.
 
@@ -231,8 +242,7 @@ def report_markdown(comparison: Comparison, rows: list[dict[str, Any]], figure: 
             f"| {r['method']} | {r['seeds']} | {crossings} | {mean_std_text(r['final_mean'], r['final_std'], 1)} | "
             f"{r['final_worst']:.1f} | {1e3 * r['seconds_per_step']:.2f} | {ratio} |"
         )
-    peers = [r for r in rows if not comparison.is_rt(r["method"]) and r[goal] is not None]
-    best = min(peers, key=lambda r: r[goal]) if peers else None
+    best = best_peer(comparison, rows, goal)
     lines.append("")
     for r in rows:
         if not comparison.is_rt(r["method"]):
@@ -290,8 +300,7 @@ def suite_goals(comparison: Comparison, results: ComparisonResults, rows: list[d
     goal = comparison.thresholds[-1]
     key = threshold_key(goal)
     peers = [r for r in rows if not comparison.is_rt(r["method"])]
-    reached = [r for r in peers if r[key] is not None]
-    best = min(reached, key=lambda r: r[key]) if reached else None
+    best = best_peer(comparison, rows, key)
     floor = min(r["final_mean"] - np.nan_to_num(r["final_std"]) for r in peers) if peers else -np.inf
     lines = []
     for r in rows:
