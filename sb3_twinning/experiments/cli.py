@@ -13,7 +13,7 @@ Examples:
   sb3-twinning reproduce case1 --fresh --out out/              # train every run again after a code change
   sb3-twinning reproduce all --seeds 25 --episodes 250 --out out/paper   # the paper's scale
   sb3-twinning reproduce pendulum --seeds 10 --out out/        # RT on Pendulum-v1 vs tuned peers
-  sb3-twinning reproduce suite --out out/                      # three envs, RT vs DDPG/TD3/SAC (~3 h)
+  sb3-twinning reproduce suite --out out/                      # three envs, RT vs DDPG/TD3/SAC (hours; resumable)
 """
 
 from __future__ import annotations
