@@ -61,10 +61,10 @@ hydra-core 1.0.3 does not import on Python 3.11 (hydra-core 1.3.2 and omegaconf 
 script), and the suite needs a newer gymnasium. So this script does not import ``sb3_twinning``, CI does not
 run it, and it has its own venv (Python 3.11, mbrl installed without its pinned dependencies)::
 
-    python3.11 -m venv /work/pets_venv
-    /work/pets_venv/bin/pip install torch  # the CPU build
-    /work/pets_venv/bin/pip install --no-deps mbrl==0.2.0
-    /work/pets_venv/bin/pip install gymnasium==0.26.3 hydra-core==1.3.2 omegaconf==2.3.0 \\
+    python3.11 -m venv pets-venv
+    pets-venv/bin/pip install torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu
+    pets-venv/bin/pip install --no-deps mbrl==0.2.0
+    pets-venv/bin/pip install gymnasium==0.26.3 hydra-core==1.3.2 omegaconf==2.3.0 \\
         antlr4-python3-runtime==4.9.3 PyYAML numpy tqdm termcolor
 
 Two consequences of the newer versions, handled here: hydra-core 1.3 instantiates nested ``_target_``
@@ -74,7 +74,7 @@ with numpy 2, gymnasium 0.26.3's passive env checker uses the removed ``np.bool8
 
 Run::
 
-    /work/pets_venv/bin/python benchmarks/pets_pendulum.py --seeds 3 --steps 2000 --out out/suite
+    pets-venv/bin/python benchmarks/pets_pendulum.py --seeds 3 --steps 2000 --out out/suite
 
 ``--time-actions N`` instead times N planned actions at the given settings (after one random episode and
 one model fit) and exits.
