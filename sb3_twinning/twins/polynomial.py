@@ -22,6 +22,7 @@ with the MLP's reverse pass (``integrator.backward_closed_mlp``).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from types import ModuleType
 
 import numpy as np
@@ -774,15 +775,22 @@ class PolynomialTwin(DigitalTwin):
         :param policy: the starting policy (not modified).
         :param n_iter: n_mb ≥ 0.
         """
+        return self._descend_policy(policy, n_iter, self.policy_gradient)
+
+    def _descend_policy(
+        self, policy: TwinPolicy, n_iter: int, gradient: Callable[[TwinPolicy], tuple]
+    ) -> tuple[TwinPolicy, OptimizationReport]:
+        """``n_iter`` ADAM iterations (rate ``policy_lr``, fresh moments) on ``gradient``'s cost, diverging
+        steps rejected; the policy unchanged if it diverges from the start."""
         if int(n_iter) != n_iter or n_iter < 0:
             raise ValueError(f"n_iter must be an integer >= 0, got {n_iter!r}")
         params = policy.params
-        cost, grad = self.policy_gradient(policy)
+        cost, grad = gradient(policy)
         if grad is None:
             return policy.with_params(params), OptimizationReport(np.array([cost]), 0, True)
         adam = Adam(params.size, self.policy_lr)
         params, costs, rejected = descend(
-            adam, params, cost, grad, lambda x: self.policy_gradient(policy.with_params(x)), n_iter
+            adam, params, cost, grad, lambda x: gradient(policy.with_params(x)), n_iter
         )
         return policy.with_params(params), OptimizationReport(np.array(costs), rejected, False)
 
@@ -807,11 +815,13 @@ class PolynomialTwin(DigitalTwin):
         :param objective: starts, horizon, γ and terminal value.
         """
         self._check_policy(policy)
-        if objective.terminal is not None:
-            cost, _ = self._policy_gradient_mlp(policy, objective)
-            return cost
         starts = self._objective_starts(objective)
-        cost = self._forward_mlp(policy, False, starts, objective.horizon, objective.discount)[1][6]
+        mlp, out = self._forward_mlp(policy, False, starts, objective.horizon, objective.discount)
+        _, _, ybar, _, _, _, cost, status, lengths, ended = out
+        if np.any(status) or not math.isfinite(cost):
+            return math.inf
+        if objective.terminal is not None:  # its value only: no adjoint pass
+            cost = self._terminal(objective, mlp, ybar, lengths, ended, cost)[0]
         return cost if math.isfinite(cost) else math.inf
 
     def objective_gradient(self, policy: TwinPolicy, objective: PolicyObjective) -> tuple:
@@ -834,22 +844,7 @@ class PolynomialTwin(DigitalTwin):
         :param n_iter: ADAM iterations ≥ 0.
         :param objective: starts, horizon, γ and terminal value.
         """
-        if int(n_iter) != n_iter or n_iter < 0:
-            raise ValueError(f"n_iter must be an integer >= 0, got {n_iter!r}")
-        params = policy.params
-        cost, grad = self.objective_gradient(policy, objective)
-        if grad is None:
-            return policy.with_params(params), OptimizationReport(np.array([cost]), 0, True)
-        adam = Adam(params.size, self.policy_lr)
-        params, costs, rejected = descend(
-            adam,
-            params,
-            cost,
-            grad,
-            lambda x: self.objective_gradient(policy.with_params(x), objective),
-            n_iter,
-        )
-        return policy.with_params(params), OptimizationReport(np.array(costs), rejected, False)
+        return self._descend_policy(policy, n_iter, lambda p: self.objective_gradient(p, objective))
 
     def rollout(self, policy: TwinPolicy) -> Trajectories:
         """The closed-loop twin episode(s) of ``policy`` in the real environment's reporting convention
