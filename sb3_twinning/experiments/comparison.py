@@ -210,6 +210,25 @@ def best_peer(comparison: Comparison, rows: list[dict[str, Any]], key: str) -> d
     return min(reached, key=lambda r: r[key]) if reached else None
 
 
+def speed_verdict(row: dict[str, Any], best: dict[str, Any] | None, key: str, threshold: float) -> str:
+    """An RT method's steps to ``threshold`` against the best peer's, and the goal's verdict (≤ 0.5×).
+
+    :param row: the method's :func:`summary` row.
+    :param best: :func:`best_peer`'s row, or None.
+    :param key: the threshold's key (:func:`threshold_key`).
+    :param threshold: the return.
+    """
+    if row[key] is None:
+        return f"never reached {threshold:g} (goal ≤ 0.5× the best peer's steps): **missed**"
+    if best is None:
+        return f"reached {threshold:g} at {row[key]}; no peer did: **met**"
+    share = row[key] / best[key]
+    verdict = "met" if share <= 0.5 else "missed"
+    return (
+        f"{share:.2f}× the steps of {best['method']} ({row[key]} vs {best[key]}; goal ≤ 0.5): **{verdict}**"
+    )
+
+
 def report_markdown(comparison: Comparison, rows: list[dict[str, Any]], figure: Path, folder: Path) -> str:
     """The comparison's section of the report: the table, RT's share of the best peer's steps, the figure.
 
@@ -245,18 +264,8 @@ def report_markdown(comparison: Comparison, rows: list[dict[str, Any]], figure: 
     best = best_peer(comparison, rows, goal)
     lines.append("")
     for r in rows:
-        if not comparison.is_rt(r["method"]):
-            continue
-        if r[goal] is None:
-            verdict = f"never reaches {thresholds[-1]:g}"
-        elif best is None:
-            verdict = f"reaches {thresholds[-1]:g} at {r[goal]} steps; no peer does"
-        else:
-            verdict = (
-                f"reaches {thresholds[-1]:g} in {r[goal] / best[goal]:.2f} of the steps of the best peer "
-                f"({best['method']}, {best[goal]})"
-            )
-        lines.append(f"- {r['method']} {verdict}; goal ≤ 0.5.")
+        if comparison.is_rt(r["method"]):
+            lines.append(f"- {r['method']}: {speed_verdict(r, best, goal, thresholds[-1])}.")
     lines += ["", f"![evaluation]({Path(figure).relative_to(folder)})", ""]
     return "\n".join(lines)
 
@@ -306,14 +315,7 @@ def suite_goals(comparison: Comparison, results: ComparisonResults, rows: list[d
     for r in rows:
         if not comparison.is_rt(r["method"]):
             continue
-        if r[key] is None:
-            speed = f"never reached {goal:g} (goal ≤ 0.5× the best peer's steps): **missed**"
-        elif best is None:
-            speed = f"reached {goal:g} at {r[key]}; no peer did: **met**"
-        else:
-            share = r[key] / best[key]
-            verdict = "met" if share <= 0.5 else "missed"
-            speed = f"{share:.2f}× the steps of {best['method']} ({r[key]} vs {best[key]}; goal ≤ 0.5): **{verdict}**"
+        speed = speed_verdict(r, best, key, goal)
         level = "met" if r["final_mean"] >= floor else "missed"
         ratio = r["time_ratio_to_own_model_free"]
         timing = (
