@@ -153,3 +153,61 @@ def test_the_generic_options_fall_back_to_the_papers_update_for_a_twin_without_o
     assert not ModelBasedConfig.of(GENERIC_MODEL_BASED).is_papers  # the generic default has options
     with pytest.raises(ValueError, match="needs a twin that optimises a PolicyObjective"):
         build(model_based={"starts": "replay"})
+
+
+class GuardedTwin(ToyTwin):
+    """A twin whose model-based update moves every weight by +0.01 and whose guard cost (any objective with
+    start states) is ``sign`` Σ w_a: with sign +1 each update makes the policy worse over the guard's
+    horizon, with −1 better. Records the horizons the guard asked for."""
+
+    supports_objectives = True
+
+    def __init__(self, sign: float) -> None:
+        super().__init__()
+        self.sign, self.horizons = sign, []
+
+    def optimize_objective(self, policy, n_iter, objective):
+        return policy.with_params(policy.params + 0.01), OptimizationReport(np.array([1.0, 0.5]))
+
+    def observation_states(self, observations):
+        return np.asarray(observations, dtype=np.float64)
+
+    def objective_cost(self, policy, objective) -> float:
+        self.horizons.append(objective.horizon)
+        return self.sign * float(np.sum(policy.params))
+
+
+@pytest.mark.parametrize(("sign", "kept"), [(1.0, False), (-1.0, True)])
+def test_the_guard_keeps_an_update_only_if_the_twin_cost_over_a_whole_episode_does_not_rise(sign, kept):
+    from rt_toy import make_toy_rt
+
+    from sb3_twinning.common.policy_types import MODEL_BASED
+
+    twin = GuardedTwin(sign)
+    model = make_toy_rt(twin=twin, model_based={"starts": "replay", "n_starts": 4, "guard": True})
+    before = model.policy.get_twin_policy(MODEL_BASED).params.copy()
+    model.learn(4 * N_STEPS)
+    after = model.policy.get_twin_policy(MODEL_BASED).params
+    assert twin.horizons and set(twin.horizons) == {N_STEPS}  # the real episode's length
+    assert np.allclose(after, before, atol=1e-6) is not kept
+    if kept:  # two updates after the two bootstrap episodes' assimilation
+        np.testing.assert_allclose(after, before + 0.01 * len(twin.horizons) / 2, atol=1e-5)
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"starts": "buffer"}, "model_based.starts must be one of"),
+        ({"n_starts": 0}, "model_based.n_starts must be an integer >= 1, got 0"),
+        ({"horizon": 2.5}, "model_based.horizon must be an integer >= 1 or None, got 2.5"),
+        ({"guard": "yes"}, "model_based.guard must be true or false, got 'yes'"),
+        ({"guard_horizon": 0}, "model_based.guard_horizon must be an integer >= 1 or None, got 0"),
+        ({"discount": 1.5}, "model_based.discount must be in"),
+        ({"gaurd": True}, "model_based has no option \\['gaurd'\\]"),
+    ],
+)
+def test_a_bad_model_based_option_is_refused(fields, message):
+    from sb3_twinning.common.model_based import ModelBasedConfig
+
+    with pytest.raises(ValueError, match=message):
+        ModelBasedConfig.of(fields)

@@ -82,15 +82,33 @@ def test_each_ablation_method_changes_one_part_of_the_generic_model_based_update
     from sb3_twinning.common.model_based import ModelBasedConfig
     from sb3_twinning.experiments.comparison import MODEL_BASED_ABLATION, PENDULUM_MODEL_BASED
     from sb3_twinning.experiments.study import build_model
-    from sb3_twinning.twins.box import GENERIC_POLICY_LR
+    from sb3_twinning.twins.box import GENERIC_POLICY_LR, GENERIC_REWARD_RIDGE
 
-    generic = (ModelBasedConfig.of(GENERIC_MODEL_BASED), GENERIC_N_MB_ITERATIONS, GENERIC_POLICY_LR)
+    generic = (
+        ModelBasedConfig.of(GENERIC_MODEL_BASED),
+        GENERIC_N_MB_ITERATIONS,
+        GENERIC_POLICY_LR,
+        GENERIC_REWARD_RIDGE,
+    )
     seen = {}
     for name in MODEL_BASED_ABLATION:
         model = build_model(PENDULUM_MODEL_BASED.study.methods[name], 0)
-        seen[name] = (model.model_based, model.n_mb_iterations, model.twin.policy_lr)
+        seen[name] = (
+            model.model_based,
+            model.n_mb_iterations,
+            model.twin.policy_lr,
+            model.twin._reward_model.ridge,
+        )
     assert seen["generic"] == generic
-    differs = {name: [i for i in range(3) if got[i] != generic[i]] for name, got in seen.items()}
+    differs = {name: [i for i in range(4) if got[i] != generic[i]] for name, got in seen.items()}
     assert differs["n_mb_30"] == [1] and differs["policy_lr_1e-3"] == [2]
-    assert differs["twin_starts"] == differs["no_terminal_value"] == differs["held_out_referee"] == [0]
-    assert seen["papers_update"] == (ModelBasedConfig(), 30, 1e-3)
+    assert differs["reward_ridge_1e-10"] == differs["reward_ridge_1"] == [3]
+    assert differs["previous_default"] == [0, 3]
+    assert (
+        differs["twin_starts"]
+        == differs["no_terminal_value"]
+        == differs["held_out_referee"]
+        == differs["no_guard"]
+        == [0]
+    )
+    assert seen["papers_update"] == (ModelBasedConfig(), 30, 1e-3, GENERIC_REWARD_RIDGE)

@@ -9,8 +9,11 @@ model-based policy whose twin cost is non-finite is reset to the model-free weig
 (mechanism 0), so that the fail can clear and the pause end. A result with non-finite weights or a diverged
 report is discarded, so the actor's weights are never corrupted. A pause that lasts
 (:class:`~sb3_twinning.common.health.ModelBasedHealth`) gives one ``RuntimeWarning`` naming the reason.
-Logs ``twin/mb_cost`` (J_a after the update), ``twin/mb_paused``, ``twin/mb_rejected``,
-``rt/mb_paused_streak`` and ``rt/degraded``.
+With the guard option (``ModelBasedConfig.guard``) an update is kept only if the twin's cost of a whole
+episode from fresh replay-buffer states does not rise. Logs ``twin/mb_cost`` (the update's objective after
+it; before it when the guard kept the old weights; inf for a rejected result), ``twin/mb_paused``,
+``twin/mb_rejected`` (a diverged or non-finite result), ``twin/mb_guarded`` and ``twin/mb_guard_rise`` (the
+guard's cost after − before), ``rt/mb_paused_streak`` and ``rt/degraded``.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import numpy as np
 
 from sb3_twinning.callbacks.base import RTStepCallback
 from sb3_twinning.common.policy_types import MODEL_BASED
+from sb3_twinning.common.twin_policies import TwinPolicy
 
 
 class ModelBasedUpdateCallback(RTStepCallback):
@@ -63,8 +67,24 @@ class ModelBasedUpdateCallback(RTStepCallback):
         else:
             updated, report = model.twin.optimize_objective(policy, model.n_mb_iterations, objective)
         accepted = not report.diverged and bool(np.all(np.isfinite(updated.params)))
+        self.logger.record("twin/mb_rejected", float(not accepted))
+        cost = float(report.costs[-1]) if accepted and len(report.costs) else float("inf")
+        if accepted and model.model_based.guard and not self._guard_keeps(policy, updated):
+            accepted, cost = False, float(report.costs[0]) if len(report.costs) else float("inf")
         if accepted:
             model.policy.set_twin_policy(MODEL_BASED, updated)
-        self.logger.record("twin/mb_rejected", float(not accepted))
-        cost = float(report.costs[-1]) if len(report.costs) else float("inf")
-        self.logger.record("twin/mb_cost", cost if accepted and np.isfinite(cost) else float("inf"))
+        self.logger.record("twin/mb_cost", cost if np.isfinite(cost) else float("inf"))
+
+    def _guard_keeps(self, policy: TwinPolicy, updated: TwinPolicy) -> bool:
+        """Whether the twin's cost of a whole episode (the guard's objective) did not rise with the update.
+
+        :param policy: the model-based actor before the update.
+        :param updated: after it.
+        """
+        model = self.rt
+        guard = model.model_based_objective("guard")
+        before, after = model.twin.objective_cost(policy, guard), model.twin.objective_cost(updated, guard)
+        rise = after - before
+        self.logger.record("twin/mb_guard_rise", rise if np.isfinite(rise) else float("inf"))
+        self.logger.record("twin/mb_guarded", float(not after <= before))
+        return after <= before

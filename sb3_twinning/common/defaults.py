@@ -73,11 +73,17 @@ PAPER_SETTINGS: dict[str, Any] = {
 #: RT loop (N_e = 5 bootstrap episodes and D_A, n_G = 50, the referee's Table 1), and the model-based update
 #: that won the ablation of ``docs/any-env.md`` (``reproduce pendulum-mb``): n_mb = 100 ADAM iterations per
 #: episode (:data:`GENERIC_N_MB_ITERATIONS`) from 32 start states drawn from the replay buffer, with the
-#: model-free critic's terminal value (:data:`GENERIC_MODEL_BASED`).
+#: model-free critic's terminal value and the guard that keeps an update only if the twin's cost over a whole
+#: episode does not rise (:data:`GENERIC_MODEL_BASED`).
 #: n_mb of the generic defaults (the paper's 30 with the paper's update).
 GENERIC_N_MB_ITERATIONS = 100
 #: The generic model-based update (:class:`~sb3_twinning.common.model_based.ModelBasedConfig` fields).
-GENERIC_MODEL_BASED: dict[str, Any] = {"starts": "replay", "n_starts": 32, "terminal_value": True}
+GENERIC_MODEL_BASED: dict[str, Any] = {
+    "starts": "replay",
+    "n_starts": 32,
+    "terminal_value": True,
+    "guard": True,
+}
 GENERIC_SETTINGS: dict[str, Any] = {
     "learning_rate": 1e-3,
     "buffer_size": 1_000_000,

@@ -12,6 +12,12 @@ n_mb ADAM steps per real episode. :class:`ModelBasedConfig` adds, each an option
   local optima of a truncated sum; its gradient seeds the twin's adjoint at the horizon and adds
   ∂Q/∂a ∂π/∂w_a there (:class:`CriticTerminalValue`);
 - ``horizon``: H of the update (None: the twin's);
+- ``guard=True``: an update is kept only if the twin's undiscounted cost over ``guard_horizon`` steps (None:
+  the real episode's length, else the twin's horizon) from ``n_starts`` states drawn afresh from D_R, without
+  a terminal value, is not higher after it than before. The terminal value is the critic's, and the
+  model-based actor can climb the critic's errors at e_H while the twin, run for a whole episode, sees the
+  cost rise (Pendulum-v1, fitted reward: a swung-up actor went −98 → −996 in one update, the twin predicting
+  1 154 against the real 1 179);
 - ``referee_starts="replay"``: the referee's twin costs J_live and J_idle (switch and clone, §3.4) are
   measured from states drawn afresh from D_R, which the model-based actor was not optimised on (the paper:
   the twin's own start states, on which the model-based actor is optimised, so a clone can lock the
@@ -53,6 +59,9 @@ class ModelBasedConfig:
         paper's undiscounted J_a).
     :param referee_starts: ``"twin"`` (the paper) or ``"replay"``: the referee's J_live and J_idle from
         ``n_starts`` states of the replay buffer the update did not draw.
+    :param guard: keep an update only if the twin's cost over ``guard_horizon`` steps does not rise.
+    :param guard_horizon: steps of the guard's twin episodes; None: the real episode's length (the twin's
+        horizon if unknown).
     """
 
     starts: str = "twin"
@@ -61,6 +70,8 @@ class ModelBasedConfig:
     terminal_value: bool = False
     discount: float | None = None
     referee_starts: str = "twin"
+    guard: bool = False
+    guard_horizon: int | None = None
 
     def __post_init__(self) -> None:
         for name in ("starts", "referee_starts"):
@@ -70,8 +81,13 @@ class ModelBasedConfig:
             raise ValueError(f"model_based.n_starts must be an integer >= 1, got {self.n_starts!r}")
         if self.horizon is not None and (not is_integer(self.horizon) or self.horizon < 1):
             raise ValueError(f"model_based.horizon must be an integer >= 1 or None, got {self.horizon!r}")
-        if not isinstance(self.terminal_value, bool):
-            raise ValueError(f"model_based.terminal_value must be true or false, got {self.terminal_value!r}")
+        for name in ("terminal_value", "guard"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"model_based.{name} must be true or false, got {getattr(self, name)!r}")
+        if self.guard_horizon is not None and (not is_integer(self.guard_horizon) or self.guard_horizon < 1):
+            raise ValueError(
+                f"model_based.guard_horizon must be an integer >= 1 or None, got {self.guard_horizon!r}"
+            )
         if self.discount is not None and not (
             isinstance(self.discount, int | float)
             and not isinstance(self.discount, bool)

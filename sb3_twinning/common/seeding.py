@@ -28,6 +28,15 @@ def starts_rng(seed: int | None) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[2])
 
 
+def guard_rng(seed: int | None) -> np.random.Generator:
+    """The generator an RT model with ``seed`` draws the start states of its model-based guard from
+    (``ModelBasedConfig.guard``), independent of :func:`starts_rng`.
+
+    :param seed: the model's seed.
+    """
+    return np.random.default_rng(np.random.SeedSequence(seed).spawn(4)[3])
+
+
 def bootstrap_rng(seed: int | None) -> np.random.Generator:
     """The generator an RT model with ``seed`` draws its bootstrap sequences from (shared with the baseline).
 

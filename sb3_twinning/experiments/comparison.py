@@ -410,8 +410,15 @@ def _pendulum() -> Comparison:
 MODEL_BASED_ABLATION: dict[str, dict[str, Any]] = {
     "generic": {},
     "papers_update": {"model_based": {}, "n_mb_iterations": 30, "twin_kwargs": {"policy_lr": 1e-3}},
-    "twin_starts": {"model_based": {"terminal_value": True}},
-    "no_terminal_value": {"model_based": {"starts": "replay", "n_starts": 32}},
+    "previous_default": {  # neither the guard nor the reward's ridge (the default before both)
+        "model_based": {"starts": "replay", "n_starts": 32, "terminal_value": True},
+        "twin_kwargs": {"reward_ridge": 1e-10},
+    },
+    "no_guard": {"model_based": {"starts": "replay", "n_starts": 32, "terminal_value": True}},
+    "reward_ridge_1e-10": {"twin_kwargs": {"reward_ridge": 1e-10}},
+    "reward_ridge_1": {"twin_kwargs": {"reward_ridge": 1.0}},
+    "twin_starts": {"model_based": {"terminal_value": True, "guard": True}},
+    "no_terminal_value": {"model_based": {"starts": "replay", "n_starts": 32, "guard": True}},
     "n_mb_30": {"n_mb_iterations": 30},
     "policy_lr_1e-3": {"twin_kwargs": {"policy_lr": 1e-3}},
     "held_out_referee": {
@@ -419,6 +426,7 @@ MODEL_BASED_ABLATION: dict[str, dict[str, Any]] = {
             "starts": "replay",
             "n_starts": 32,
             "terminal_value": True,
+            "guard": True,
             "referee_starts": "replay",
         }
     },

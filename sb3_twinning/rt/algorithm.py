@@ -58,7 +58,7 @@ from sb3_twinning.common.noise import resolve_action_noise
 from sb3_twinning.common.policy_types import MODEL_BASED, POLICY_TYPES
 from sb3_twinning.common.referee import Referee, RefereeConfig
 from sb3_twinning.common.rt_env import check_rt_env, check_rt_spaces, time_limit
-from sb3_twinning.common.seeding import rt_rngs, starts_rng
+from sb3_twinning.common.seeding import guard_rng, rt_rngs, starts_rng
 from sb3_twinning.common.settings import default_settings, unwrapped_env
 from sb3_twinning.common.twin import DigitalTwin, PolicyObjective, safe_predicted_cost
 from sb3_twinning.common.twin_start import DefaultTwinProvider, resolve_twin
@@ -352,6 +352,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
         )
         self._model_based_given = model_based is not None
         self._starts_rng = starts_rng(seed)
+        self._guard_rng = guard_rng(seed)
         self.assimilation_buffer = AssimilationBuffer(int(chosen["assimilation_size"]), assimilation_strategy)
         self.twin: DigitalTwin | None = None
         self.twin_factory: Callable[[], DigitalTwin] | None = None
@@ -636,20 +637,33 @@ class RTAlgorithm(OffPolicyAlgorithm):
     # -- learn ---------------------------------------------------------------------------------------
     # -- steps 5-7: the model-based options ------------------------------------------------------------
     def model_based_objective(self, purpose: str) -> PolicyObjective | None:
-        """What the model-based update (``purpose="update"``) or the referee's twin costs (``"referee"``)
-        evaluate under :attr:`model_based` (:class:`~sb3_twinning.common.model_based.ModelBasedConfig`); None
-        for the paper's J_a from the twin's own start states.
+        """What the model-based update (``purpose="update"``), the referee's twin costs (``"referee"``) or the
+        update's guard (``"guard"``) evaluate under :attr:`model_based`
+        (:class:`~sb3_twinning.common.model_based.ModelBasedConfig`); None for the paper's J_a from the twin's
+        own start states.
 
         The update draws its start states from the replay buffer afresh each time (``starts="replay"``), adds
         the model-free critic's terminal value once the model-free branch has trained, and uses its
         ``horizon`` and ``discount``; the referee draws its own start states (``referee_starts="replay"``) and
-        evaluates the undiscounted J_a over the twin's horizon, without a terminal value.
+        evaluates the undiscounted J_a over the twin's horizon, without a terminal value; the guard draws its
+        own and evaluates the undiscounted cost over ``guard_horizon`` (None: the real episode's length).
 
-        :param purpose: ``"update"`` or ``"referee"``.
+        :param purpose: ``"update"``, ``"referee"`` or ``"guard"``.
         """
-        if purpose not in ("update", "referee"):
-            raise ValueError(f"purpose must be 'update' or 'referee', got {purpose!r}")
+        if purpose not in ("update", "referee", "guard"):
+            raise ValueError(f"purpose must be 'update', 'referee' or 'guard', got {purpose!r}")
         config, update = self.model_based, purpose == "update"
+        assert self.twin is not None
+        if purpose == "guard":
+            drawn = (
+                None
+                if self.replay_buffer is None
+                else replay_observations(self.replay_buffer, config.n_starts, self._guard_rng)
+            )
+            return PolicyObjective(
+                starts=None if drawn is None else self.twin.observation_states(drawn),
+                horizon=config.guard_horizon or self.episode_steps or None,
+            )
         terminal = update and config.terminal_value and self.n_real_episodes > self.n_bootstrap_episodes
         horizon = config.horizon if update else None
         discount = 1.0
@@ -664,7 +678,6 @@ class RTAlgorithm(OffPolicyAlgorithm):
             observations = replay_observations(self.replay_buffer, config.n_starts, self._starts_rng)
         if observations is None and not terminal and horizon is None and discount == 1.0:
             return None
-        assert self.twin is not None
         return PolicyObjective(
             starts=None if observations is None else self.twin.observation_states(observations),
             horizon=horizon,

@@ -166,6 +166,7 @@ def box_twin(
     horizon: int = 50,
     degree: int = 2,
     reward: SymbolicReward | None = None,
+    reward_ridge: float = 1e-10,
     known_terms: KnownTerms | None = None,
     state_scale: Sequence[float] | None = None,
     rate_scale: Sequence[float] | None = None,
@@ -183,6 +184,7 @@ def box_twin(
     :param horizon: H, steps of a policy episode in the twin (from the recorded start states).
     :param degree: highest monomial degree of the closure (and of the fitted reward model).
     :param reward: the env's reward as a differentiable expression; None fits a polynomial model.
+    :param reward_ridge: the fitted model's Tikhonov weight (:class:`PolynomialReward` ``ridge``).
     :param known_terms: known part of dy/dt, or None.
     :param state_scale: y_ref (default: the observation bounds, 1 where unbounded).
     :param rate_scale: o, the closure's output scale per state entry (default y_ref per unit time).
@@ -215,7 +217,7 @@ def box_twin(
     if y_ref.shape != (d,) or rate.shape != (d,) or np.any(y_ref <= 0) or np.any(rate <= 0):
         raise ValueError(f"state_scale and rate_scale must be {d} positive numbers")
     constants = np.concatenate([1.0 / y_ref, 1.0 / a_ref, rate])
-    twin_reward = reward if reward is not None else PolynomialReward(y_ref, a_ref, degree)
+    twin_reward = reward if reward is not None else PolynomialReward(y_ref, a_ref, degree, ridge=reward_ridge)
     kwargs.setdefault("substeps", 2)
     return BoxTwin(
         box_system(d, m, known_terms),
@@ -299,6 +301,13 @@ def closure_weights(twin: PolynomialTwin, terms: dict[tuple[int, str], float]) -
 #: ``docs/any-env.md`` with 100 iterations per episode from replay-buffer starts: 1e-3 and 3e-3 learn slower,
 #: 1e-2 does not learn; the drone's 0.02 is for its linear eq.-6 actor).
 GENERIC_POLICY_LR = 5e-3
+#: The fitted reward's Tikhonov weight in the generic defaults (:class:`PolynomialReward` ``ridge``, relative to
+#: the mean squared feature). Its features of y_k and y_{k+1} are nearly collinear (y_{k+1} ≈ y_k + Δt f), so
+#: the least-squares fit with a negligible weight (1e-10) has coefficients of several hundred that cancel on
+#: the data and not off it: on Pendulum-v1 it predicted up to +15 per step at the upright state the bootstrap
+#: episodes had not reached (the true reward is ≤ 0). The ablation of ``docs/any-env.md``: 1e-3 and 1e-2 leave
+#: dips and a seed at −373, 0.1 and 1 none; 0.1 keeps the model's own error at half of 1's.
+GENERIC_REWARD_RIDGE = 0.1
 #: Exact rewards shipped with the package, by name (what a YAML file's ``twin_kwargs.reward`` may select).
 KNOWN_REWARDS: dict[str, Callable[[Any, Any, Any], Any]] = {"pendulum": pendulum_reward}
 #: Termination conditions shipped with the package, by name (``twin_kwargs.termination``).
@@ -319,7 +328,7 @@ def box_twin_factory(
     """A picklable factory of the default twin of an env that has no twin of its own: :func:`box_twin` on the
     spaces the agent sees, Δt = ``env.unwrapped.dt`` (else 1), horizon H = min(50, episode length), degree 2,
     windows of 10 steps for J_p, the model-based ADAM rate :data:`GENERIC_POLICY_LR`, the fitted polynomial
-    reward unless ``reward`` names one of
+    reward (Tikhonov weight :data:`GENERIC_REWARD_RIDGE`) unless ``reward`` names one of
     :data:`KNOWN_REWARDS` or is a :class:`SymbolicReward`, and no termination unless ``termination`` names
     one of :data:`KNOWN_TERMINATIONS` or is a :class:`SymbolicTermination`; every observation entry with
     finite Box bounds is treated as one the env may clip there (``clipped="auto"``).
@@ -360,6 +369,7 @@ def box_twin_factory(
         "horizon": min(50, episode_length) if episode_length else 50,
         "fit_window": 10,
         "policy_lr": GENERIC_POLICY_LR,
+        "reward_ridge": GENERIC_REWARD_RIDGE,
         "seed": seed,
         **kwargs,
     }
