@@ -14,7 +14,8 @@ evaluated in the real env on the study's 10 fixed-seed deterministic episodes
 - ``visited-40 H50``: 40 states visited by 5 random-action episodes (every 25th step), H = 50.
 
 Prints the seed-mean evaluation return per variant and iteration count, the iterations until it first
-reaches −400 and −200, and the time per iteration. RT runs ``n_mb`` = 100 iterations per real episode.
+reaches −400 and −200, and the time per iteration. RT runs ``n_mb`` iterations per real episode (30 in the
+generic defaults).
 """
 
 from __future__ import annotations

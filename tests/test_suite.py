@@ -101,14 +101,22 @@ def test_each_ablation_method_changes_one_part_of_the_generic_model_based_update
         )
     assert seen["generic"] == generic
     differs = {name: [i for i in range(4) if got[i] != generic[i]] for name, got in seen.items()}
-    assert differs["n_mb_30"] == [1] and differs["policy_lr_1e-3"] == [2]
-    assert differs["reward_ridge_1e-10"] == differs["reward_ridge_1"] == [3]
-    assert differs["previous_default"] == [0, 3]
+    assert differs["n_mb_100"] == [1] and differs["policy_lr_1e-3"] == [2]
+    assert differs["reward_ridge_1e-10"] == differs["reward_ridge_0.1"] == [3]
+    assert differs["previous_default"] == [0, 1, 3]
     assert (
         differs["twin_starts"]
         == differs["no_terminal_value"]
-        == differs["held_out_referee"]
+        == differs["papers_referee"]
         == differs["no_guard"]
         == [0]
     )
+    one = {"twin_starts": "starts", "no_terminal_value": "terminal_value", "papers_referee": "referee_starts"}
+    for name, field in {**one, "no_guard": "guard"}.items():  # exactly one option differs
+        mine, default = seen[name][0], generic[0]
+        assert [
+            f
+            for f in ("starts", "terminal_value", "guard", "referee_starts")
+            if getattr(mine, f) != getattr(default, f)
+        ] == [field]
     assert seen["papers_update"] == (ModelBasedConfig(), 30, 1e-3, GENERIC_REWARD_RIDGE)

@@ -71,18 +71,22 @@ PAPER_SETTINGS: dict[str, Any] = {
 #: GP bootstrap episodes are the warm-up, so the updates start after them), an MLP actor of 64 × 64 ReLU
 #: units (the twin differentiates it: its cost grows with the actor) and SB3's 400 × 300 critic, the paper's
 #: RT loop (N_e = 5 bootstrap episodes and D_A, n_G = 50, the referee's Table 1), and the model-based update
-#: that won the ablation of ``docs/any-env.md`` (``reproduce pendulum-mb``): n_mb = 100 ADAM iterations per
+#: that won the ablation of ``docs/any-env.md`` (``reproduce pendulum-mb``): n_mb = 30 ADAM iterations per
 #: episode (:data:`GENERIC_N_MB_ITERATIONS`) from 32 start states drawn from the replay buffer, with the
-#: model-free critic's terminal value and the guard that keeps an update only if the twin's cost over a whole
-#: episode does not rise (:data:`GENERIC_MODEL_BASED`).
-#: n_mb of the generic defaults (the paper's 30 with the paper's update).
-GENERIC_N_MB_ITERATIONS = 100
+#: model-free critic's terminal value, the guard that keeps an update only if the twin's cost over a whole
+#: episode does not rise, and the referee's twin costs from replay-buffer states the update did not draw
+#: (:data:`GENERIC_MODEL_BASED`).
+#: n_mb of the generic defaults: the paper's 30. With the guard and the fitted reward's ridge, 100 iterations
+#: swing Pendulum-v1 up no sooner (6 seeds: −118 vs −139 at 1 200 steps, −114 vs −115 at 4 000) at 1.6× the
+#: time per env step (16.5 vs 10.3 ms).
+GENERIC_N_MB_ITERATIONS = 30
 #: The generic model-based update (:class:`~sb3_twinning.common.model_based.ModelBasedConfig` fields).
 GENERIC_MODEL_BASED: dict[str, Any] = {
     "starts": "replay",
     "n_starts": 32,
     "terminal_value": True,
     "guard": True,
+    "referee_starts": "replay",
 }
 GENERIC_SETTINGS: dict[str, Any] = {
     "learning_rate": 1e-3,

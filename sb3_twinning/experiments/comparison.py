@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from sb3_twinning.common.defaults import GENERIC_MODEL_BASED
 from sb3_twinning.experiments.protocols import EVALUATION_FIELDS, PeriodicEvaluation
 from sb3_twinning.experiments.report import RunCounts, mean_std_text
 from sb3_twinning.experiments.runner import InvalidResult, read_result
@@ -405,31 +406,25 @@ def _pendulum() -> Comparison:
 
 
 #: The ablation of the generic model-based update (:data:`~sb3_twinning.common.defaults.GENERIC_MODEL_BASED`,
-#: n_mb = 100, policy_lr 5e-3): method name → RTDDPG's arguments beyond the generic defaults (YAML form), each
-#: taking one part away (or adding one option) with the rest as the default.
+#: :data:`~sb3_twinning.common.defaults.GENERIC_N_MB_ITERATIONS`, policy_lr 5e-3, the fitted reward's ridge
+#: :data:`~sb3_twinning.twins.box.GENERIC_REWARD_RIDGE`): method name → RTDDPG's arguments beyond the generic
+#: defaults (YAML form), each changing one part with the rest as the default.
 MODEL_BASED_ABLATION: dict[str, dict[str, Any]] = {
     "generic": {},
-    "papers_update": {"model_based": {}, "n_mb_iterations": 30, "twin_kwargs": {"policy_lr": 1e-3}},
-    "previous_default": {  # neither the guard nor the reward's ridge (the default before both)
+    "papers_update": {"model_based": {}, "twin_kwargs": {"policy_lr": 1e-3}},
+    "previous_default": {  # the default before the guard, the reward's ridge and the held-out referee
         "model_based": {"starts": "replay", "n_starts": 32, "terminal_value": True},
+        "n_mb_iterations": 100,
         "twin_kwargs": {"reward_ridge": 1e-10},
     },
-    "no_guard": {"model_based": {"starts": "replay", "n_starts": 32, "terminal_value": True}},
+    "no_guard": {"model_based": {**GENERIC_MODEL_BASED, "guard": False}},
     "reward_ridge_1e-10": {"twin_kwargs": {"reward_ridge": 1e-10}},
-    "reward_ridge_1": {"twin_kwargs": {"reward_ridge": 1.0}},
-    "twin_starts": {"model_based": {"terminal_value": True, "guard": True}},
-    "no_terminal_value": {"model_based": {"starts": "replay", "n_starts": 32, "guard": True}},
-    "n_mb_30": {"n_mb_iterations": 30},
+    "reward_ridge_0.1": {"twin_kwargs": {"reward_ridge": 0.1}},
+    "twin_starts": {"model_based": {**GENERIC_MODEL_BASED, "starts": "twin"}},
+    "no_terminal_value": {"model_based": {**GENERIC_MODEL_BASED, "terminal_value": False}},
+    "papers_referee": {"model_based": {**GENERIC_MODEL_BASED, "referee_starts": "twin"}},
+    "n_mb_100": {"n_mb_iterations": 100},
     "policy_lr_1e-3": {"twin_kwargs": {"policy_lr": 1e-3}},
-    "held_out_referee": {
-        "model_based": {
-            "starts": "replay",
-            "n_starts": 32,
-            "terminal_value": True,
-            "guard": True,
-            "referee_starts": "replay",
-        }
-    },
 }
 
 
