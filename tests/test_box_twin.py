@@ -282,3 +282,9 @@ def test_the_default_twin_treats_every_bounded_observation_entry_as_clipped():
     np.testing.assert_array_equal(twin.clip_bounds, [1.0, np.inf])
     with pytest.raises(ValueError, match="clipped must be a list of observation entries or 'auto'"):
         box_twin_factory(env, clipped="all")
+
+
+@pytest.mark.parametrize("ridge", [-1.0, float("nan"), float("inf"), "1"])
+def test_a_bad_reward_ridge_is_refused(ridge):
+    with pytest.raises(ValueError, match="the reward model's ridge must be a finite number >= 0, got"):
+        box_twin(OBS, ACT, dt=0.05, reward_ridge=ridge)

@@ -306,8 +306,8 @@ GENERIC_POLICY_LR = 5e-3
 #: the least-squares fit with a negligible weight (1e-10) has coefficients of several hundred that cancel on
 #: the data and not off it: on Pendulum-v1 it predicted up to +15 per step at the upright state the bootstrap
 #: episodes had not reached (the true reward is ≤ 0). Measured on Pendulum-v1 (``docs/any-env.md``): 1e-3 and
-#: 1e-2 leave dips and a seed at −373, 0.1 and 1 none, 1 the steadiest (−109.3 ± 1.0 after 4 000 steps in
-#: the ablation; its model's own error is twice 0.1's, which the policy does not feel).
+#: 1e-2 leave dips and a seed at −373, 0.1 and 1 none, 1 the steadiest (the ablation: −110.2 ± 0.5 after
+#: 4 000 steps against −117.6 ± 7.5 at 0.1; its model's own error is twice 0.1's, which the policy does not feel).
 GENERIC_REWARD_RIDGE = 1.0
 #: Exact rewards shipped with the package, by name (what a YAML file's ``twin_kwargs.reward`` may select).
 KNOWN_REWARDS: dict[str, Callable[[Any, Any, Any], Any]] = {"pendulum": pendulum_reward}
