@@ -655,13 +655,8 @@ class RTAlgorithm(OffPolicyAlgorithm):
         config, update = self.model_based, purpose == "update"
         assert self.twin is not None
         if purpose == "guard":
-            drawn = (
-                None
-                if self.replay_buffer is None
-                else replay_observations(self.replay_buffer, config.n_starts, self._guard_rng)
-            )
             return PolicyObjective(
-                starts=None if drawn is None else self.twin.observation_states(drawn),
+                starts=self._replay_starts(self._guard_rng),
                 horizon=config.guard_horizon or self.episode_steps or None,
             )
         terminal = update and config.terminal_value and self.n_real_episodes > self.n_bootstrap_episodes
@@ -671,21 +666,31 @@ class RTAlgorithm(OffPolicyAlgorithm):
             discount = (
                 config.discount if config.discount is not None else (float(self.gamma) if terminal else 1.0)
             )
-        observations = None
-        if (
-            config.starts if update else config.referee_starts
-        ) == "replay" and self.replay_buffer is not None:
-            observations = replay_observations(self.replay_buffer, config.n_starts, self._starts_rng)
-        if observations is None and not terminal and horizon is None and discount == 1.0:
+        starts = None
+        if (config.starts if update else config.referee_starts) == "replay":
+            starts = self._replay_starts(self._starts_rng)
+        if starts is None and not terminal and horizon is None and discount == 1.0:
             return None
         return PolicyObjective(
-            starts=None if observations is None else self.twin.observation_states(observations),
+            starts=starts,
             horizon=horizon,
             discount=discount,
             terminal=CriticTerminalValue(self.critic, self.policy.mb_actor, self.policy._act)
             if terminal
             else None,
         )
+
+    def _replay_starts(self, rng: np.random.Generator) -> np.ndarray | None:
+        """``model_based.n_starts`` observations drawn from the replay buffer as the twin's reported states, or
+        None while it is empty (or absent).
+
+        :param rng: the generator that draws them (the update's and referee's, or the guard's).
+        """
+        assert self.twin is not None
+        if self.replay_buffer is None:
+            return None
+        drawn = replay_observations(self.replay_buffer, self.model_based.n_starts, rng)
+        return None if drawn is None else self.twin.observation_states(drawn)
 
     def rt_callbacks(self) -> list[BaseCallback]:
         """The RT steps as callbacks, in running order (the referee first: it closes the previous episode)."""

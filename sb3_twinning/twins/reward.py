@@ -17,12 +17,13 @@ from __future__ import annotations
 
 import inspect
 import itertools
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from sb3_twinning.common.validation import is_real
 
 #: ``(y, a, y_next, p, c) -> sympy expression``: entries are indexable sympy objects.
 RewardBuilder = Callable[[Any, Any, Any, Any, Any], Any]
@@ -215,12 +216,7 @@ class PolynomialReward:
         self.action_scale = np.asarray(action_scale, dtype=np.float64)
         if np.any(self.state_scale <= 0) or np.any(self.action_scale <= 0):
             raise ValueError("reward model scales must be positive")
-        if not (
-            isinstance(ridge, int | float)
-            and not isinstance(ridge, bool)
-            and math.isfinite(ridge)
-            and ridge >= 0
-        ):
+        if not (is_real(ridge) and ridge >= 0):
             raise ValueError(f"the reward model's ridge must be a finite number >= 0, got {ridge!r}")
         self.degree, self.ridge = int(degree), float(ridge)
         n_s, n_a = self.state_scale.size, self.action_scale.size
