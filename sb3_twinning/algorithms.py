@@ -6,9 +6,9 @@ default ``-conf`` files), the CLI (``sb3-twinning train --algo``), the studies
 files (:attr:`Algorithm.hyperparams`) all look algorithms up in :data:`ALGORITHMS`. Adding an algorithm is
 its package folder (e.g. ``sb3_twinning/rtsac/``) and one entry below.
 
-Search spaces (``-optimize``) are Optuna parameter → (low, high, log); they keep rl-zoo3's names
-(``one_minus_gamma``, ``batch_size_pow``, ...; its ``train_freq`` is not sampled: RT trains once per
-episode) and each range contains the shipped value (in the comment). The sampled values become
+Search spaces (``-optimize``) are Optuna parameter → (low, high, log), or a :class:`Choice` of options; they
+keep rl-zoo3's names (``one_minus_gamma``, ``batch_size_pow``, ...; its ``train_freq`` is not sampled: RT
+trains once per episode) and each range contains the shipped value (in the comment). The sampled values become
 constructor arguments through :func:`sb3_twinning.zoo.convert_params`.
 """
 
@@ -27,8 +27,23 @@ from sb3_twinning.rtddpg import RTDDPG
 from sb3_twinning.rtsac import RTSAC
 from sb3_twinning.rttd3 import RTTD3
 
-#: Optuna space → (low, high, log) of a search space.
-SearchSpace = Mapping[str, tuple[float, float, bool]]
+
+@dataclass(frozen=True)
+class Choice:
+    """A categorical parameter of a search space (Optuna's ``suggest_categorical``).
+
+    :param options: the values it takes (bools, strings or numbers), the shipped one first.
+    """
+
+    options: tuple[bool | str | int | float, ...]
+
+    def __post_init__(self) -> None:
+        if len(self.options) < 2:
+            raise ValueError(f"a Choice needs at least two options, got {self.options!r}")
+
+
+#: Optuna parameter → (low, high, log) or a :class:`Choice`, of a search space.
+SearchSpace = Mapping[str, "tuple[float, float, bool] | Choice"]
 
 #: DDPG's settings, in every sampler here (the DDPG baseline's and the RT samplers).
 DDPG_SEARCH_SPACE: SearchSpace = MappingProxyType(
@@ -41,10 +56,23 @@ DDPG_SEARCH_SPACE: SearchSpace = MappingProxyType(
         "noise_std": (0.0, 0.5, False),  # on the scaled action; 0.1 (0: no exploration noise)
     }
 )
-#: RT's own settings (keys of the zoo's tunable RT classes: the twin's two ADAM rates, the referee's
-#: thresholds), sampled next to the model-free algorithm's.
+#: The model-based update's options (``model_based_<field>`` keys of the tunable RT classes,
+#: :class:`~sb3_twinning.common.model_based.ModelBasedConfig`), the paper's value first: the critic's terminal
+#: value, replay-buffer start states (``n_starts`` stays as configured) for the update and the referee, the
+#: guard.
+MODEL_BASED_SEARCH_SPACE: SearchSpace = MappingProxyType(
+    {
+        "model_based_terminal_value": Choice((False, True)),
+        "model_based_starts": Choice(("twin", "replay")),
+        "model_based_referee_starts": Choice(("twin", "replay")),
+        "model_based_guard": Choice((False, True)),
+    }
+)
+#: RT's own settings (keys of the tunable RT classes, :mod:`sb3_twinning.tuning`: the model-based update's
+#: options, the twin's two ADAM rates, the referee's thresholds), sampled next to the model-free algorithm's.
 RT_SEARCH_SPACE: SearchSpace = MappingProxyType(
     {
+        **MODEL_BASED_SEARCH_SPACE,
         "n_twin_iterations": (5, 100, True),  # n_G; 50
         "n_mb_iterations": (5, 100, True),  # n_mb; 30
         "twin_lr": (1e-3, 0.1, True),  # the twins' default 0.02

@@ -20,12 +20,11 @@ in a checkout). Needs the optional extra ``pip install 'sb3-twinning[zoo]'``.
 
 Hyperparameter tuning (``-optimize``, rl-zoo3's Optuna integration; ``docs/tuning.md``): rl-zoo3 samples
 each registered algorithm's search space (:attr:`~sb3_twinning.algorithms.Algorithm.search_space`: DDPG's
-settings, TD3's additions, RT's own) with :func:`make_sampler` and builds :func:`tunable` classes, which
-take two kinds of keys besides the algorithm's arguments (also in a YAML file or ``--hyperparams``):
-``twin_lr`` and ``twin_policy_lr``, the twin's ADAM rates of the fit (n_G loop) and of the model-based
-policy (n_mb loop), set on whichever twin the model uses (the drone's own twin has no constructor argument
-for them); and ``referee_<field>``, one field of :class:`~sb3_twinning.common.referee.RefereeConfig` that
-replaces that field of ``referee`` and keeps the others.
+settings, TD3's additions, RT's own) with :func:`make_sampler` and builds
+:func:`~sb3_twinning.tuning.tunable` classes, which also take the tuning keys of :mod:`sb3_twinning.tuning`
+(also in a YAML file or ``--hyperparams``): ``twin_lr`` and ``twin_policy_lr`` (the twin's ADAM rates),
+``referee_<field>`` (one field of the referee's configuration) and ``model_based_<field>`` (one option of
+the model-based update).
 
 Files are data (``docs/security.md``): rl-zoo3 runs code from the files it reads (it ``eval``s
 ``policy_kwargs`` strings, imports the classes a file names, execs a ``.py`` ``-conf``, and ``enjoy`` reads
@@ -44,19 +43,17 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import math
 import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any
 
 import yaml
 
-from sb3_twinning.algorithms import ALGORITHMS, INT_PARAMS, Algorithm, SearchSpace
+from sb3_twinning.algorithms import ALGORITHMS, INT_PARAMS, Algorithm, Choice, SearchSpace
 from sb3_twinning.common.noise import ACTION_NOISES, make_action_noise
-from sb3_twinning.common.referee import RefereeConfig
 from sb3_twinning.hyperparams.reader import ALLOWED_NAMES, parse_policy_kwargs
-from sb3_twinning.rt.algorithm import RTAlgorithm
+from sb3_twinning.tuning import tunable
 
 COMMANDS = ("train", "enjoy")
 USAGE = f"usage: python -m sb3_twinning.zoo {{{','.join(COMMANDS)}}} [rl-zoo3 arguments]"
@@ -64,15 +61,14 @@ MISSING = "rl-zoo3 is an optional extra: pip install 'sb3-twinning[zoo]'"
 #: The registry entries this module adds to rl-zoo3.
 ZOO_ALGORITHMS: dict[str, Algorithm] = {name: entry for name, entry in ALGORITHMS.items() if entry.in_zoo}
 
-#: Keys of the tunable algorithms that set the twin's ADAM rates (``twin.lr``, ``twin.policy_lr``).
-TWIN_RATES = {"twin_lr": "lr", "twin_policy_lr": "policy_lr"}
-#: Prefix of the tunable algorithms' keys that replace one field of the referee configuration.
-REFEREE_PREFIX = "referee_"
 
-
-def _suggest(trial: Any, space: dict[str, tuple[float, float, bool]]) -> dict[str, Any]:
+def _suggest(trial: Any, space: SearchSpace) -> dict[str, Any]:
     params: dict[str, Any] = {}
-    for name, (low, high, log) in space.items():
+    for name, spec in space.items():
+        if isinstance(spec, Choice):
+            params[name] = trial.suggest_categorical(name, list(spec.options))
+            continue
+        low, high, log = spec
         if name in INT_PARAMS:
             params[name] = trial.suggest_int(name, int(low), int(high), log=log)
         else:
@@ -143,74 +139,6 @@ def make_sampler(name: str) -> Sampler:
 
     sampler.__name__ = sampler.__qualname__ = f"sample_{name}_params"
     return sampler
-
-
-# -- the algorithms the samplers' keys reach -------------------------------------------------------------
-def set_twin_rates(twin: Any, twin_lr: float | None = None, twin_policy_lr: float | None = None) -> None:
-    """Set the twin's ADAM rates: ``lr`` of the fit (n_G loop), ``policy_lr`` of the model-based policy.
-
-    :param twin: the model's twin (e.g. ``FWMAVTwin``, ``PolynomialTwin``).
-    :param twin_lr: new ``twin.lr``, or None to keep it.
-    :param twin_policy_lr: new ``twin.policy_lr``, or None to keep it.
-    :raises ValueError: a rate is not finite and > 0, or the twin has no such attribute.
-    """
-    for key, value in (("twin_lr", twin_lr), ("twin_policy_lr", twin_policy_lr)):
-        if value is None:
-            continue
-        attribute = TWIN_RATES[key]
-        if not hasattr(twin, attribute):
-            raise ValueError(f"{key} sets twin.{attribute}, which {type(twin).__name__} does not have")
-        if isinstance(value, bool) or not (math.isfinite(float(value)) and float(value) > 0):
-            raise ValueError(f"{key} must be a finite number > 0, got {value!r}")
-        setattr(twin, attribute, float(value))
-
-
-class _Tunable:
-    """An RT algorithm that also takes ``twin_lr``, ``twin_policy_lr`` and ``referee_<field>`` keys."""
-
-    twin: Any
-    #: The algorithm this one extends (its name is the TensorBoard run's).
-    plain: ClassVar[type]
-
-    def __init__(
-        self, *args: Any, twin_lr: float | None = None, twin_policy_lr: float | None = None, **kwargs: Any
-    ) -> None:
-        fields = {
-            k[len(REFEREE_PREFIX) :]: kwargs.pop(k) for k in list(kwargs) if k.startswith(REFEREE_PREFIX)
-        }
-        if fields:
-            kwargs["referee"] = RefereeConfig.of(kwargs.get("referee"), **fields)
-        super().__init__(*args, **kwargs)
-        if self.twin is not None:  # None while load() rebuilds a saved model
-            set_twin_rates(self.twin, twin_lr, twin_policy_lr)
-
-    @classmethod
-    def run_name(cls) -> str:
-        """The TensorBoard run keeps the plain algorithm's name (``RTDDPG_1``)."""
-        return cls.plain.__name__
-
-
-@functools.cache
-def tunable(cls: type) -> type:
-    """``cls`` with the tuning keys (module docstring) if it is an RT algorithm, else ``cls`` itself. The
-    class is named ``Tunable<cls>`` and its saves are plain ``cls`` saves (``cls.load`` reads them).
-
-    :param cls: a registered algorithm's class.
-    """
-    if not issubclass(cls, RTAlgorithm):
-        return cls
-    doc = f":class:`{cls.__module__}.{cls.__name__}` that also takes the tuning keys (module docstring)."
-    return type(
-        f"Tunable{cls.__name__}", (_Tunable, cls), {"plain": cls, "__module__": __name__, "__doc__": doc}
-    )
-
-
-def __getattr__(name: str) -> type:
-    """``sb3_twinning.zoo.Tunable<cls>`` (what pickle looks up for a :func:`tunable` class)."""
-    for entry in ZOO_ALGORITHMS.values():
-        if name == f"Tunable{entry.cls.__name__}" and issubclass(entry.cls, RTAlgorithm):
-            return tunable(entry.cls)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def register_algorithms(tunable_classes: bool = False) -> None:

@@ -189,4 +189,10 @@ def test_the_extra_baselines_are_next_to_ddpg_in_the_reward_figures(tmp_path, mo
             "rt_min_error",
             "rt_min_error_tuned",
         ],
+        "case2 generic model-based update: cumulative reward (Fig. 8a)": [
+            "model_based",
+            "model_based_generic_update",
+            "rt_max_variance",
+            "rt_max_variance_generic_update",
+        ],
     }

@@ -45,9 +45,12 @@ ALLOWED: dict[str, set[str]] = {
         "envs",
         "root",
         "hyperparams",
+        "tuning",
+        "zoo",
         "experiments",
     },
-    "zoo": {"root", "algorithms", "rt", "hyperparams", "common"},
+    "tuning": {"algorithms", "rt", "common"},  # the tuning keys and the tunable classes
+    "zoo": {"root", "algorithms", "tuning", "hyperparams", "common"},
 }
 #: Layers allowed to import the drone (``sb3_twinning.envs``).
 DRONE_USERS = {"envs", "experiments"}

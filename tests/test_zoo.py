@@ -327,13 +327,18 @@ RT_KEYS = {
 
 
 def _check_in_space(params, space):
-    """Every declared parameter was sampled, as an int where declared, inside its [low, high]."""
-    from sb3_twinning.algorithms import INT_PARAMS
+    """Every declared parameter was sampled, as an int where declared, inside its [low, high] or among its
+    options."""
+    from sb3_twinning.algorithms import INT_PARAMS, Choice
     from sb3_twinning.common.noise import ACTION_NOISES
 
     assert set(space) | {"noise_type"} == set(params)
     assert params["noise_type"] in ACTION_NOISES
-    for name, (low, high, _log) in space.items():
+    for name, spec in space.items():
+        if isinstance(spec, Choice):
+            assert params[name] in spec.options and type(params[name]) in map(type, spec.options), name
+            continue
+        low, high, _log = spec
         assert low <= params[name] <= high, (name, params[name], low, high)
         assert isinstance(params[name], int) == (name in INT_PARAMS), name
 
@@ -444,7 +449,8 @@ def test_register_puts_the_samplers_where_the_experiment_manager_looks(zoo_table
 
     from sb3_twinning import RTDDPG, RTTD3
     from sb3_twinning.common.baseline import BootstrappedDDPG
-    from sb3_twinning.zoo import ZOO_ALGORITHMS, convert_params, make_sampler, register_algorithms, tunable
+    from sb3_twinning.tuning import tunable
+    from sb3_twinning.zoo import ZOO_ALGORITHMS, convert_params, make_sampler, register_algorithms
 
     assert sorted(ZOO_ALGORITHMS) == [
         "ddpg_bootstrap",
@@ -482,7 +488,7 @@ def test_sampled_values_are_in_range_and_reach_the_model(algo):
         p = trial.params
         _check_in_space(p, space)
         model = zoo_module.tunable(ALGORITHMS[algo].cls)(
-            env="FWMAV-v0", referee={"c_pi": 7, "t_j": 9.0}, **hp
+            env="FWMAV-v0", referee={"c_pi": 7, "t_j": 9.0}, model_based={"n_starts": 5}, **hp
         )
         assert model.gamma == pytest.approx(1 - p["one_minus_gamma"]) == trial.user_attrs["gamma"]
         assert model.batch_size == 2 ** p["batch_size_pow"] == trial.user_attrs["batch_size"]
@@ -502,6 +508,10 @@ def test_sampled_values_are_in_range_and_reach_the_model(algo):
         assert config.t_j == p["referee_t_j"] and config.t_ji == p["referee_t_ji"]
         assert config.t_w == p["referee_t_w"]
         assert config.c_pi == 7 and config.c_m == 2  # configured / default, not sampled
+        mb = model.model_based
+        assert (mb.terminal_value, mb.starts) == (p["model_based_terminal_value"], p["model_based_starts"])
+        assert (mb.referee_starts, mb.guard) == (p["model_based_referee_starts"], p["model_based_guard"])
+        assert mb.n_starts == 5  # configured, not sampled
         if algo == "rttd3":
             assert model.policy_delay == p["policy_delay"]
             assert model.target_policy_noise == p["target_policy_noise"]
@@ -538,7 +548,7 @@ def test_rt_refuses_a_sampler_call_with_several_envs():
 
 
 def test_twin_rates_are_checked():
-    from sb3_twinning.zoo import set_twin_rates
+    from sb3_twinning.tuning import set_twin_rates
 
     class Twin:
         lr = 0.02
@@ -554,7 +564,7 @@ def test_twin_rates_are_checked():
 
 def test_the_tunable_class_logs_and_saves_as_the_plain_algorithm(tmp_path):
     from sb3_twinning import RTDDPG
-    from sb3_twinning.zoo import tunable
+    from sb3_twinning.tuning import tunable
 
     model = tunable(RTDDPG)(
         "FWMAV-v0", n_bootstrap_episodes=1, tensorboard_log=str(tmp_path), twin_policy_lr=0.5

@@ -3,6 +3,7 @@
   train      one run of any registered algorithm on any env, configured by an rl-zoo3-style YAML file
   reproduce  a study (the paper's cases, the comparisons with rl-zoo3's peers, the benchmark suite): one record per method
              and seed, figures and report.md; a rerun reuses the valid records it finds (--fresh: none)
+  revalidate the best trials of a tuning study on seeds it never saw, before one is picked (docs/tuning.md)
 
 Examples:
   sb3-twinning train --episodes 50 --tensorboard-log runs    # RTDDPG on FWMAV-v0, the packaged rtddpg.yml
@@ -14,6 +15,7 @@ Examples:
   sb3-twinning reproduce all --seeds 25 --episodes 250 --out out/paper   # the paper's scale
   sb3-twinning reproduce pendulum --seeds 10 --out out/        # RT on Pendulum-v1 vs tuned peers
   sb3-twinning reproduce suite --out out/                      # three envs, RT vs DDPG/TD3/SAC (hours; resumable)
+  sb3-twinning revalidate --storage sqlite:///tune.db --study-name rtddpg-fwmav --algo rtddpg --out out/
 """
 
 from __future__ import annotations
@@ -135,6 +137,7 @@ def train(args: argparse.Namespace) -> None:
 
     from sb3_twinning.common.baseline import episode_length
     from sb3_twinning.common.rt_env import check_rt_spaces
+    from sb3_twinning.tuning import model_class
 
     entry = ALGORITHMS[args.algo]
     save = _save_path(args)
@@ -151,7 +154,7 @@ def train(args: argparse.Namespace) -> None:
     policy = params.pop("policy", "RTPolicy" if entry.is_rt else "MlpPolicy")
     common = {"seed": args.seed, "tensorboard_log": args.tensorboard_log, "verbose": args.verbose}
     try:
-        model = entry.cls(policy, env, **common, **params)
+        model = model_class(entry.cls, params)(policy, env, **common, **params)
     except (
         ValueError,
         TypeError,
@@ -376,6 +379,64 @@ def reproduce_comparison(args: argparse.Namespace, out: Path) -> None:
     print(f"\n{runs}\nwrote {', '.join(map(str, paths))}")
 
 
+def revalidate(args: argparse.Namespace) -> None:
+    """``revalidate``: the top trials of an Optuna study on unseen seeds, ranked on the final reward
+    (:mod:`sb3_twinning.experiments.revalidation`); resumable as ``reproduce`` is.
+
+    :param args: the ``revalidate`` arguments.
+    """
+    from sb3_twinning.experiments.records import load_method
+    from sb3_twinning.experiments.revalidation import (
+        revalidation_rows,
+        revalidation_study,
+        top_trials,
+        write_revalidation,
+    )
+    from sb3_twinning.experiments.runner import InvalidResult, JobsFailed, run_jobs
+    from sb3_twinning.experiments.study import StudyJobs
+
+    out = output_folder(args.out)
+    try:
+        trials = top_trials(args.storage, args.study_name, args.top)
+        study = revalidation_study(args.algo, args.study_name, trials, args.episodes)
+    except ValueError as exc:
+        fail(str(exc))
+    except ImportError as exc:
+        fail(str(exc))
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    print(
+        f"sb3-twinning: re-validating trials {', '.join(str(t.number) for t in trials)} of {args.study_name!r} "
+        f"(values {', '.join(f'{t.value:.2f}' for t in trials)}) on seeds {seeds[0]} … {seeds[-1]}",
+        flush=True,
+    )
+    jobs = study.jobs(args.seeds, args.episodes, first_seed=args.first_seed)
+    study_jobs = StudyJobs({study.name: study}, JOB_FUNCTION)
+    runs = count_runs(jobs, out, study_jobs)
+    try:
+        run_jobs(
+            jobs,
+            study_jobs,
+            out,
+            workers=args.workers,
+            backend=args.backend,
+            address=args.address,
+            check=study_jobs.check,
+        )
+    except KeyboardInterrupt:
+        _interrupted(jobs, out)
+    except (JobsFailed, InvalidResult) as exc:
+        print(f"sb3-twinning: {exc}\nrerun the same command to redo the failed seeds", file=sys.stderr)
+        raise SystemExit(1) from None
+    except ImportError as exc:
+        fail(str(exc))
+    folder = out / study.name
+    results = {m: load_method(folder / m, args.episodes, seeds) for m in study.methods}
+    path = write_revalidation(
+        out / study.name, args.study_name, args.storage, revalidation_rows(trials, results)
+    )
+    print(f"\n{runs}\n{path.read_text()}wrote {path}")
+
+
 def run_study(
     args: argparse.Namespace, out: Path, unique: list[Job], alias: dict[Job, Job], study_jobs: StudyJobs
 ) -> None:
@@ -487,6 +548,7 @@ def build_parser() -> argparse.ArgumentParser:
     the comparisons)."""
     from sb3_twinning.experiments.comparison import COMPARISONS
     from sb3_twinning.experiments.paper import CASES
+    from sb3_twinning.experiments.revalidation import FIRST_SEED, TUNED_METHODS
 
     parser = argparse.ArgumentParser(
         prog="sb3-twinning", description=__doc__, formatter_class=CommandHelpFormatter
@@ -569,27 +631,55 @@ def build_parser() -> argparse.ArgumentParser:
         help="train every run again: first move this invocation's earlier records to OUT/earlier-<date>-<time>/ "
         "(default: reuse the valid ones)",
     )
-    rp.add_argument("--workers", type=int, default=None, help="parallel seeds (default: all cores)")
-    rp.add_argument(
-        "--backend",
-        choices=("auto", "ray", "process", "serial"),
-        default="auto",
-        help="where seeds run: auto is Ray if installed (the [ray] extra), else a process pool; serial for one "
-        "worker",
-    )
-    rp.add_argument(
-        "--address", default=None, help="address of an existing Ray cluster (implies --backend ray)"
-    )
+    _runner_options(rp)
     rp.add_argument(
         "--side-studies",
         action=argparse.BooleanOptionalAction,
         default=True,
         help="also run the cases' side studies, each reported in a section of its own: case 2's ablation "
         "(model-based only without the GP bootstrap and from a 100x wider twin start) and, in cases 1 and 2, "
-        "the DDPG baseline and RT with the tuned DDPG settings (hyperparams/ddpg_tuned.yml) (default: on)",
+        "the DDPG baseline and RT with the tuned DDPG settings (hyperparams/ddpg_tuned.yml), and RT (and "
+        "model-based only) with the generic model-based update (default: on)",
     )
     rp.set_defaults(func=reproduce)
+    about = (
+        "re-run the top trials of an rl-zoo3 Optuna study as the paper's case-1 method they tune, on seeds the "
+        "study never saw, and rank them on the final reward: OUT/revalidate-<study>/revalidation.md (resumable)"
+    )
+    rv = sub.add_parser("revalidate", help=about, description=about, formatter_class=HelpFormatter)
+    rv.add_argument("--storage", required=True, help="the study's Optuna storage URL, e.g. sqlite:///tune.db")
+    rv.add_argument("--study-name", required=True, help="the study's name")
+    rv.add_argument(
+        "--algo", choices=tuple(TUNED_METHODS), required=True, help="the algorithm the study tuned"
+    )
+    rv.add_argument("--top", type=int, default=3, help="how many of the best complete trials")
+    rv.add_argument("--seeds", type=int, default=5, help="seeds per trial")
+    rv.add_argument("--first-seed", type=int, default=FIRST_SEED, help="the first seed (the paper's: 0 … 24)")
+    rv.add_argument("--episodes", type=int, default=250, help="episodes per run, GP bootstrap included")
+    rv.add_argument(
+        "--out", type=Path, default=Path("out/revalidate"), help="output folder, created if needed"
+    )
+    _runner_options(rv)
+    rv.set_defaults(func=revalidate)
     return parser
+
+
+def _runner_options(parser: argparse.ArgumentParser) -> None:
+    """``--workers``, ``--backend`` and ``--address``: where a study's seeds run.
+
+    :param parser: a study command's parser.
+    """
+    parser.add_argument("--workers", type=int, default=None, help="parallel seeds (default: all cores)")
+    parser.add_argument(
+        "--backend",
+        choices=("auto", "ray", "process", "serial"),
+        default="auto",
+        help="where seeds run: auto is Ray if installed (the [ray] extra), else a process pool; serial for one "
+        "worker",
+    )
+    parser.add_argument(
+        "--address", default=None, help="address of an existing Ray cluster (implies --backend ray)"
+    )
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -604,10 +694,12 @@ def main(argv: list[str] | None = None) -> None:
         fail(f"--seeds {args.seeds}: must be >= 1")
     if getattr(args, "workers", None) is not None and args.workers < 1:
         fail(f"--workers {args.workers}: must be >= 1")
-    if args.command == "reproduce" and args.episodes <= N_BOOTSTRAP:
+    if args.command in ("reproduce", "revalidate") and args.episodes <= N_BOOTSTRAP:
         fail(f"--episodes {args.episodes}: must exceed the {N_BOOTSTRAP} bootstrap episodes")
     if args.command == "train" and args.episodes is not None and args.episodes < 1:
         fail(f"--episodes {args.episodes}: must be >= 1")
+    if args.command == "revalidate" and (args.top < 1 or args.first_seed < 0):
+        fail(f"--top {args.top} must be >= 1 and --first-seed {args.first_seed} >= 0")
     if getattr(args, "steps", None) is not None and args.steps < 1:
         fail(f"--steps {args.steps}: must be >= 1")
     args.func(args)

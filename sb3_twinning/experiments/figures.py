@@ -33,7 +33,7 @@ from sb3_twinning.experiments.report import method_bootstrap  # noqa: E402
 BAND_NOTE = "line: seed mean; band: 95 % bootstrap CI"
 #: Method (or twin model) → (colour, line style) in every figure. Equal trainings under different names
 #: share one (case 2's model_free is case 1's ddpg); a method with tuned settings keeps its method's colour,
-#: dashed. Other names get a colour from :data:`_OTHER_COLOURS` chosen by the name (:func:`method_style`).
+#: dashed, and one with the generic model-based update dotted. Other names get a colour from :data:`_OTHER_COLOURS` chosen by the name (:func:`method_style`).
 METHOD_STYLES: dict[str, tuple[str, str]] = {
     **dict.fromkeys(("ddpg", "model_free"), ("tab:blue", "-")),
     **dict.fromkeys(("ddpg_tuned", "model_free_tuned"), ("tab:blue", "--")),
@@ -41,6 +41,8 @@ METHOD_STYLES: dict[str, tuple[str, str]] = {
     **dict.fromkeys(("rt_tuned", "rt_max_variance_tuned"), ("tab:orange", "--")),
     **dict.fromkeys(("rt_min_error", "rttd3"), ("tab:red", "-")),
     "rt_min_error_tuned": ("tab:red", "--"),
+    **dict.fromkeys(("rt_generic_update", "rt_max_variance_generic_update"), ("tab:orange", ":")),
+    "model_based_generic_update": ("tab:brown", ":"),
     "td3": ("tab:green", "-"),
     "sac": ("tab:purple", "-"),
     "model_based": ("tab:brown", "-"),

@@ -9,7 +9,8 @@ methods on FWMAV-v0 recorded per episode, with the drone's end-of-training recor
 - Cases 1 and 2 also have two model-free baselines the paper does not have, SB3's TD3 and SAC
   (:data:`TD3_BASELINE`, :data:`SAC_BASELINE`): the DDPG baseline's bootstrap and update schedule, SB3's
   defaults otherwise; and a side study (run unless ``reproduce --no-side-studies``) of the DDPG baseline
-  and the RT methods with the DDPG settings tuned on FWMAV-v0 (:data:`TUNED_SETTINGS`, docs/tuning.md).
+  and the RT methods with the DDPG settings tuned on FWMAV-v0 (:data:`TUNED_SETTINGS`, docs/tuning.md), and
+  one of RT (and model-based only) with the generic model-based update (:data:`GENERIC_UPDATE`).
 - ``case3`` (biased drone): RT on a drone with mass +33 % or centre of pressure +3 mm, starting from the
   M3 twin calibrated offline on the *unbiased* drone (the same twin as case 1); as a reference for what
   the heavier drone can reach, RT with a twin calibrated offline on the biased drone itself.
@@ -25,12 +26,13 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_twinning  # noqa: F401  (registers FWMAV-v0)
-from sb3_twinning.common.defaults import N_BOOTSTRAP
+from sb3_twinning.common.defaults import GENERIC_MODEL_BASED, N_BOOTSTRAP
 from sb3_twinning.envs.fwmav.config import DEG, FWMAVConfig
 from sb3_twinning.experiments.case import Case, SideStudy
 from sb3_twinning.experiments.protocols import EpisodeRecords, FinalRecord
 from sb3_twinning.experiments.report import (
     biased_drone_claims,
+    generic_update_check,
     offline_twin_claims,
     online_twin_ablation,
     online_twin_claims,
@@ -184,6 +186,32 @@ def tuned_study(pairs: dict[str, str]) -> SideStudy:
     )
 
 
+#: The generic model-based update (the generic defaults' ``model_based``, the winner of ``docs/any-env.md``'s
+#: ablation: replay-buffer starts, the critic's terminal value, the guard, held-out referee starts) on the drone.
+GENERIC_UPDATE: dict[str, Any] = dict(GENERIC_MODEL_BASED)
+#: The same for model-based only, which trains no critic: without the terminal value.
+GENERIC_UPDATE_NO_CRITIC: dict[str, Any] = {**GENERIC_MODEL_BASED, "terminal_value": False}
+
+
+def generic_update_study(pairs: dict[str, str]) -> SideStudy:
+    """The side study of cases 1 and 2: RT (and model-based only) with the generic model-based update.
+
+    :param pairs: method with the generic update → the case's method with the paper's.
+    """
+    return SideStudy(
+        methods=tuple(pairs),
+        compared=tuple(pairs.values()),
+        question="The generic model-based update (replay-buffer start states, the model-free critic's terminal "
+        "value, the guard, the referee's costs from held-out states) is what made RT sample-efficient on "
+        "Pendulum-v1 (docs/any-env.md). Does it help on the drone, where the paper's update from the twin's "
+        "own start already works?",
+        check=generic_update_check,
+        figures=("rewards",),
+        title="generic model-based update",
+        folder="generic_update",
+    )
+
+
 def offline_twin_accuracy(n_trajectories: int = 80, seed: int = 1) -> dict[str, float]:
     """Pearson ρ (x, z, θ) and test error of the nominal drone's offline M3 twin on fresh open-loop GP
     trajectories (§5.1 metrics).
@@ -280,6 +308,7 @@ CASES: dict[str, Case] = {
                     "sac": SAC_BASELINE,
                     "ddpg_tuned": tuned(baseline("ddpg"), "ddpg"),
                     "rt_tuned": tuned(rt(twin_start=NOMINAL_OFFLINE), "rt"),
+                    "rt_generic_update": rt(twin_start=NOMINAL_OFFLINE, model_based=GENERIC_UPDATE),
                 },
             ),
             paper="RT converges within a few tens of episodes with negligible variance; switch to model-based "
@@ -292,7 +321,10 @@ CASES: dict[str, Case] = {
             rt_methods=("rt",),
             reference_method="rt",
             extra_baselines=("td3", "sac"),
-            studies=(tuned_study({"ddpg_tuned": "ddpg", "rt_tuned": "rt"}),),
+            studies=(
+                tuned_study({"ddpg_tuned": "ddpg", "rt_tuned": "rt"}),
+                generic_update_study({"rt_generic_update": "rt"}),
+            ),
         ),
         Case(
             case_study(
@@ -323,6 +355,12 @@ CASES: dict[str, Case] = {
                         rt(assimilation_strategy="max_variance"), "rt_max_variance"
                     ),
                     "rt_min_error_tuned": tuned(rt(assimilation_strategy="min_error"), "rt_min_error"),
+                    "model_based_generic_update": rt(
+                        mode="model_based", model_based=GENERIC_UPDATE_NO_CRITIC
+                    ),
+                    "rt_max_variance_generic_update": rt(
+                        assimilation_strategy="max_variance", model_based=GENERIC_UPDATE
+                    ),
                 },
             ),
             paper="Model-based alone is worst; model-free beats it; both RT variants beat both and overtake "
@@ -355,6 +393,12 @@ CASES: dict[str, Case] = {
                         "model_free_tuned": "model_free",
                         "rt_max_variance_tuned": "rt_max_variance",
                         "rt_min_error_tuned": "rt_min_error",
+                    }
+                ),
+                generic_update_study(
+                    {
+                        "model_based_generic_update": "model_based",
+                        "rt_max_variance_generic_update": "rt_max_variance",
                     }
                 ),
             ),

@@ -523,6 +523,49 @@ def tuned_settings_check(case: Case, study: SideStudy, results: Results) -> list
     return lines
 
 
+def generic_update_pairs(case: Case, study: SideStudy) -> dict[str, str]:
+    """Each method of ``study`` that is one of its compared methods with another model-based update (its
+    ``model_based`` hyperparameter) → that compared method.
+
+    :param case: the case.
+    :param study: one of its side studies.
+    """
+    pairs = {}
+    for method in study.methods:
+        spec = case.methods[method]
+        plain = dataclasses.replace(
+            spec, hyperparams={k: v for k, v in spec.hyperparams.items() if k != "model_based"}
+        )
+        match = [c for c in study.compared if case.methods[c] == plain]
+        if match:
+            pairs[method] = match[0]
+    return pairs
+
+
+def generic_update_check(case: Case, study: SideStudy, results: Results) -> list[str]:
+    """The generic model-based update on the drone: does each method with it end above the same method with
+    the paper's update (final reward), and where does it reach 90 %?
+
+    :param case: the case.
+    :param study: the study (its methods: compared methods with another ``model_based``,
+        :func:`generic_update_pairs`).
+    :param results: method → stacked records, the study's methods included.
+    :return: Markdown bullet lines, one per pair.
+    """
+    rows = _rows(case, results)
+    return [
+        _verdict(
+            rows[new]["final_mean"] > rows[old]["final_mean"],
+            f"{new} > {old} on the final reward ({rows[new]['final_mean']:.2f} vs {rows[old]['final_mean']:.2f}; "
+            f"mean reward {rows[new]['mean_reward']:.2f} vs {rows[old]['mean_reward']:.2f}; episode to 90 % "
+            f"{episode_text(rows[new]['episode_90'])} vs {episode_text(rows[old]['episode_90'])}).",
+            _seeds(rows[new], rows[old]),
+        )
+        for new, old in generic_update_pairs(case, study).items()
+        if new in rows and old in rows
+    ]
+
+
 def _final_label(rows: Sequence[dict[str, object]]) -> str:
     """``last 10``, or ``last n post-bootstrap`` when the runs have fewer post-bootstrap episodes."""
     n = min((int(r["final_episodes"]) for r in rows), default=FINAL_EPISODES)

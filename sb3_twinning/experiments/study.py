@@ -33,6 +33,7 @@ from stable_baselines3.common.monitor import Monitor
 from sb3_twinning.algorithms import Algorithm, get_algorithm
 from sb3_twinning.common.baseline import make_baseline
 from sb3_twinning.experiments.runner import Job, JobFunction, ProgressSink
+from sb3_twinning.tuning import model_class
 
 #: A picklable zero-argument callable returning a fresh env.
 EnvFactory = Callable[[], gym.Env]
@@ -181,7 +182,9 @@ class Method:
 
 
 def build_model(method: Method, seed: int, **kwargs: Any) -> BaseAlgorithm:
-    """The model of one seed of ``method`` on a Monitor-wrapped env, on the CPU.
+    """The model of one seed of ``method`` on a Monitor-wrapped env, on the CPU; an RT method whose settings
+    hold a tuning key (e.g. a tuned settings file's ``twin_lr``) is built as the class that takes them
+    (:func:`~sb3_twinning.tuning.model_class`).
 
     :param method: the method.
     :param seed: the run's seed.
@@ -195,7 +198,7 @@ def build_model(method: Method, seed: int, **kwargs: Any) -> BaseAlgorithm:
     if entry.is_rt:
         if method.bootstrap_episodes is not None:
             params["n_bootstrap_episodes"] = method.bootstrap_episodes
-        return entry.cls(policy or "RTPolicy", env, seed=seed, device="cpu", **params)
+        return model_class(entry.cls, params)(policy or "RTPolicy", env, seed=seed, device="cpu", **params)
     if method.bootstrap_episodes:
         if policy not in (None, "MlpPolicy"):
             raise ValueError(f"a bootstrapped baseline uses SB3's MlpPolicy, got policy {policy!r}")
@@ -273,17 +276,21 @@ class Study:
         """
         return self.budget if amount is None else Budget(int(amount), self.budget.unit)
 
-    def jobs(self, seeds: int, amount: int | None = None, methods: list[str] | None = None) -> list[Job]:
+    def jobs(
+        self, seeds: int, amount: int | None = None, methods: list[str] | None = None, first_seed: int = 0
+    ) -> list[Job]:
         """One job per method × seed (methods in order, then seeds).
 
-        :param seeds: seeds 0 … ``seeds`` − 1.
+        :param seeds: how many seeds: ``first_seed`` … ``first_seed + seeds − 1``.
         :param amount: the budget's amount (None: the study's).
         :param methods: only these methods (default: all).
+        :param first_seed: the first seed.
         """
         budget = self.budget_of(amount)
         names = list(self.methods) if methods is None else methods
         unit = BUDGET_UNITS[budget.unit]
-        return [Job(self.name, m, s, budget.amount, unit) for m in names for s in range(seeds)]
+        seeds_run = range(first_seed, first_seed + seeds)
+        return [Job(self.name, m, s, budget.amount, unit) for m in names for s in seeds_run]
 
     def method_of(self, job: Job) -> Method:
         """The method of one of this study's jobs.

@@ -407,11 +407,7 @@ class RTAlgorithm(OffPolicyAlgorithm):
         ):
             # the defaults' options need what this twin does not have: the paper's update (docs/any-env.md)
             self.model_based = ModelBasedConfig()
-        if not self.model_based.is_papers and not self.twin.supports_objectives:
-            raise ValueError(
-                f"model_based={self.model_based} needs a twin that optimises a PolicyObjective "
-                f"(DigitalTwin.supports_objectives; the polynomial twins do), got {type(self.twin).__name__}"
-            )
+        self._check_model_based(self.model_based)
         if self.twin.action_dim != action_dim:
             raise ValueError(f"twin.action_dim = {self.twin.action_dim} but the env has {action_dim} actions")
         own_twin = isinstance(self.env.get_attr("unwrapped")[0], DefaultTwinProvider)
@@ -679,6 +675,34 @@ class RTAlgorithm(OffPolicyAlgorithm):
             if terminal
             else None,
         )
+
+    def _check_model_based(self, config: ModelBasedConfig) -> None:
+        """ValueError unless the twin can run ``config``'s update (any but the paper's needs a PolicyObjective).
+
+        :param config: a model-based configuration.
+        """
+        assert self.twin is not None
+        if not config.is_papers and not self.twin.supports_objectives:
+            raise ValueError(
+                f"model_based={config} needs a twin that optimises a PolicyObjective "
+                f"(DigitalTwin.supports_objectives; the polynomial twins do), got {type(self.twin).__name__}"
+            )
+
+    def replace_model_based(self, **fields: Any) -> None:
+        """Replace fields of the model-based update's configuration (:attr:`model_based`: the given one, or the
+        env's default), keeping the others; the tuning keys ``model_based_<field>`` (:mod:`sb3_twinning.tuning`).
+
+        :param fields: fields of :class:`~sb3_twinning.common.model_based.ModelBasedConfig`.
+        :raises ValueError: naming an unknown field, a bad value, or an option the twin cannot run.
+        """
+        known = ModelBasedConfig.__dataclass_fields__
+        unknown = sorted(set(fields) - set(known))
+        if unknown:
+            raise ValueError(f"model_based has no option {unknown}; known: {sorted(known)}")
+        config = self.model_based.with_(**fields)
+        self._check_model_based(config)
+        self.model_based = config
+        self._model_based_given = True
 
     def _replay_starts(self, rng: np.random.Generator) -> np.ndarray | None:
         """``model_based.n_starts`` observations drawn from the replay buffer as the twin's reported states, or
