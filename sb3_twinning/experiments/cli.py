@@ -341,7 +341,7 @@ def reproduce_comparison(args: argparse.Namespace, out: Path) -> None:
     :param out: experiment output folder.
     """
     from sb3_twinning.experiments.comparison import COMPARISONS, SUITE, write_report, write_suite_report
-    from sb3_twinning.experiments.runner import InvalidResult, JobsFailed, run_jobs
+    from sb3_twinning.experiments.runner import InvalidResult, JobsFailed
     from sb3_twinning.experiments.study import StudyJobs
 
     start = time.perf_counter()
@@ -357,15 +357,7 @@ def reproduce_comparison(args: argparse.Namespace, out: Path) -> None:
         start_fresh(jobs, out)
     runs = count_runs(jobs, out, study_jobs)
     try:
-        run_jobs(
-            jobs,
-            study_jobs,
-            out,
-            workers=args.workers,
-            backend=args.backend,
-            address=args.address,
-            check=study_jobs.check,
-        )
+        train_jobs(jobs, study_jobs, out, args)
         paths = [write_report(c, out, *sizes[c.name], runs) for c in comparisons]
         if args.study == "suite":
             paths.append(write_suite_report(comparisons, out, sizes, runs, time.perf_counter() - start))
@@ -377,6 +369,28 @@ def reproduce_comparison(args: argparse.Namespace, out: Path) -> None:
     except ImportError as exc:  # the peers' rl-zoo3 files, MuJoCo, or Ray, not installed
         fail(str(exc))
     print(f"\n{runs}\nwrote {', '.join(map(str, paths))}")
+
+
+def train_jobs(jobs: Sequence[Job], study_jobs: StudyJobs, out: Path, args: argparse.Namespace) -> None:
+    """Train the jobs without a valid result in ``out`` where the command's runner options say
+    (``--workers``, ``--backend``, ``--address``).
+
+    :param jobs: the jobs.
+    :param study_jobs: the studies' job function and check.
+    :param out: experiment output folder.
+    :param args: the command's arguments.
+    """
+    from sb3_twinning.experiments.runner import run_jobs
+
+    run_jobs(
+        list(jobs),
+        study_jobs,
+        out,
+        workers=args.workers,
+        backend=args.backend,
+        address=args.address,
+        check=study_jobs.check,
+    )
 
 
 def revalidate(args: argparse.Namespace) -> None:
@@ -392,16 +406,14 @@ def revalidate(args: argparse.Namespace) -> None:
         top_trials,
         write_revalidation,
     )
-    from sb3_twinning.experiments.runner import InvalidResult, JobsFailed, run_jobs
+    from sb3_twinning.experiments.runner import InvalidResult, JobsFailed
     from sb3_twinning.experiments.study import StudyJobs
 
     out = output_folder(args.out)
     try:
         trials = top_trials(args.storage, args.study_name, args.top)
         study = revalidation_study(args.algo, args.study_name, trials, args.episodes)
-    except ValueError as exc:
-        fail(str(exc))
-    except ImportError as exc:
+    except (ValueError, ImportError) as exc:  # no such study or no complete trial; no Optuna
         fail(str(exc))
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     print(
@@ -413,15 +425,7 @@ def revalidate(args: argparse.Namespace) -> None:
     study_jobs = StudyJobs({study.name: study}, JOB_FUNCTION)
     runs = count_runs(jobs, out, study_jobs)
     try:
-        run_jobs(
-            jobs,
-            study_jobs,
-            out,
-            workers=args.workers,
-            backend=args.backend,
-            address=args.address,
-            check=study_jobs.check,
-        )
+        train_jobs(jobs, study_jobs, out, args)
     except KeyboardInterrupt:
         _interrupted(jobs, out)
     except (JobsFailed, InvalidResult) as exc:
@@ -451,7 +455,6 @@ def run_study(
     from sb3_twinning.common.atomic import real_folder
     from sb3_twinning.experiments import model_selection
     from sb3_twinning.experiments.report import model_selection_markdown
-    from sb3_twinning.experiments.runner import run_jobs
 
     if args.study in ("model-selection", "all"):
         ms_out = real_folder(out, "model-selection")
@@ -463,15 +466,7 @@ def run_study(
     if not unique:
         return
     try:
-        run_jobs(
-            unique,
-            study_jobs,
-            out,
-            workers=args.workers,
-            backend=args.backend,
-            address=args.address,
-            check=study_jobs.check,
-        )
+        train_jobs(unique, study_jobs, out, args)
     finally:
         copy_shared(alias, out, study_jobs)
 

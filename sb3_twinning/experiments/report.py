@@ -8,7 +8,7 @@ import dataclasses
 import os
 import stat
 import warnings
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -452,6 +452,22 @@ def online_twin_ablation(case: Case, study: SideStudy, results: Results) -> list
     return lines
 
 
+def variant_pairs(case: Case, study: SideStudy, plain: Callable[[Method], Method]) -> dict[str, str]:
+    """Each method of ``study`` that becomes one of its compared methods once ``plain`` undoes what the
+    study varies → that compared method.
+
+    :param case: the case.
+    :param study: one of its side studies.
+    :param plain: a method without the study's variation (its settings file, its model-based update).
+    """
+    pairs = {}
+    for method in study.methods:
+        match = [c for c in study.compared if case.methods[c] == plain(case.methods[method])]
+        if match:
+            pairs[method] = match[0]
+    return pairs
+
+
 def retuned_pairs(case: Case, study: SideStudy) -> dict[str, str]:
     """Each method of ``study`` that is one of its compared methods with other DDPG settings
     (:attr:`~sb3_twinning.experiments.study.Method.hyperparams_file`) → that compared method.
@@ -459,13 +475,7 @@ def retuned_pairs(case: Case, study: SideStudy) -> dict[str, str]:
     :param case: the case.
     :param study: one of its side studies.
     """
-    pairs = {}
-    for method in study.methods:
-        plain = dataclasses.replace(case.methods[method], hyperparams_file=None)
-        match = [c for c in study.compared if case.methods[c] == plain]
-        if match:
-            pairs[method] = match[0]
-    return pairs
+    return variant_pairs(case, study, lambda m: dataclasses.replace(m, hyperparams_file=None))
 
 
 def _gap_change(before: float, after: float, rt: str, base: str) -> str:
@@ -530,16 +540,12 @@ def generic_update_pairs(case: Case, study: SideStudy) -> dict[str, str]:
     :param case: the case.
     :param study: one of its side studies.
     """
-    pairs = {}
-    for method in study.methods:
-        spec = case.methods[method]
-        plain = dataclasses.replace(
-            spec, hyperparams={k: v for k, v in spec.hyperparams.items() if k != "model_based"}
-        )
-        match = [c for c in study.compared if case.methods[c] == plain]
-        if match:
-            pairs[method] = match[0]
-    return pairs
+
+    def plain(method: Method) -> Method:
+        others = {k: v for k, v in method.hyperparams.items() if k != "model_based"}
+        return dataclasses.replace(method, hyperparams=others)
+
+    return variant_pairs(case, study, plain)
 
 
 def generic_update_check(case: Case, study: SideStudy, results: Results) -> list[str]:
