@@ -4,6 +4,7 @@ framework."""
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -16,7 +17,7 @@ from sb3_twinning.experiments.comparison import (
 )
 from sb3_twinning.experiments.protocols import PeriodicEvaluation
 from sb3_twinning.experiments.runner import Job
-from sb3_twinning.experiments.study import StudyJobs
+from sb3_twinning.experiments.study import Budget, Method, StudyJobs
 
 JOBS = StudyJobs({PENDULUM.name: PENDULUM.study})
 
@@ -30,8 +31,9 @@ def test_the_pendulum_study_is_a_configuration_of_the_framework():
     assert [j.path(".").name for j in study.jobs(1, 1200, ["rtddpg"])] == ["seed_000_steps1200.npz"]
 
 
-def test_an_rt_job_reports_every_step_it_learnt():
-    """RT learns whole 200-step episodes, so a chunk of 500 steps is 600: the progress must say 600."""
+def test_an_rt_job_reports_every_step_it_learnt_and_its_overshoot_does_not_carry():
+    """RT learns whole 200-step episodes, so the chunk to 500 steps ends at 600: the progress must say 600,
+    and the next chunk still ends at the next point, 1000 (not at 600 + 500)."""
     ticks: list[int] = []
 
     class Sink:
@@ -40,19 +42,70 @@ def test_an_rt_job_reports_every_step_it_learnt():
 
     job = Job("pendulum", "rtddpg", 0, 1200, "steps")
     arrays = JOBS(job, Sink())
-    assert ticks == [600, 600] and sum(ticks) == job.budget
-    np.testing.assert_array_equal(arrays["eval_steps"], [600, 1200])
+    assert ticks == [600, 400, 200] and sum(ticks) == job.budget
+    np.testing.assert_array_equal(arrays["eval_steps"], [600, 1000, 1200])
     assert np.all(np.isfinite(arrays["eval_return"])) and np.all(arrays["eval_return"] < 0)
     assert np.all(np.diff(arrays["train_seconds"]) > 0)
     JOBS.check(job, arrays)
-    with pytest.raises(ValueError, match="budget is 2000"):
+    with pytest.raises(ValueError, match="3 evaluations, the protocol makes 4 for a budget of 2000"):
         JOBS.check(Job("pendulum", "rtddpg", 0, 2000, "steps"), arrays)
+
+
+class _LongEpisodes:
+    """A model whose every ``learn`` runs to the end of a 700-step episode (longer than ``every``)."""
+
+    num_timesteps = 0
+
+    def learn(self, total_timesteps: int, reset_num_timesteps: bool) -> None:
+        assert not reset_num_timesteps and total_timesteps > 0
+        target = self.num_timesteps + total_timesteps
+        self.num_timesteps = -(-target // 700) * 700
+
+    def predict(self, obs: np.ndarray, deterministic: bool) -> tuple[np.ndarray, None]:
+        return np.zeros(1, dtype=np.float32), None
+
+
+def _pendulum() -> gym.Env:
+    return gym.make("Pendulum-v1")
+
+
+def test_an_overshot_point_is_evaluated_again_and_every_run_has_one_evaluation_per_point():
+    protocol = PeriodicEvaluation(every=500, episodes=1, seed=0)
+    method = Method("rtddpg", _pendulum)  # a factory: no registered episode limit to check against
+    arrays = protocol.train(_LongEpisodes(), method, Budget(2000, "steps"), None)
+    np.testing.assert_array_equal(protocol.grid(2000), [500, 1000, 1500, 2000])
+    np.testing.assert_array_equal(arrays["eval_steps"], [700, 1400, 2100, 2100])  # 2000: already past
+    assert arrays["train_seconds"][3] == arrays["train_seconds"][2]  # no training for the overshot point
+    protocol.check(arrays, method, Budget(2000, "steps"))
+    np.testing.assert_array_equal(protocol.grid(1200), [500, 1000, 1200])
+    np.testing.assert_array_equal(protocol.grid(300), [300])
+
+
+@pytest.mark.parametrize(
+    ("steps", "match"),
+    [
+        ([600, 1200], "2 evaluations, the protocol makes 3"),  # the chunks of an earlier protocol drifted
+        ([400, 1000, 1200], "evaluation 0 at 400 steps, before its point 500"),
+        ([500, 1200, 1200], "evaluation 1 at 1200 steps, 200 past its point 1000: an episode is at most 200"),
+    ],
+)
+def test_a_record_off_the_protocols_points_is_refused(steps, match):
+    method = PENDULUM.study.methods["rtddpg"]  # Pendulum-v1: 200-step episodes
+    steps = np.asarray(steps, dtype=float)
+    arrays = {"eval_steps": steps, "eval_return": -steps, "eval_std": 0 * steps, "train_seconds": steps / 100}
+    with pytest.raises(ValueError, match=match):
+        PENDULUM.protocol.check(arrays, method, Budget(1200, "steps"))
 
 
 def _record(returns, seconds_per_step, steps=(500, 1000, 1500)):
     returns = np.atleast_2d(np.asarray(returns, dtype=float))
     steps = np.tile(np.asarray(steps, dtype=float), (len(returns), 1))
-    return {"eval_steps": steps, "eval_return": returns, "train_seconds": steps * seconds_per_step}
+    return {
+        "eval_steps": steps,
+        "eval_points": steps,
+        "eval_return": returns,
+        "train_seconds": steps * seconds_per_step,
+    }
 
 
 def test_summary_thresholds_use_the_seed_mean_and_time_ratios_their_own_model_free():

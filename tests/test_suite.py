@@ -36,6 +36,7 @@ def curves(first: float, n: int = 5) -> dict[str, np.ndarray]:
     ret = np.where(steps >= first, -150.0, -800.0)
     return {
         "eval_steps": np.tile(steps, (3, 1)),
+        "eval_points": np.tile(steps, (3, 1)),
         "eval_return": np.tile(ret, (3, 1)) + np.array([[-1.0], [0.0], [1.0]]),
         "eval_std": np.zeros((3, n)),
         "train_seconds": np.tile(steps * 1e-3, (3, 1)),

@@ -29,7 +29,9 @@ from sb3_twinning.experiments.report import RunCounts, mean_std_text
 from sb3_twinning.experiments.runner import InvalidResult, read_result
 from sb3_twinning.experiments.study import Budget, HyperparamsFile, Method, Study
 
-#: Method → field → (n_seeds, n_evaluations) arrays.
+#: Method → field → (n_seeds, n_evaluations) arrays: the records' fields and ``eval_points``, the protocol's
+#: point each evaluation belongs to (:meth:`~sb3_twinning.experiments.protocols.PeriodicEvaluation.grid`; the
+#: seed-mean curve is over the k-th evaluations, each after at least its point's steps).
 ComparisonResults = dict[str, dict[str, np.ndarray]]
 
 
@@ -109,7 +111,7 @@ def summary(
     rows = []
     per_step = {}
     for name, rec in results.items():
-        steps = rec["eval_steps"][0]
+        steps = rec["eval_points"][0]
         curve = np.mean(rec["eval_return"], axis=0)
         final = rec["eval_return"][:, -1]
         per_step[name] = float(np.median(rec["train_seconds"][:, -1] / rec["eval_steps"][:, -1]))
@@ -168,8 +170,9 @@ def load_results(comparison: Comparison, out: Path, seeds: int, steps: int) -> C
             except ValueError as exc:
                 raise InvalidResult(f"{job.path(out)}: {exc}") from exc
             runs.append(arrays)
-        n = min(len(run["eval_steps"]) for run in runs)
-        results[method] = {f: np.stack([run[f][:n] for run in runs]) for f in EVALUATION_FIELDS}
+        grid = comparison.protocol.grid(steps)  # the check: every run has one evaluation per point
+        results[method] = {f: np.stack([run[f] for run in runs]) for f in EVALUATION_FIELDS}
+        results[method]["eval_points"] = np.tile(grid.astype(float), (len(runs), 1))
     return results
 
 
@@ -185,7 +188,7 @@ def plot_evaluation(comparison: Comparison, results: ComparisonResults, path: Pa
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
     for name, rec in results.items():
         label = f"{name} ({seeds_label(rec['eval_return'].shape[0])})"
-        _band(ax, rec["eval_return"], label, x=rec["eval_steps"][0], style=method_style(name))
+        _band(ax, rec["eval_return"], label, x=rec["eval_points"][0], style=method_style(name))
     for threshold in comparison.thresholds:
         ax.axhline(threshold, color="0.5", lw=0.8, ls="--")
     ax.set(
@@ -331,7 +334,7 @@ def suite_goals(comparison: Comparison, results: ComparisonResults, rows: list[d
         ]
         if comparison.goal_by is not None:
             rec = results[r["method"]]
-            steps = rec["eval_steps"][0]
+            steps = rec["eval_points"][0]
             at = np.flatnonzero(steps <= comparison.goal_by)
             if at.size:
                 value = float(np.mean(rec["eval_return"][:, at[-1]]))

@@ -45,6 +45,7 @@ METHOD_STYLES: dict[str, tuple[str, str]] = {
     "model_based_generic_update": ("tab:brown", ":"),
     "td3": ("tab:green", "-"),
     "sac": ("tab:purple", "-"),
+    "rtsac": ("tab:pink", "-"),
     "model_based": ("tab:brown", "-"),
     "model_based_no_bootstrap": ("tab:pink", "-"),
     "model_based_wide_twin": ("tab:olive", "-"),

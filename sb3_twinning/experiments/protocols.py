@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
+import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.logger import Logger
@@ -114,6 +115,20 @@ EVALUATION_VALUES = {
 }
 
 
+def episode_limit(method: Method) -> int | None:
+    """The registered ``max_episode_steps`` of ``method``'s env id, or None (a factory, or no limit).
+
+    :param method: the method.
+    """
+    if not isinstance(method.env, str):
+        return None
+    try:
+        limit = gym.spec(method.env).max_episode_steps
+    except gym.error.Error:
+        return None
+    return int(limit) if limit else None
+
+
 @dataclass(frozen=True)
 class PeriodicEvaluation(EvaluationProtocol):
     """Deterministic evaluations every ``every`` env steps of training (module docstring).
@@ -122,7 +137,7 @@ class PeriodicEvaluation(EvaluationProtocol):
     episodes), ``eval_std`` and ``train_seconds`` (cumulative training wall time).
 
     :param every: env steps between two evaluations (an RT algorithm learns whole episodes, so it may
-        overshoot a chunk to its episode's end).
+        overshoot a point of the :meth:`grid` to its episode's end; the next chunk still ends at the next point).
     :param episodes: deterministic episodes per evaluation.
     :param seed: the evaluation episodes' seeds are ``seed``, ``seed + 1``, …
     """
@@ -131,6 +146,19 @@ class PeriodicEvaluation(EvaluationProtocol):
     episodes: int = 10
     seed: int = 10_000
     unit = "steps"
+
+    def grid(self, budget: int) -> np.ndarray:
+        """The env steps after which a run is evaluated: ``every``, ``2 every``, …, and the budget.
+
+        Each chunk of training ends at the first of these points it reaches (an RT algorithm at the end of
+        that episode), so an overshoot never carries into the next chunk and every run of a budget has the
+        same number of evaluations, the k-th after at least ``grid[k]`` steps (a point an episode longer than
+        ``every`` overshot is evaluated again without training).
+
+        :param budget: env steps of the run.
+        """
+        points = np.arange(self.every, budget, self.every, dtype=np.int64)
+        return np.append(points, budget)
 
     def evaluate(self, model: BaseAlgorithm, env: object) -> tuple[float, float]:
         """Mean and std of the return of :attr:`episodes` deterministic episodes with fixed seeds.
@@ -163,11 +191,12 @@ class PeriodicEvaluation(EvaluationProtocol):
         env = method.make_env()
         steps, returns, stds, seconds = [], [], [], []
         trained = 0.0
-        while model.num_timesteps < budget.amount:
-            chunk, before = min(self.every, budget.amount - model.num_timesteps), model.num_timesteps
-            start = time.perf_counter()
-            model.learn(chunk, reset_num_timesteps=False)
-            trained += time.perf_counter() - start
+        for target in self.grid(budget.amount):
+            before = model.num_timesteps
+            if before < target:  # else an episode longer than ``every`` overshot this point too
+                start = time.perf_counter()
+                model.learn(target - before, reset_num_timesteps=False)
+                trained += time.perf_counter() - start
             mean, std = self.evaluate(model, env)
             steps.append(model.num_timesteps)
             returns.append(mean)
@@ -183,8 +212,9 @@ class PeriodicEvaluation(EvaluationProtocol):
         }
 
     def check(self, arrays: Mapping[str, np.ndarray], method: Method, budget: Budget) -> None:
-        """Every field, one finite real value per evaluation (:data:`EVALUATION_VALUES`), the last at or
-        beyond the budget.
+        """Every field, one finite real value per evaluation (:data:`EVALUATION_VALUES`), one evaluation per
+        point of the :meth:`grid`, each at or after its point and less than an episode past it (when the env
+        registers an episode limit, :func:`episode_limit`).
 
         :param arrays: the records.
         :param method: the run's method.
@@ -200,7 +230,22 @@ class PeriodicEvaluation(EvaluationProtocol):
             )
         for f in EVALUATION_FIELDS:
             EVALUATION_VALUES[f].check(f, np.asarray(arrays[f]))
-        if int(arrays["eval_steps"][-1]) < budget.amount:
+        steps, grid = np.asarray(arrays["eval_steps"]), self.grid(budget.amount)
+        if steps.shape != grid.shape:
             raise ValueError(
-                f"the run stops at {int(arrays['eval_steps'][-1])} steps, the budget is {budget.amount}"
+                f"{steps.size} evaluations, the protocol makes {grid.size} for a budget of {budget.amount} steps "
+                f"(one after each of {', '.join(map(str, grid[:3]))}, …; a record whose chunks drifted past "
+                "these points is of an earlier protocol)"
+            )
+        early = np.flatnonzero(steps < grid)
+        if early.size:
+            k = int(early[0])
+            raise ValueError(f"evaluation {k} at {int(steps[k])} steps, before its point {int(grid[k])}")
+        limit = episode_limit(method)
+        late = np.flatnonzero(steps - grid >= limit) if limit is not None else np.zeros(0, dtype=int)
+        if late.size:
+            k = int(late[0])
+            raise ValueError(
+                f"evaluation {k} at {int(steps[k])} steps, {int(steps[k] - grid[k])} past its point {int(grid[k])}: "
+                f"an episode is at most {limit} steps (a record whose chunks drifted is of an earlier protocol)"
             )
