@@ -37,7 +37,8 @@ Protocol (that of ``sb3_twinning.experiments.protocols.PeriodicEvaluation``, rep
 of ``--every`` env steps up to ``--steps`` (a chunk may end inside an episode: the training episode goes on
 in the next chunk); after each chunk, evaluate on ``--episodes`` episodes of a fresh Pendulum-v1 with
 ``env.reset(seed=10000 + i)``, summing the rewards until terminated or truncated (200 steps); record
-``eval_steps`` (env steps trained, random episode included), ``eval_return`` (mean), ``eval_std`` and
+``eval_points`` and ``eval_steps`` (env steps trained, random episode included; equal here, as a chunk ends
+exactly at its point), ``eval_return`` (mean), ``eval_std`` and
 ``train_seconds`` (cumulative training wall time: acting, planning and model fitting; evaluations excluded).
 The CEM planner is stochastic: before each evaluation episode torch's, numpy's and Python's global generators
 and the evaluation model env's generator are seeded with the episode's seed (and the training streams
@@ -48,12 +49,12 @@ buffer's generator, the env's first reset and its action space). One torch threa
 grows with their load.
 
 Records: one file per seed, ``OUT/suite-pendulum/pets/seed_{seed:03d}_steps{steps}.npz``, holding exactly the
-four float64 arrays above (``np.savez``, no pickles), written atomically (a temporary file in the same folder,
+five float64 arrays above (``np.savez``, no pickles), written atomically (a temporary file in the same folder,
 then ``os.replace``): the file name, folder and fields of the suite's own runs
 (``OUT/<study>/<method>/seed_<seed:03d>_<unit><budget>.npz`` with study ``suite-pendulum``), seeds 0, 1, ...
 as the suite numbers them, so the suite's records and these sit side by side. The evaluation episodes are
 the suite's: Pendulum-v1 of gymnasium 0.26.3 and of the suite's gymnasium give the same start states and
-dynamics for these seeds. A seed whose file exists, loads, and has the four fields of equal length with a
+dynamics for these seeds. A seed whose file exists, loads, and has the five fields of equal length with a
 last ``eval_steps`` at or beyond ``--steps`` is skipped (resumable); any other file is recomputed.
 
 Why a separate venv, outside CI: mbrl 0.2.0 pins gymnasium 0.26.3, hydra-core 1.0.3 and omegaconf < 2.1;
@@ -105,7 +106,7 @@ ENV_ID = "Pendulum-v1"
 STUDY = "suite-pendulum"
 METHOD = "pets"
 #: The fields of one run, as ``PeriodicEvaluation`` records them.
-FIELDS = ("eval_steps", "eval_return", "eval_std", "train_seconds")
+FIELDS = ("eval_points", "eval_steps", "eval_return", "eval_std", "train_seconds")
 #: The evaluation episodes' seeds are EVAL_SEED, EVAL_SEED + 1, ... (the suite's).
 EVAL_SEED = 10_000
 #: The return whose first crossing the summary gives (the suite's Pendulum goal).
@@ -384,7 +385,7 @@ def result_path(out: Path, seed: int, steps: int) -> Path:
 
 
 def load_complete(path: Path, steps: int) -> dict[str, np.ndarray] | None:
-    """The records in ``path`` if it holds a complete run (the four fields, 1-D, of equal non-zero length, the
+    """The records in ``path`` if it holds a complete run (the five fields, 1-D, of equal non-zero length, the
     last ``eval_steps`` ≥ ``steps``), else None.
 
     :param path: a result file.
@@ -431,7 +432,7 @@ def run_seed(
     :param every: env steps between evaluations.
     :param episodes: evaluation episodes.
     :param settings: the settings.
-    :return: the four record arrays.
+    :return: the five record arrays.
     """
     run = PetsRun(seed, steps, settings)
     records: dict[str, list[float]] = {f: [] for f in FIELDS}
@@ -443,7 +444,7 @@ def run_seed(
         start = time.perf_counter()
         mean, std = run.evaluate(episodes)
         evaluated = time.perf_counter() - start
-        for field, value in zip(FIELDS, (run.steps, mean, std, trained), strict=True):
+        for field, value in zip(FIELDS, (run.steps, run.steps, mean, std, trained), strict=True):
             records[field].append(float(value))
         print(
             f"pets seed {seed}: {run.steps:>6} steps  return {mean:8.1f} ± {std:6.1f}  "

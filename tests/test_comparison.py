@@ -4,7 +4,6 @@ framework."""
 
 from __future__ import annotations
 
-import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -47,7 +46,10 @@ def test_an_rt_job_reports_every_step_it_learnt_and_its_overshoot_does_not_carry
     assert np.all(np.isfinite(arrays["eval_return"])) and np.all(arrays["eval_return"] < 0)
     assert np.all(np.diff(arrays["train_seconds"]) > 0)
     JOBS.check(job, arrays)
-    with pytest.raises(ValueError, match="3 evaluations, the protocol makes 4 for a budget of 2000"):
+    np.testing.assert_array_equal(arrays["eval_points"], [500, 1000, 1200])
+    with pytest.raises(
+        ValueError, match=r"points \[500, 1000, 1200\], the protocol's .* 2000 steps are \[500"
+    ):
         JOBS.check(Job("pendulum", "rtddpg", 0, 2000, "steps"), arrays)
 
 
@@ -65,15 +67,12 @@ class _LongEpisodes:
         return np.zeros(1, dtype=np.float32), None
 
 
-def _pendulum() -> gym.Env:
-    return gym.make("Pendulum-v1")
-
-
 def test_an_overshot_point_is_evaluated_again_and_every_run_has_one_evaluation_per_point():
     protocol = PeriodicEvaluation(every=500, episodes=1, seed=0)
-    method = Method("rtddpg", _pendulum)  # a factory: no registered episode limit to check against
+    method = Method("rtddpg", "Pendulum-v1")
     arrays = protocol.train(_LongEpisodes(), method, Budget(2000, "steps"), None)
     np.testing.assert_array_equal(protocol.grid(2000), [500, 1000, 1500, 2000])
+    np.testing.assert_array_equal(arrays["eval_points"], [500, 1000, 1500, 2000])
     np.testing.assert_array_equal(arrays["eval_steps"], [700, 1400, 2100, 2100])  # 2000: already past
     assert arrays["train_seconds"][3] == arrays["train_seconds"][2]  # no training for the overshot point
     protocol.check(arrays, method, Budget(2000, "steps"))
@@ -82,19 +81,29 @@ def test_an_overshot_point_is_evaluated_again_and_every_run_has_one_evaluation_p
 
 
 @pytest.mark.parametrize(
-    ("steps", "match"),
+    ("points", "steps", "match"),
     [
-        ([600, 1200], "2 evaluations, the protocol makes 3"),  # the chunks of an earlier protocol drifted
-        ([400, 1000, 1200], "evaluation 0 at 400 steps, before its point 500"),
-        ([500, 1200, 1200], "evaluation 1 at 1200 steps, 200 past its point 1000: an episode is at most 200"),
+        (
+            None,
+            [600, 1200],
+            r"missing fields \['eval_points'\]",
+        ),  # a record of the protocol before its points
+        (
+            [500, 1000],
+            [600, 1200],
+            r"points \[500, 1000\], the protocol's .* 1200 steps are \[500, 1000, 1200\]",
+        ),
+        ([600, 1200], [600, 1200], r"points \[600, 1200\]"),  # chunks that drifted
+        ([500, 1000, 1200], [400, 1000, 1200], "evaluation 0 at 400 steps, before its point 500"),
     ],
 )
-def test_a_record_off_the_protocols_points_is_refused(steps, match):
-    method = PENDULUM.study.methods["rtddpg"]  # Pendulum-v1: 200-step episodes
+def test_a_record_off_the_protocols_points_is_refused(points, steps, match):
     steps = np.asarray(steps, dtype=float)
     arrays = {"eval_steps": steps, "eval_return": -steps, "eval_std": 0 * steps, "train_seconds": steps / 100}
+    if points is not None:
+        arrays["eval_points"] = np.asarray(points, dtype=float)
     with pytest.raises(ValueError, match=match):
-        PENDULUM.protocol.check(arrays, method, Budget(1200, "steps"))
+        PENDULUM.protocol.check(arrays, PENDULUM.study.methods["rtddpg"], Budget(1200, "steps"))
 
 
 def _record(returns, seconds_per_step, steps=(500, 1000, 1500)):

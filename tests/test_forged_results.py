@@ -363,6 +363,7 @@ def evaluations(steps: int = 1000) -> dict[str, np.ndarray]:
     """Periodic-evaluation records of a run of ``steps`` env steps (an evaluation every 500)."""
     n = steps // 500
     return {
+        "eval_points": 500.0 * np.arange(1, n + 1),
         "eval_steps": 500.0 * np.arange(1, n + 1),
         "eval_return": np.linspace(-1500, -200, n),
         "eval_std": np.full(n, 10.0),

@@ -29,9 +29,8 @@ from sb3_twinning.experiments.report import RunCounts, mean_std_text
 from sb3_twinning.experiments.runner import InvalidResult, read_result
 from sb3_twinning.experiments.study import Budget, HyperparamsFile, Method, Study
 
-#: Method → field → (n_seeds, n_evaluations) arrays: the records' fields and ``eval_points``, the protocol's
-#: point each evaluation belongs to (:meth:`~sb3_twinning.experiments.protocols.PeriodicEvaluation.grid`; the
-#: seed-mean curve is over the k-th evaluations, each after at least its point's steps).
+#: Method → field → (n_seeds, n_evaluations) arrays (the records' fields; the seed-mean curve is over the k-th
+#: evaluations, drawn at their point ``eval_points``, each made after at least that many steps).
 ComparisonResults = dict[str, dict[str, np.ndarray]]
 
 
@@ -170,9 +169,7 @@ def load_results(comparison: Comparison, out: Path, seeds: int, steps: int) -> C
             except ValueError as exc:
                 raise InvalidResult(f"{job.path(out)}: {exc}") from exc
             runs.append(arrays)
-        grid = comparison.protocol.grid(steps)  # the check: every run has one evaluation per point
-        results[method] = {f: np.stack([run[f] for run in runs]) for f in EVALUATION_FIELDS}
-        results[method]["eval_points"] = np.tile(grid.astype(float), (len(runs), 1))
+        results[method] = {f: np.stack([run[f] for run in runs]) for f in EVALUATION_FIELDS}  # same points
     return results
 
 

@@ -16,7 +16,6 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
-import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.logger import Logger
@@ -105,9 +104,10 @@ class EpisodeRecords(EvaluationProtocol):
 
 
 #: Fields of one run of :class:`PeriodicEvaluation`.
-EVALUATION_FIELDS = ("eval_steps", "eval_return", "eval_std", "train_seconds")
+EVALUATION_FIELDS = ("eval_points", "eval_steps", "eval_return", "eval_std", "train_seconds")
 #: What each of them may hold: finite real numbers within ±MAX_MAGNITUDE (counts and times not negative).
 EVALUATION_VALUES = {
+    "eval_points": Values(0.0, MAX_MAGNITUDE),
     "eval_steps": Values(0.0, MAX_MAGNITUDE),
     "eval_return": Values(),
     "eval_std": Values(0.0, MAX_MAGNITUDE),
@@ -115,26 +115,13 @@ EVALUATION_VALUES = {
 }
 
 
-def episode_limit(method: Method) -> int | None:
-    """The registered ``max_episode_steps`` of ``method``'s env id, or None (a factory, or no limit).
-
-    :param method: the method.
-    """
-    if not isinstance(method.env, str):
-        return None
-    try:
-        limit = gym.spec(method.env).max_episode_steps
-    except gym.error.Error:
-        return None
-    return int(limit) if limit else None
-
-
 @dataclass(frozen=True)
 class PeriodicEvaluation(EvaluationProtocol):
     """Deterministic evaluations every ``every`` env steps of training (module docstring).
 
-    Records per evaluation: ``eval_steps`` (env steps trained), ``eval_return`` (mean over the evaluation
-    episodes), ``eval_std`` and ``train_seconds`` (cumulative training wall time).
+    Records per evaluation: ``eval_points`` (the point of the :meth:`grid` it belongs to), ``eval_steps``
+    (env steps trained), ``eval_return`` (mean over the evaluation episodes), ``eval_std`` and
+    ``train_seconds`` (cumulative training wall time).
 
     :param every: env steps between two evaluations (an RT algorithm learns whole episodes, so it may
         overshoot a point of the :meth:`grid` to its episode's end; the next chunk still ends at the next point).
@@ -205,6 +192,7 @@ class PeriodicEvaluation(EvaluationProtocol):
             if sink is not None:
                 sink.put(model.num_timesteps - before)
         return {
+            "eval_points": self.grid(budget.amount).astype(float),
             "eval_steps": np.array(steps, dtype=float),
             "eval_return": np.array(returns),
             "eval_std": np.array(stds),
@@ -213,8 +201,7 @@ class PeriodicEvaluation(EvaluationProtocol):
 
     def check(self, arrays: Mapping[str, np.ndarray], method: Method, budget: Budget) -> None:
         """Every field, one finite real value per evaluation (:data:`EVALUATION_VALUES`), one evaluation per
-        point of the :meth:`grid`, each at or after its point and less than an episode past it (when the env
-        registers an episode limit, :func:`episode_limit`).
+        point of the :meth:`grid` (``eval_points``), each made at or after its point.
 
         :param arrays: the records.
         :param method: the run's method.
@@ -230,22 +217,14 @@ class PeriodicEvaluation(EvaluationProtocol):
             )
         for f in EVALUATION_FIELDS:
             EVALUATION_VALUES[f].check(f, np.asarray(arrays[f]))
-        steps, grid = np.asarray(arrays["eval_steps"]), self.grid(budget.amount)
-        if steps.shape != grid.shape:
+        points, grid = np.asarray(arrays["eval_points"]), self.grid(budget.amount)
+        if not np.array_equal(points, grid):
             raise ValueError(
-                f"{steps.size} evaluations, the protocol makes {grid.size} for a budget of {budget.amount} steps "
-                f"(one after each of {', '.join(map(str, grid[:3]))}, …; a record whose chunks drifted past "
-                "these points is of an earlier protocol)"
+                f"evaluated after the points {points.astype(int).tolist()}, the protocol's for a budget of "
+                f"{budget.amount} steps are {grid.tolist()}"
             )
+        steps = np.asarray(arrays["eval_steps"])
         early = np.flatnonzero(steps < grid)
         if early.size:
             k = int(early[0])
             raise ValueError(f"evaluation {k} at {int(steps[k])} steps, before its point {int(grid[k])}")
-        limit = episode_limit(method)
-        late = np.flatnonzero(steps - grid >= limit) if limit is not None else np.zeros(0, dtype=int)
-        if late.size:
-            k = int(late[0])
-            raise ValueError(
-                f"evaluation {k} at {int(steps[k])} steps, {int(steps[k] - grid[k])} past its point {int(grid[k])}: "
-                f"an episode is at most {limit} steps (a record whose chunks drifted is of an earlier protocol)"
-            )
