@@ -177,8 +177,8 @@ class PeriodicEvaluation(EvaluationProtocol):
         """
         env = method.make_env()
         steps, returns, stds, seconds = [], [], [], []
-        trained = 0.0
-        for target in self.grid(budget.amount):
+        trained, grid = 0.0, self.grid(budget.amount)
+        for target in grid:
             before = model.num_timesteps
             if before < target:  # else an episode longer than ``every`` overshot this point too
                 start = time.perf_counter()
@@ -192,7 +192,7 @@ class PeriodicEvaluation(EvaluationProtocol):
             if sink is not None:
                 sink.put(model.num_timesteps - before)
         return {
-            "eval_points": self.grid(budget.amount).astype(float),
+            "eval_points": grid.astype(float),
             "eval_steps": np.array(steps, dtype=float),
             "eval_return": np.array(returns),
             "eval_std": np.array(stds),
