@@ -23,6 +23,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Mapping
+from dataclasses import asdict
 from typing import Any, ClassVar
 
 from sb3_twinning.algorithms import ALGORITHMS
@@ -98,7 +99,11 @@ class _Tunable:
                     f"{', '.join(REFEREE_PREFIX + k for k in unknown)}: the referee has no such field; "
                     f"known: {sorted(known)}"
                 )
-            kwargs["referee"] = RefereeConfig.of(kwargs.get("referee"), **referee)
+            given = kwargs.get("referee")  # a dict keeps the env's referee settings under the tuned fields
+            kwargs["referee"] = {
+                **(asdict(given) if isinstance(given, RefereeConfig) else given or {}),
+                **referee,
+            }
         super().__init__(*args, **kwargs)
         if self.twin is not None:  # None while load() rebuilds a saved model
             set_twin_rates(self.twin, twin_lr, twin_policy_lr)

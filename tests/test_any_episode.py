@@ -235,3 +235,18 @@ def test_defaults_come_from_the_env_or_the_generic_settings():
     assert generic.settings_source == "generic" and generic.buffer_size == GENERIC_SETTINGS["buffer_size"]
     assert generic.gradient_steps == -1 and generic.policy_kwargs["net_arch"] == GENERIC_SETTINGS["net_arch"]
     assert RTDDPG("MlpPolicy", gym.make("Pendulum-v1"), buffer_size=5000).buffer_size == 5000  # given wins
+
+
+def test_the_referee_defaults_come_from_the_env_and_a_given_dict_keeps_them():
+    """The generic referee has the trust test; the drone's is Table 1's; a YAML's referee dict replaces only
+    its own fields, a RefereeConfig is taken whole."""
+    from sb3_twinning.common.defaults import GENERIC_REFEREE
+    from sb3_twinning.common.referee import RefereeConfig
+
+    assert RTDDPG("FWMAV-v0").referee.config == RefereeConfig()
+    generic = RTDDPG("MlpPolicy", gym.make("Pendulum-v1"))
+    assert generic.referee.config == RefereeConfig(**GENERIC_REFEREE) and GENERIC_REFEREE["trust_tol"] == 5.0
+    given = RTDDPG("MlpPolicy", gym.make("Pendulum-v1"), referee={"t_j": 1.2})
+    assert given.referee.config == RefereeConfig(t_j=1.2, trust_tol=5.0)
+    whole = RTDDPG("MlpPolicy", gym.make("Pendulum-v1"), referee=RefereeConfig(t_j=1.2))
+    assert whole.referee.config.trust_tol is None

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from sb3_twinning.common.referee import Referee, RefereeConfig, rvet_ratio
+from sb3_twinning.common.referee import Referee, RefereeConfig, rvet_ratio, scaled, twin_error
 
 MF, MB = "model_free", "model_based"
 
@@ -189,3 +189,101 @@ def test_config_of_what_an_algorithm_is_given():
     assert RefereeConfig.of(RefereeConfig(c_pi=3), t_j=1.1) == RefereeConfig(c_pi=3, t_j=1.1)
     with pytest.raises(ValueError, match="t_j"):
         RefereeConfig.of({"t_j": 1.2}, t_j=-1.0)
+    trusting = {"trust_tol": 0.5}
+    assert RefereeConfig.of(None, trusting) == RefereeConfig(trust_tol=0.5)
+    assert RefereeConfig.of({"t_j": 1.2}, trusting) == RefereeConfig(t_j=1.2, trust_tol=0.5)
+    assert RefereeConfig.of({"trust_tol": None}, trusting) == RefereeConfig()
+    assert RefereeConfig.of(RefereeConfig(c_pi=3), trusting) == RefereeConfig(c_pi=3)  # a config is whole
+
+
+@pytest.mark.parametrize("threshold", [0.8, 1.0, 1.3])
+@pytest.mark.parametrize("cost", [0.0, 7.5, -7.5, 1e6, -1e6])
+def test_scaled_keeps_the_relative_margin_whatever_the_sign(threshold, cost):
+    assert scaled(threshold, cost) == pytest.approx(cost + (threshold - 1.0) * abs(cost))
+    if cost >= 0:
+        assert scaled(threshold, cost) == threshold * cost  # the paper's product, bit for bit
+
+
+def test_clone_on_negative_costs_needs_the_live_policy_better():
+    # live -190, idle -200: the live policy is worse; the plain product (-190 < 0.8 * -200 = -160) would clone
+    assert all(d.cloned_into is None for d in feed(Referee(), MB, [(None, -190.0, -200.0, 1.0)] * 10))
+    # live -300, idle -200: live better by more than 20 % of |J_idle|, the clone of the T_Ji branch
+    decisions = feed(Referee(), MB, [(None, -300.0, -200.0, 1.0)] * 5)
+    assert decisions[-1].cloned_into == MF
+
+
+def test_switch_on_negative_costs_with_t_j_above_one():
+    # T_J = 1.2: switch when the live policy is worse than idle by more than 20 % of |J_idle|
+    slightly = feed(Referee(RefereeConfig(t_j=1.2)), MF, [(None, -190.0, -200.0, 1.0)] * 10)
+    assert not any(d.switched for d in slightly)  # the plain product (-190 > 1.2 * -200) would switch
+    clearly = feed(Referee(RefereeConfig(t_j=1.2)), MF, [(None, -150.0, -200.0, 1.0)] * 5)
+    assert clearly[-1].switched and clearly[-1].live == MB
+
+
+def feed_predicted(referee, live, steps):
+    """Feed (real, predicted, j_live, j_idle, dw) tuples, following the referee's live decisions."""
+    decisions = []
+    for real, predicted, j_live, j_idle, dw in steps:
+        decision = referee.step(live, real, j_live, j_idle, dw, predicted_cost=predicted)
+        live = decision.live
+        decisions.append(decision)
+    return decisions
+
+
+def test_twin_error_is_the_relative_error_of_the_paired_costs():
+    assert twin_error([100.0, -50.0], [110.0, -40.0]) == pytest.approx(20.0 / 150.0)
+    assert twin_error([0.0, 0.0], [0.0, 0.0]) == 0.0
+    assert twin_error([-93.0], [-4e4]) == pytest.approx((4e4 - 93.0) / 93.0)
+
+
+def test_untrusted_twin_blocks_switch_and_clone_and_forces_model_free():
+    # MountainCar-like: the real episodes cost -93, the twin predicts -4e4, and both actors' twin costs make
+    # the model-based one look far better (switch and, once live, clone condition)
+    steps = [(-93.0, -4e4, -4e4, -8e4, 1.0)] * 12
+    referee = Referee(RefereeConfig(trust_tol=0.5))
+    decisions = feed_predicted(referee, MF, steps)
+    assert all(d.untrusted and d.live == MF and not d.switched and d.cloned_into is None for d in decisions)
+    assert decisions[-1].twin_error == pytest.approx((4e4 - 93.0) / 93.0)
+    assert (referee.switch_count, referee.clone_count) == (0, 0)
+    # the model-based actor live when the twin turns out wrong: back to the model-free one
+    back = Referee(RefereeConfig(trust_tol=0.5)).step(MB, -93.0, -4e4, -8e4, 1.0, predicted_cost=-4e4)
+    assert back.untrusted and back.switched and back.live == MF
+    # without the test (the paper) the same costs switch to the model-based actor after C_pi episodes
+    assert feed_predicted(Referee(), MF, steps)[4].switched
+
+
+def test_trusted_twin_lets_the_referee_judge():
+    # predictions within 10 % of the real costs: the switch of Table 1 after C_pi episodes
+    decisions = feed_predicted(
+        Referee(RefereeConfig(trust_tol=0.5)), MF, [(100.0, 110.0, 10.0, 5.0, 1.0)] * 5
+    )
+    assert not any(d.untrusted for d in decisions)
+    assert decisions[-1].twin_error == pytest.approx(0.1)
+    assert [d.switched for d in decisions] == [False] * 4 + [True]
+
+
+def test_before_the_first_paired_episode_the_referee_judges_as_the_papers():
+    # GP bootstrap episodes give no real cost of a policy: no evidence against the twin yet
+    decisions = feed(Referee(RefereeConfig(trust_tol=0.5)), MF, [(None, 10.0, 5.0, 1.0)] * 5)
+    assert all(not d.untrusted and d.twin_error is None for d in decisions)
+    assert [d.switched for d in decisions] == [False] * 4 + [True]
+    # the model-based actor switched in flies one episode; its pair refutes the twin and sends it back
+    back = Referee(RefereeConfig(trust_tol=0.5)).step(MB, 83.0, -4e4, -3e4, 1.0, predicted_cost=-4.1e4)
+    assert back.untrusted and back.switched and back.live == MF
+
+
+def test_trust_recovers_when_the_window_forgets_the_bad_predictions():
+    referee = Referee(RefereeConfig(trust_tol=0.5, window=2))
+    bad = feed_predicted(referee, MF, [(100.0, 1000.0, 10.0, 5.0, 1.0)] * 3)
+    good = feed_predicted(referee, MF, [(100.0, 100.0, 10.0, 5.0, 1.0)] * 7)
+    assert all(d.untrusted for d in bad)
+    assert [d.untrusted for d in good] == [True, False, False, False, False, False, False]
+    assert (
+        good[-2].switched and good[-2].switch_count == 0
+    )  # C_pi = 5 trusted episodes after the window cleared
+
+
+@pytest.mark.parametrize("value", [0.0, -0.5, math.nan, math.inf, "0.5"])
+def test_trust_tol_rejects_bad_values(value):
+    with pytest.raises(ValueError, match="trust_tol"):
+        RefereeConfig(trust_tol=value)

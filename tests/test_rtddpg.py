@@ -309,7 +309,11 @@ def test_hyperparam_files_match_the_defaults():
         } == defaults.DDPG_KWARGS
         assert eval(h["policy_kwargs"]) == defaults.policy_kwargs()
         assert h["noise_std"] == NOISE_STD and h["n_timesteps"] == defaults.N_EPISODES * 30
-    assert files["rtddpg"]["referee"] == asdict(RefereeConfig())
+    # Table 1's referee, every field of the paper's written out (trust_tol is not the paper's: its default, off)
+    assert files["rtddpg"]["referee"] == {
+        k: v for k, v in asdict(RefereeConfig()).items() if k != "trust_tol"
+    }
+    assert RefereeConfig(**files["rtddpg"]["referee"]) == RefereeConfig()
     model = make_toy_rt(train_freq=[1, "episode"], referee=files["rtddpg"]["referee"])
     assert model.referee.config == RefereeConfig()
 

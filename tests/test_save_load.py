@@ -1,11 +1,13 @@
 """save()/load() keep the whole RT state, and training continued after a load equals not stopping."""
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
 from rt_toy import N_STEPS, ToyLinearEnv, ToyTwin, make_toy_rt
 
 from sb3_twinning import RTDDPG
+from sb3_twinning.common.referee import RefereeConfig
 
 
 def assert_same_state(a: RTDDPG, b: RTDDPG) -> None:
@@ -104,6 +106,17 @@ def test_load_with_a_referee_configuration(tmp_path):
     assert other.referee.config.t_j == 1.3 and not other.referee.real_costs  # a fresh referee
     other.learn(2 * N_STEPS, reset_num_timesteps=False)
     assert other.referee.real_costs
+
+
+def test_load_keeps_the_envs_referee_settings_under_the_given_fields(tmp_path):
+    """Pendulum-v1 gets the generic referee (the trust test); a ``referee`` dict at load replaces one field."""
+    from sb3_twinning.common.defaults import GENERIC_REFEREE
+
+    model = RTDDPG("MlpPolicy", gym.make("Pendulum-v1"), seed=0, device="cpu")
+    model.save(tmp_path / "rt.zip")
+    loaded = RTDDPG.load(tmp_path / "rt.zip", env=gym.make("Pendulum-v1"), referee={"t_j": 1.3})
+    assert loaded.referee.config == RefereeConfig(**{**GENERIC_REFEREE, "t_j": 1.3})
+    assert loaded.referee.config.trust_tol is not None
 
 
 def test_the_non_finite_option_is_saved_and_checked_at_load(tmp_path):

@@ -24,6 +24,17 @@ def test_the_model_based_keys_replace_one_option_of_the_envs_default_update():
     assert given.model_based == ModelBasedConfig(starts="replay", guard=True)
 
 
+def test_the_referee_keys_replace_one_field_of_the_envs_referee():
+    from sb3_twinning.common.defaults import GENERIC_REFEREE
+    from sb3_twinning.common.referee import RefereeConfig
+
+    model = tunable(RTDDPG)("Pendulum-v1", referee_t_j=1.3)
+    assert model.referee.config == RefereeConfig(t_j=1.3, **GENERIC_REFEREE)
+    assert tunable(RTDDPG)("FWMAV-v0", referee_t_j=1.3).referee.config == RefereeConfig(t_j=1.3)
+    given = tunable(RTDDPG)("Pendulum-v1", referee=RefereeConfig(c_pi=3), referee_t_w=0.1)
+    assert given.referee.config == RefereeConfig(c_pi=3, t_w=0.1)
+
+
 def test_bad_tuning_keys_are_refused_by_name():
     with pytest.raises(ValueError, match=r"model_based has no option \['bogus'\]; known: \['discount'"):
         tunable(RTDDPG)("FWMAV-v0", model_based_bogus=1)

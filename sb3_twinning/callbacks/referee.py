@@ -11,7 +11,8 @@ episode (``dump_logs``, step = ``num_timesteps`` at the episode's end) every ``l
 ``learn``. In ``mode="model_based"`` it only evaluates and logs (the model-based actor stays live).
 
 Tags: ``rt/live_model_based``, ``rt/switch``, ``rt/clone``, ``rt/clone_into_model_based``, ``rt/mb_reset``,
-``rt/rvet`` (only when defined), ``rt/rvet_fail``, ``rt/model_failure``, ``rt/real_cost``, ``rt/bootstrap``,
+``rt/rvet`` (only when defined), ``rt/rvet_fail``, ``rt/twin_error`` (the trust test's ε, once defined),
+``rt/untrusted``, ``rt/model_failure``, ``rt/real_cost``, ``rt/bootstrap``,
 ``rt/dw_idle``, ``rt/switch_count``, ``rt/clone_count``, ``rt/real_episode_invalid``,
 ``twin/predicted_cost`` (the twin's prediction of the real episode, RVET's pair of ``rt/real_cost``), ``twin/j_live``,
 ``twin/j_idle``, ``twin/j_model_free``, ``twin/j_model_based``.
@@ -94,6 +95,9 @@ class RefereeCallback(RTStepCallback):
             if decision.rvet is not None:
                 log("rt/rvet", decision.rvet)
             log("rt/rvet_fail", float(decision.rvet_fail))
+            if decision.twin_error is not None:
+                log("rt/twin_error", decision.twin_error)
+            log("rt/untrusted", float(decision.untrusted))
             log("rt/model_failure", float(decision.model_failure))
             log("rt/switch_count", decision.switch_count)
             log("rt/clone_count", decision.clone_count)

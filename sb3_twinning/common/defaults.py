@@ -64,6 +64,7 @@ PAPER_SETTINGS: dict[str, Any] = {
     "n_mb_iterations": N_MB_ITERATIONS,
     "net_arch": DEFAULT_NET_ARCH,
     "model_based": {},  # the paper's update (common/model_based.py: ModelBasedConfig())
+    "referee": {},  # Table 1 (common/referee.py: RefereeConfig())
 }
 
 #: RT's defaults on an env that recommends no settings, chosen once for Box envs and never per env: SB3's
@@ -88,6 +89,14 @@ GENERIC_MODEL_BASED: dict[str, Any] = {
     "guard": True,
     "referee_starts": "replay",
 }
+#: The generic referee: Table 1 with the trust test (:class:`~sb3_twinning.common.referee.RefereeConfig`'s
+#: ``trust_tol``): switch and clone judge on twin costs only while the twin's errors on the live policy's real
+#: episodes stay within 5 × the real costs' size. MountainCarContinuous-v0 (RTDDPG seeds 4 and 1): a fitted
+#: reward that misses the goal bonus predicts −4 · 10⁴ for episodes that cost −93 (ε from 16 to 2 200 until the
+#: twin learns, 0.3–0.7 after), and the referee locked both actors onto the model-based one; Pendulum-v1
+#: (seed 0): ε ≤ 1.9 in every episode, where the early switch to the model-based actor is what swings it up
+#: (a tolerance of 0.5 delayed it from episode 5 to 14).
+GENERIC_REFEREE: dict[str, Any] = {"trust_tol": 5.0}
 GENERIC_SETTINGS: dict[str, Any] = {
     "learning_rate": 1e-3,
     "buffer_size": 1_000_000,
@@ -103,6 +112,7 @@ GENERIC_SETTINGS: dict[str, Any] = {
     "n_mb_iterations": GENERIC_N_MB_ITERATIONS,
     "net_arch": {"pi": [64, 64], "qf": [400, 300]},
     "model_based": GENERIC_MODEL_BASED,
+    "referee": GENERIC_REFEREE,
 }
 
 

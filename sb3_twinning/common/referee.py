@@ -2,7 +2,12 @@
 
 Once per real episode the referee receives the real cost J̌_a of the episode the live policy just flew, the
 twin costs J_a,live and J_a,idle (eq. 13) of both policies after their updates, and the idle policy's
-normalised weight update dw_a. Costs are ≥ 0, lower is better. Mechanisms, in this order:
+normalised weight update dw_a. Lower is better. The paper's costs are ≥ 0 (the drone's rewards are ≤ 0); an
+env's rewards can be positive (MountainCarContinuous-v0's goal bonus, InvertedPendulum-v5's +1 per step), so
+its costs can be < 0, and every ratio test "J > T · J'" below reads "J > T ⊙ J'" with T ⊙ J' = T · J' for
+J' ≥ 0 and (2 − T) · J' for J' < 0 (:func:`scaled`): J' moved by (T − 1) · |J'|, the same relative margin
+whatever the sign (the plain product would turn "live 20 % better than idle" into "live at most 20 % worse"
+for negative costs). Mechanisms, in this order:
 
 0. **Model failure.** A non-finite twin cost or a diverged twin fit counts as an RVET fail (below). If only
    the model-based policy's J_a is non-finite (the model-free one is finite), the model-based actor is
@@ -23,8 +28,19 @@ normalised weight update dw_a. Costs are ≥ 0, lower is better. Mechanisms, in 
    C_M consecutive episodes raises **RVET fail**: the model-free policy is forced live, switch and clone are
    suspended and the model-based training is paused; the first RVET inside the bounds clears it.
    RVET needs a real cost of the live policy, so it is skipped during the GP bootstrap episodes.
-2. **Switch**: J_live > T_J · J_idle for C_π consecutive episodes → the idle policy becomes live.
-3. **Clone**: dw_idle < T_w or J_live < T_Ji · J_idle for C_w consecutive episodes → the weights of the
+1b. **Trust** (not in the paper; off unless ``trust_tol`` is set): switch and clone judge the policies on twin
+   costs, which mean nothing where the twin mispredicts reality. RVET compares changes, not levels: a twin
+   whose fitted reward misses a goal bonus predicts −4 · 10⁴ for episodes that really cost −93, steadily,
+   and passes it. The trust test compares levels on the same pairs (real cost J̌_k, prediction J_k of the
+   live policy's episodes in RVET's window): the twin's relative error
+   ε = Σ_k |J_k − J̌_k| / max(Σ_k |J̌_k|, 1e-12). While ε > ``trust_tol`` the twin is **untrusted**: the
+   model-free policy is live (forced back if it was not), switch and clone are suspended and their counters
+   reset; the model-based training goes on (unlike an RVET fail), so the model-based actor is ready when
+   the twin has learned reality. Before the first pair (the GP bootstrap) there is no evidence against the
+   twin and the referee judges as the paper's does: a model-based actor switched in then flies one
+   episode, whose pair is the evidence.
+2. **Switch**: J_live > T_J ⊙ J_idle for C_π consecutive episodes → the idle policy becomes live.
+3. **Clone**: dw_idle < T_w or J_live < T_Ji ⊙ J_idle for C_w consecutive episodes → the weights of the
    policy with the lower twin cost (ties: the live one) are copied into the other one ("from the
    better-performing policy to the weaker one", §3.4). On the T_Ji branch that is always live → idle; on
    the T_w branch it can be idle → live.
@@ -37,6 +53,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
@@ -59,6 +76,9 @@ class RefereeConfig:
     :param rvet_high: RVET_u, upper RVET bound.
     :param window: episodes in the moving averages of eq. (15) (chosen: 5 = N_e).
     :param rvet_rel_tol: relative size of the smallest |ΔJ̄| whose sign RVET checks (chosen: 1e-2).
+    :param trust_tol: the largest relative error ε of the twin's predictions of the live policy's real
+        episodes with which switch and clone may judge on twin costs (mechanism 1b); None: no trust test
+        (the paper).
     """
 
     c_m: int = 2
@@ -71,15 +91,24 @@ class RefereeConfig:
     rvet_high: float = 40.0
     window: int = 5
     rvet_rel_tol: float = 1e-2
+    trust_tol: float | None = None
 
     @classmethod
-    def of(cls, value: RefereeConfig | dict | None, **fields: Any) -> RefereeConfig:
+    def of(
+        cls, value: RefereeConfig | dict | None, defaults: Mapping[str, Any] | None = None, **fields: Any
+    ) -> RefereeConfig:
         """The configuration an RT algorithm's ``referee`` argument means, with ``fields`` replaced.
 
-        :param value: a configuration, a dict of its fields (as a YAML file gives them), or None (Table 1).
+        :param value: a configuration (taken whole), a dict of its fields (as a YAML file gives them; they
+            replace those of ``defaults``), or None (``defaults`` on Table 1).
+        :param defaults: the fields the env's settings give the referee (``GENERIC_SETTINGS["referee"]``), in
+            place of Table 1's.
         :param fields: fields to replace (e.g. tuned thresholds).
         """
-        base = value if isinstance(value, RefereeConfig) else cls(**(value or {}))
+        if isinstance(value, RefereeConfig):
+            base = value
+        else:
+            base = cls(**{**(defaults or {}), **(value or {})})
         return replace(base, **fields) if fields else base
 
     def __post_init__(self) -> None:
@@ -98,6 +127,15 @@ class RefereeConfig:
             raise ValueError(
                 f"RefereeConfig needs finite rvet_low < rvet_high, got {self.rvet_low!r} / {self.rvet_high!r}"
             )
+        if self.trust_tol is not None and not (
+            isinstance(self.trust_tol, (int, float))
+            and not isinstance(self.trust_tol, bool)
+            and math.isfinite(self.trust_tol)
+            and self.trust_tol > 0
+        ):
+            raise ValueError(
+                f"RefereeConfig.trust_tol must be None or a finite number > 0, got {self.trust_tol!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -114,6 +152,8 @@ class RefereeDecision:
         its twin cost alone was non-finite).
     :param switch_count: consecutive episodes with the switch condition.
     :param clone_count: consecutive episodes with the clone condition.
+    :param twin_error: ε of mechanism 1b over RVET's window, or None before the first pair.
+    :param untrusted: the trust test (``trust_tol``) suspended switch and clone this episode.
     """
 
     live: str
@@ -125,6 +165,28 @@ class RefereeDecision:
     reset_model_based: bool
     switch_count: int
     clone_count: int
+    twin_error: float | None = None
+    untrusted: bool = False
+
+
+def scaled(threshold: float, cost: float) -> float:
+    """T ⊙ J of the referee's ratio tests: T · J for J ≥ 0 (the paper's costs, bit for bit), (2 − T) · J for
+    J < 0, i.e. J + (T − 1) · |J| whatever the sign (module docstring).
+
+    :param threshold: T_J or T_Ji.
+    :param cost: the idle policy's twin cost J_idle.
+    """
+    return threshold * cost if cost >= 0 else (2.0 - threshold) * cost
+
+
+def twin_error(real_costs: Sequence[float], predicted_costs: Sequence[float]) -> float:
+    """ε = Σ_k |J_k − J̌_k| / max(Σ_k |J̌_k|, 1e-12), the twin's relative error on paired episodes (mechanism 1b).
+
+    :param real_costs: real costs J̌_k.
+    :param predicted_costs: the twin's predictions J_k of the same episodes.
+    """
+    real, predicted = np.asarray(real_costs, dtype=float), np.asarray(predicted_costs, dtype=float)
+    return float(np.abs(predicted - real).sum() / max(float(np.abs(real).sum()), 1e-12))
 
 
 def rvet_ratio(delta_real: float, delta_virtual: float, scale: float, rel_tol: float) -> float:
@@ -215,19 +277,28 @@ class Referee:
             self.switch_count = self.clone_count = 0
             return self._decision(MODEL_FREE, live != MODEL_FREE, None, rvet, model_failure, reset_mb)
 
-        self.switch_count = self.switch_count + 1 if j_live > cfg.t_j * j_idle else 0
+        error = twin_error(self.real_costs, self.virtual_costs) if self.real_costs else None
+        if cfg.trust_tol is not None and error is not None and error > cfg.trust_tol:
+            self.switch_count = self.clone_count = 0
+            return self._decision(
+                MODEL_FREE, live != MODEL_FREE, None, rvet, False, twin_error=error, untrusted=True
+            )
+
+        self.switch_count = self.switch_count + 1 if j_live > scaled(cfg.t_j, j_idle) else 0
         if self.switch_count >= cfg.c_pi:
             self.switch_count = self.clone_count = 0
-            return self._decision(counterpart(live), True, None, rvet, False)
+            return self._decision(counterpart(live), True, None, rvet, False, twin_error=error)
 
         if not math.isfinite(dw_idle):
             raise ValueError(f"dw_idle must be finite, got {dw_idle!r}")
-        self.clone_count = self.clone_count + 1 if (dw_idle < cfg.t_w or j_live < cfg.t_ji * j_idle) else 0
+        self.clone_count = (
+            self.clone_count + 1 if (dw_idle < cfg.t_w or j_live < scaled(cfg.t_ji, j_idle)) else 0
+        )
         cloned_into = None
         if self.clone_count >= cfg.c_w:
             self.clone_count = 0
             cloned_into = live if j_idle < j_live else counterpart(live)  # from the lower twin cost
-        return self._decision(live, False, cloned_into, rvet, False)
+        return self._decision(live, False, cloned_into, rvet, False, twin_error=error)
 
     def _update_rvet(self, real_cost: float | None, predicted_cost: float | None) -> float | None:
         """Push the paired (real, predicted) costs and return eq. (15), or None if not computable yet."""
@@ -252,6 +323,9 @@ class Referee:
         rvet: float | None,
         model_failure: bool,
         reset_model_based: bool = False,
+        *,
+        twin_error: float | None = None,
+        untrusted: bool = False,
     ) -> RefereeDecision:
         """The decision of this episode with the current counters (arguments as in RefereeDecision)."""
         return RefereeDecision(
@@ -264,4 +338,6 @@ class Referee:
             reset_model_based=reset_model_based,
             switch_count=self.switch_count,
             clone_count=self.clone_count,
+            twin_error=twin_error,
+            untrusted=untrusted,
         )

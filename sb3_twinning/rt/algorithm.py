@@ -346,7 +346,8 @@ class RTAlgorithm(OffPolicyAlgorithm):
         self.n_bootstrap_episodes = int(chosen["n_bootstrap_episodes"])
         self.n_twin_iterations = int(chosen["n_twin_iterations"])
         self.n_mb_iterations = int(chosen["n_mb_iterations"])
-        self.referee = Referee(RefereeConfig.of(referee))
+        self.referee_defaults: dict[str, Any] = dict(settings["referee"])
+        self.referee = Referee(RefereeConfig.of(referee, self.referee_defaults))
         self.model_based = ModelBasedConfig.of(
             settings["model_based"] if model_based is None else model_based
         )
@@ -848,8 +849,8 @@ class RTAlgorithm(OffPolicyAlgorithm):
             raise ValueError(
                 f"{path!s} is not a readable {cls.__name__} save file ({type(exc).__name__}: {exc})"
             ) from exc
-        if referee is not None:
-            config = RefereeConfig.of(referee)
+        if referee is not None:  # a save without referee_defaults is older than the env's referee settings
+            config = RefereeConfig.of(referee, getattr(model, "referee_defaults", None))
             if config != model.referee.config:
                 model.referee = Referee(config)
         return model
