@@ -195,4 +195,10 @@ def test_the_extra_baselines_are_next_to_ddpg_in_the_reward_figures(tmp_path, mo
             "rt_max_variance",
             "rt_max_variance_generic_update",
         ],
+        "case2 RT and DDPG each with its own tuned settings: cumulative reward (Fig. 8a)": [
+            "model_free",
+            "model_free_tuned",
+            "rt_max_variance",
+            "rt_max_variance_own_tuned",
+        ],
     }

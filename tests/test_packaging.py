@@ -146,7 +146,15 @@ def test_default_path_resolves_in_the_installed_wheel(wheel: Path, tmp_path: Pat
     )
     found = json.loads(run([sys.executable, "-c", probe], cwd=work, PYTHONPATH=str(target)).splitlines()[-1])
     assert Path(found["package"]).resolve().is_relative_to(target.resolve())  # the wheel, not the checkout
-    assert set(found["files"]) == {"rtddpg", "rttd3", "rtsac", "ddpg", "ddpg_bootstrap", "ddpg_tuned"}
+    assert set(found["files"]) == {
+        "rtddpg",
+        "rttd3",
+        "rtsac",
+        "ddpg",
+        "ddpg_bootstrap",
+        "ddpg_tuned",
+        "rtddpg_tuned",
+    }
     for algo, path in found["files"].items():
         path = Path(path)
         assert path.resolve() == (target / "sb3_twinning" / "hyperparams" / f"{algo}.yml").resolve()
@@ -157,7 +165,15 @@ def test_default_path_of_the_checkout() -> None:
     from sb3_twinning.algorithms import ALGORITHMS
     from sb3_twinning.hyperparams import default_path, shipped_files
 
-    assert shipped_files() == ("ddpg", "ddpg_bootstrap", "ddpg_tuned", "rtddpg", "rtsac", "rttd3")
+    assert shipped_files() == (
+        "ddpg",
+        "ddpg_bootstrap",
+        "ddpg_tuned",
+        "rtddpg",
+        "rtddpg_tuned",
+        "rtsac",
+        "rttd3",
+    )
     assert {a.hyperparams for a in ALGORITHMS.values()} - {None} <= set(shipped_files())
     for algo in shipped_files():
         assert (

@@ -26,16 +26,19 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_twinning  # noqa: F401  (registers FWMAV-v0)
+from sb3_twinning.algorithms import RT_SEARCH_SPACE
 from sb3_twinning.common.defaults import GENERIC_MODEL_BASED, N_BOOTSTRAP
 from sb3_twinning.envs.fwmav.config import DEG, FWMAVConfig
 from sb3_twinning.experiments.case import Case, SideStudy
 from sb3_twinning.experiments.protocols import EpisodeRecords, FinalRecord
 from sb3_twinning.experiments.report import (
+    OWN_TUNED_EPISODE_90,
     biased_drone_claims,
     generic_update_check,
     offline_twin_claims,
     online_twin_ablation,
     online_twin_claims,
+    own_tuned_check,
     tuned_settings_check,
 )
 from sb3_twinning.experiments.study import Budget, HyperparamsFile, Method, Study, StudyJobs
@@ -186,6 +189,50 @@ def tuned_study(pairs: dict[str, str]) -> SideStudy:
     )
 
 
+#: The shipped hyperparameter file of RT's own settings tuned on FWMAV-v0 (the study ``rtddpg-fwmav``, its
+#: trial picked by re-validation; docs/tuning.md): the DDPG settings of the model-free branch and RT's own
+#: (:data:`~sb3_twinning.algorithms.RT_SEARCH_SPACE`: the model-based options, n_G, n_mb, the twin's rates, the
+#: referee's thresholds), nothing else of the file (the twin start and the buffer rule stay the case's).
+RT_TUNED_SETTINGS = HyperparamsFile("rtddpg_tuned", keys=(*DDPG_SETTINGS, *RT_SEARCH_SPACE))
+
+
+def own_tuned(method: Method, name: str) -> Method:
+    """``method`` (an RT method) with RT's own tuned settings (:data:`RT_TUNED_SETTINGS`).
+
+    :param method: an RTDDPG method.
+    :param name: the method's name, for the description.
+    """
+    if method.algorithm != "rtddpg":
+        raise ValueError(f"RT's tuned settings are RTDDPG's, got algorithm {method.algorithm!r}")
+    return dataclasses.replace(
+        method,
+        hyperparams_file=RT_TUNED_SETTINGS,
+        description=f"with RT's own settings tuned on FWMAV-v0 ({RT_TUNED_SETTINGS.name}.yml: the DDPG settings "
+        f"of its model-free branch, the model-based options, n_G, n_mb, the twin's ADAM rates and the referee's "
+        f"thresholds) instead of the paper's; everything else as {name}.",
+    )
+
+
+def own_tuned_study(pairs: dict[str, str], baselines: tuple[str, str]) -> SideStudy:
+    """The side study of cases 1 and 2: RT with its own tuned settings against the DDPG baseline with its
+    own (the tuned-DDPG study's), the paper-settings rows beside them.
+
+    :param pairs: RT method with its tuned settings → the case's RT method it retunes.
+    :param baselines: the case's DDPG baseline and the same with the tuned DDPG settings.
+    """
+    return SideStudy(
+        methods=tuple(pairs),
+        compared=(*pairs.values(), *baselines),
+        question="Each side tuned by the same engine, protocol and budget (26 finished Optuna trials, the top 3 "
+        "re-validated on 5 unseen seeds; docs/tuning.md): does RT with its own tuned settings end at or above "
+        f"the DDPG baseline with its own, while keeping its 90 % point by episode {OWN_TUNED_EPISODE_90}?",
+        check=own_tuned_check,
+        figures=("rewards",),
+        title="RT and DDPG each with its own tuned settings",
+        folder="own_tuned",
+    )
+
+
 #: The generic model-based update (the generic defaults' ``model_based``, the winner of ``docs/any-env.md``'s
 #: ablation: replay-buffer starts, the critic's terminal value, the guard, held-out referee starts) on the drone.
 GENERIC_UPDATE: dict[str, Any] = dict(GENERIC_MODEL_BASED)
@@ -309,6 +356,7 @@ CASES: dict[str, Case] = {
                     "ddpg_tuned": tuned(baseline("ddpg"), "ddpg"),
                     "rt_tuned": tuned(rt(twin_start=NOMINAL_OFFLINE), "rt"),
                     "rt_generic_update": rt(twin_start=NOMINAL_OFFLINE, model_based=GENERIC_UPDATE),
+                    "rt_own_tuned": own_tuned(rt(twin_start=NOMINAL_OFFLINE), "rt"),
                 },
             ),
             paper="RT converges within a few tens of episodes with negligible variance; switch to model-based "
@@ -324,6 +372,7 @@ CASES: dict[str, Case] = {
             studies=(
                 tuned_study({"ddpg_tuned": "ddpg", "rt_tuned": "rt"}),
                 generic_update_study({"rt_generic_update": "rt"}),
+                own_tuned_study({"rt_own_tuned": "rt"}, ("ddpg", "ddpg_tuned")),
             ),
         ),
         Case(
@@ -360,6 +409,9 @@ CASES: dict[str, Case] = {
                     ),
                     "rt_max_variance_generic_update": rt(
                         assimilation_strategy="max_variance", model_based=GENERIC_UPDATE
+                    ),
+                    "rt_max_variance_own_tuned": own_tuned(
+                        rt(assimilation_strategy="max_variance"), "rt_max_variance"
                     ),
                 },
             ),
@@ -400,6 +452,9 @@ CASES: dict[str, Case] = {
                         "model_based_generic_update": "model_based",
                         "rt_max_variance_generic_update": "rt_max_variance",
                     }
+                ),
+                own_tuned_study(
+                    {"rt_max_variance_own_tuned": "rt_max_variance"}, ("model_free", "model_free_tuned")
                 ),
             ),
         ),

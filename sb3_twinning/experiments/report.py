@@ -533,6 +533,61 @@ def tuned_settings_check(case: Case, study: SideStudy, results: Results) -> list
     return lines
 
 
+#: The issue's goal for RT with its own tuned settings: its 90 % point at or before this episode.
+OWN_TUNED_EPISODE_90 = 10
+
+
+def own_tuned_check(case: Case, study: SideStudy, results: Results) -> list[str]:
+    """The tuned-RT study of cases 1 and 2: RT with its own tuned settings against the DDPG baseline with
+    its own tuned settings (each side tuned by the same engine, protocol and budget, docs/tuning.md), and
+    the RT − DDPG gap under the paper's settings and the tuned ones, side by side.
+
+    :param case: the case (its :attr:`~Case.baseline`).
+    :param study: the study: its methods are compared RT methods with another settings file
+        (:func:`retuned_pairs`); its compared methods hold the case's baseline and the baseline with a
+        settings file (the tuned DDPG).
+    :param results: method → stacked records, the study's methods included.
+    :return: Markdown bullet lines: per tuned RT, ≥ the tuned baseline, its 90 % point, the two gaps.
+    """
+    rows = _rows(case, results)
+    base = case.baseline
+    plain = lambda name: dataclasses.replace(case.methods[name], hyperparams_file=None)  # noqa: E731
+    tuned_base = next(
+        (c for c in study.compared if base is not None and c != base and plain(c) == case.methods[base]), None
+    )
+    if base not in rows or tuned_base not in rows:
+        return []
+    lines = []
+    for own, paper in retuned_pairs(case, study).items():
+        if own not in rows or paper not in rows:
+            continue
+        mine, theirs, e90 = rows[own], rows[tuned_base], rows[own]["episode_90"]
+        lines.append(
+            _verdict(
+                mine["final_mean"] >= theirs["final_mean"],
+                f"{own} ≥ {tuned_base} on the final reward ({mean_std_text(mine['final_mean'], mine['final_std'])} "
+                f"vs {mean_std_text(theirs['final_mean'], theirs['final_std'])}; mean reward "
+                f"{mine['mean_reward']:.2f} vs {theirs['mean_reward']:.2f}).",
+                _seeds(mine, theirs),
+            )
+        )
+        lines.append(
+            _verdict(
+                e90 is not None and e90 <= OWN_TUNED_EPISODE_90,
+                f"{own} reaches 90 % by episode {OWN_TUNED_EPISODE_90} (episode {episode_text(e90)}; "
+                f"{tuned_base}: {episode_text(theirs['episode_90'])}, {paper}: {episode_text(rows[paper]['episode_90'])}).",
+                _seeds(mine, theirs),
+            )
+        )
+        before = rows[paper]["final_mean"] - rows[base]["final_mean"]
+        after = mine["final_mean"] - theirs["final_mean"]
+        lines.append(
+            f"- {paper} − {base} on the final reward: {before:+.2f} with the paper's settings; {own} − "
+            f"{tuned_base}, each with its own tuned settings: {after:+.2f} ({_gap_change(before, after, paper, base)})."
+        )
+    return lines
+
+
 def generic_update_pairs(case: Case, study: SideStudy) -> dict[str, str]:
     """Each method of ``study`` that is one of its compared methods with another model-based update (its
     ``model_based`` hyperparameter) → that compared method.
