@@ -94,7 +94,7 @@ GENERIC_MODEL_BASED: dict[str, Any] = {
 #: episodes stay within 5 × the real costs' size. MountainCarContinuous-v0 (RTDDPG seeds 4 and 1): a fitted
 #: reward that misses the goal bonus predicts −4 · 10⁴ for episodes that cost −93 (ε from 16 to 2 200 until the
 #: twin learns, 0.3–0.7 after), and the referee locked both actors onto the model-based one; Pendulum-v1
-#: (seed 0): ε ≤ 1.9 in every episode, where the early switch to the model-based actor is what swings it up
+#: (seed 0): ε ≤ 2.6 in every episode, where the early switch to the model-based actor is what swings it up
 #: (a tolerance of 0.5 delayed it from episode 5 to 14).
 GENERIC_REFEREE: dict[str, Any] = {"trust_tol": 5.0}
 GENERIC_SETTINGS: dict[str, Any] = {

@@ -16,6 +16,7 @@ installed with the ``[zoo]`` extra, read by the same safe parser), at rl-zoo3's 
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -191,8 +192,8 @@ def plot_evaluation(comparison: Comparison, results: ComparisonResults, path: Pa
     ax.set(
         xlabel="env steps",
         ylabel=f"evaluation return ({comparison.protocol.episodes} deterministic episodes)",
-        title=comparison.title,
     )
+    ax.set_title("\n".join(textwrap.wrap(comparison.title, 80)), fontsize="medium")  # fits the axes' width
     if comparison.ylim is not None:
         ax.set_ylim(*comparison.ylim)
     ax.grid(alpha=0.3)
