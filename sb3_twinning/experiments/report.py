@@ -475,7 +475,15 @@ def retuned_pairs(case: Case, study: SideStudy) -> dict[str, str]:
     :param case: the case.
     :param study: one of its side studies.
     """
-    return variant_pairs(case, study, lambda m: dataclasses.replace(m, hyperparams_file=None))
+    return variant_pairs(case, study, without_settings_file)
+
+
+def without_settings_file(method: Method) -> Method:
+    """``method`` with its DDPG settings file removed (its :attr:`~sb3_twinning.experiments.study.Method.hyperparams_file`).
+
+    :param method: a method.
+    """
+    return dataclasses.replace(method, hyperparams_file=None)
 
 
 def _gap_change(before: float, after: float, rt: str, base: str) -> str:
@@ -551,9 +559,13 @@ def own_tuned_check(case: Case, study: SideStudy, results: Results) -> list[str]
     """
     rows = _rows(case, results)
     base = case.baseline
-    plain = lambda name: dataclasses.replace(case.methods[name], hyperparams_file=None)  # noqa: E731
     tuned_base = next(
-        (c for c in study.compared if base is not None and c != base and plain(c) == case.methods[base]), None
+        (
+            c
+            for c in study.compared
+            if base is not None and c != base and without_settings_file(case.methods[c]) == case.methods[base]
+        ),
+        None,
     )
     if base not in rows or tuned_base not in rows:
         return []
