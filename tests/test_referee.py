@@ -283,6 +283,24 @@ def test_trust_recovers_when_the_window_forgets_the_bad_predictions():
     )  # C_pi = 5 trusted episodes after the window cleared
 
 
+@pytest.mark.parametrize("prediction", [math.inf, -math.inf, math.nan])
+def test_an_unpredictable_real_episode_is_untrusted_at_once(prediction):
+    # a trusted window, then the model-based actor flies and the twin's rollout of it overflows: RVET cannot
+    # pair the episode, the trust test sends the model-free actor back after this one episode
+    referee = Referee(RefereeConfig(trust_tol=0.5))
+    feed_predicted(referee, MF, [(100.0, 100.0, 10.0, 5.0, 1.0)] * 3)
+    window = list(referee.real_costs)
+    probe = referee.step(MB, 100.0, 10.0, 5.0, 1.0, predicted_cost=prediction)
+    assert probe.untrusted and probe.switched and probe.live == MF and probe.twin_error == math.inf
+    assert probe.rvet is None and list(referee.real_costs) == window  # nothing non-finite in the window
+    # the next (paired, accurate) episode is trusted again: one failed probe costs one episode
+    assert not referee.step(MF, 100.0, 10.0, 5.0, 1.0, predicted_cost=100.0).untrusted
+    # without the trust test (the paper) the unpaired episode changes nothing: the model-based actor stays
+    paper = Referee()
+    feed_predicted(paper, MF, [(100.0, 100.0, 10.0, 5.0, 1.0)] * 3)
+    assert paper.step(MB, 100.0, 10.0, 5.0, 1.0, predicted_cost=prediction).live == MB
+
+
 @pytest.mark.parametrize("value", [0.0, -0.5, math.nan, math.inf, "0.5"])
 def test_trust_tol_rejects_bad_values(value):
     with pytest.raises(ValueError, match="trust_tol"):

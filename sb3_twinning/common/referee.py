@@ -36,7 +36,11 @@ for negative costs). Mechanisms, in this order:
    ε = Σ_k |J_k − J̌_k| / max(Σ_k |J̌_k|, 1e-12). While ε > ``trust_tol`` the twin is **untrusted**: the
    model-free policy is live (forced back if it was not), switch and clone are suspended and their counters
    reset; the model-based training goes on (unlike an RVET fail), so the model-based actor is ready when
-   the twin has learned reality. Before the first pair (the GP bootstrap) there is no evidence against the
+   the twin has learned reality. A real episode the twin cannot predict at all (a non-finite prediction of
+   the weights that flew, e.g. a model-based actor whose twin rollout overflows) is the same evidence at its
+   extreme: ε = ∞ for that episode (not pushed into the window, whose averages it would poison), so a failed
+   probe of the model-based actor costs one episode, as RVET could not see it (it skips unpaired episodes).
+   Before the first pair (the GP bootstrap) there is no evidence against the
    twin and the referee judges as the paper's does: a model-based actor switched in then flies one
    episode, whose pair is the evidence.
 2. **Switch**: J_live > T_J ⊙ J_idle for C_π consecutive episodes → the idle policy becomes live.
@@ -252,7 +256,8 @@ class Referee:
         :param dw_idle: normalised weight update ‖Δw_idle‖ / ‖w_idle‖ of the idle policy in this episode.
         :param twin_failed: the twin fit diverged this episode.
         :param predicted_cost: the twin's prediction J of the real episode (RVET's pair of ``real_cost``);
-            None or non-finite when the twin could not predict it (RVET is then skipped this episode).
+            None when there is none (a bootstrap episode), non-finite when the twin could not predict it (RVET
+            is then skipped this episode; the trust test, if on, counts it as ε = ∞).
         """
         if live not in POLICY_TYPES:
             raise ValueError(f"live must be one of {POLICY_TYPES}, got {live!r}")
@@ -277,7 +282,13 @@ class Referee:
             self.switch_count = self.clone_count = 0
             return self._decision(MODEL_FREE, live != MODEL_FREE, None, rvet, model_failure, reset_mb)
 
-        error = twin_error(self.real_costs, self.virtual_costs) if self.real_costs else None
+        unpredicted = (
+            real_cost is not None and predicted_cost is not None and not math.isfinite(predicted_cost)
+        )
+        if unpredicted:
+            error: float | None = math.inf
+        else:
+            error = twin_error(self.real_costs, self.virtual_costs) if self.real_costs else None
         if cfg.trust_tol is not None and error is not None and error > cfg.trust_tol:
             self.switch_count = self.clone_count = 0
             return self._decision(
