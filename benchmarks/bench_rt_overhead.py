@@ -89,7 +89,7 @@ def model_free_settings(rt: OffPolicyAlgorithm) -> dict[str, Any]:
         "n_bootstrap_episodes": rt.n_bootstrap_episodes,
     }
     if isinstance(rt, SAC):
-        settings["ent_coef"] = "auto"
+        settings.update(ent_coef=rt.ent_coef, target_entropy=rt.target_entropy)
     return settings
 
 

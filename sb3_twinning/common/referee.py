@@ -39,10 +39,9 @@ for negative costs). Mechanisms, in this order:
    the twin has learned reality. A real episode the twin cannot predict at all (a non-finite prediction of
    the weights that flew, e.g. a model-based actor whose twin rollout overflows) is the same evidence at its
    extreme: ε = ∞ for that episode (not pushed into the window, whose averages it would poison), so a failed
-   probe of the model-based actor costs one episode, as RVET could not see it (it skips unpaired episodes).
-   Before the first pair (the GP bootstrap) there is no evidence against the
-   twin and the referee judges as the paper's does: a model-based actor switched in then flies one
-   episode, whose pair is the evidence.
+   probe of the model-based actor costs one episode (RVET skips such an unpaired episode and cannot see it).
+   Before the first pair (the GP bootstrap) there is no evidence against the twin and the referee judges as
+   the paper's does: a model-based actor switched in then flies one episode, whose pair is the evidence.
 2. **Switch**: J_live > T_J ⊙ J_idle for C_π consecutive episodes → the idle policy becomes live.
 3. **Clone**: dw_idle < T_w or J_live < T_Ji ⊙ J_idle for C_w consecutive episodes → the weights of the
    policy with the lower twin cost (ties: the live one) are copied into the other one ("from the
