@@ -8,8 +8,8 @@ The suite (``reproduce suite``) reports RT's time per env step against rl-zoo3's
 and schedule are the zoo's (e.g. SAC on MountainCarContinuous-v0: two 64 × 64 critics, a batch of 512), so
 its ratio mixes RT's own work (twin assimilation, the model-based update, the referee's twin rollouts) with
 the difference of the settings. Here the peer is :func:`~sb3_twinning.common.baseline.make_baseline` of
-the SB3 algorithm with every setting of RT's model-free branch copied from the built RT model (``--qf``
-replaces the critic of both), so the ratio is RT's overhead alone.
+the SB3 algorithm with every setting of RT's model-free branch copied from the built RT model, so the
+ratio is RT's overhead alone.
 
 Per seed, RT and its peer run one after the other in this process (the order alternates with the seed);
 the clock starts at the first env step after the GP bootstrap (RT's bootstrap runs inside ``learn``, the
@@ -104,24 +104,20 @@ def timed_learn(model: BaseAlgorithm, steps: int) -> float:
     return clock.seconds_per_step
 
 
-def run_pair(name: str, env_id: str, seed: int, learned_steps: int, qf: list[int] | None) -> dict[str, float]:
+def run_pair(name: str, env_id: str, seed: int, learned_steps: int) -> dict[str, float]:
     """One seed of RT and its peer; seconds per learned env step of each.
 
     :param name: a key of :data:`PAIRS`.
     :param env_id: the env.
     :param seed: the seed of both.
     :param learned_steps: env steps after the bootstrap.
-    :param qf: the critic's hidden layers of both, or None: RT's default.
     """
     rt_class, peer_class = PAIRS[name]
     kwargs: dict[str, Any] = {"seed": seed, "device": "cpu"}
     rt = rt_class(env_id, **kwargs)
-    if qf is not None:
-        net_arch = {**rt.policy_kwargs["net_arch"], "qf": qf}
-        rt = rt_class(env_id, policy_kwargs={**rt.policy_kwargs, "net_arch": net_arch}, **kwargs)
     settings = model_free_settings(rt)
     peer = make_baseline(peer_class, env_id, **kwargs, **settings)
-    bootstrap_steps = int(peer.num_timesteps)  # the peer's bootstrap, the same GP episodes as RT's
+    bootstrap_steps = int(peer.replay_buffer.size())  # the peer's bootstrap, the same GP episodes as RT's
     runs = {
         name: lambda: timed_learn(rt, bootstrap_steps + learned_steps),
         peer_class.__name__.lower(): lambda: timed_learn(peer, learned_steps),
@@ -138,7 +134,6 @@ def main() -> None:
     parser.add_argument("--algos", default="rtsac", help=f"comma-separated, of {', '.join(PAIRS)}")
     parser.add_argument("--seeds", type=int, default=2)
     parser.add_argument("--learned-steps", type=int, default=6000)
-    parser.add_argument("--qf", default=None, help="critic hidden layers of both, e.g. 256,256")
     parser.add_argument("--torch-threads", type=int, default=1)
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
@@ -146,11 +141,10 @@ def main() -> None:
     unknown = [name for name in names if name not in PAIRS]
     if unknown:
         parser.error(f"unknown --algos {unknown}; allowed: {sorted(PAIRS)}")
-    qf = [int(width) for width in args.qf.split(",")] if args.qf else None
     th.set_num_threads(args.torch_threads)
-    results: dict[str, Any] = {"env": args.env, "learned_steps": args.learned_steps, "qf": qf, "pairs": {}}
+    results: dict[str, Any] = {"env": args.env, "learned_steps": args.learned_steps, "pairs": {}}
     for name in names:
-        per_seed = [run_pair(name, args.env, seed, args.learned_steps, qf) for seed in range(args.seeds)]
+        per_seed = [run_pair(name, args.env, seed, args.learned_steps) for seed in range(args.seeds)]
         medians = {key: float(np.median([run[key] for run in per_seed])) for key in per_seed[0]}
         peer = PAIRS[name][1].__name__.lower()
         ratio = medians[name] / medians[peer]
@@ -158,7 +152,7 @@ def main() -> None:
         print(
             f"{args.env} {name}: {1e3 * medians[name]:.2f} ms per learned env step, {peer} with the same "
             f"settings {1e3 * medians[peer]:.2f} ms: {ratio:.2f}x (median of {args.seeds} seeds, "
-            f"{args.learned_steps} steps after the bootstrap, critic {qf or 'RT default'})"
+            f"{args.learned_steps} steps after the bootstrap)"
         )
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -281,13 +281,11 @@ class Referee:
             self.switch_count = self.clone_count = 0
             return self._decision(MODEL_FREE, live != MODEL_FREE, None, rvet, model_failure, reset_mb)
 
-        unpredicted = (
-            real_cost is not None and predicted_cost is not None and not math.isfinite(predicted_cost)
-        )
-        if unpredicted:
-            error: float | None = math.inf
-        else:
-            error = twin_error(self.real_costs, self.virtual_costs) if self.real_costs else None
+        error: float | None = None  # ε of mechanism 1b: ∞ for a real episode the twin could not predict
+        if real_cost is not None and predicted_cost is not None and not math.isfinite(predicted_cost):
+            error = math.inf
+        elif self.real_costs:
+            error = twin_error(self.real_costs, self.virtual_costs)
         if cfg.trust_tol is not None and error is not None and error > cfg.trust_tol:
             self.switch_count = self.clone_count = 0
             return self._decision(

@@ -557,13 +557,14 @@ def own_tuned_check(case: Case, study: SideStudy, results: Results) -> list[str]
     :param results: method → stacked records, the study's methods included.
     :return: Markdown bullet lines: per tuned RT, ≥ the tuned baseline, its 90 % point, the two gaps.
     """
-    rows = _rows(case, results)
-    base = case.baseline
+    rows, base = _rows(case, results), case.baseline
+    if base is None:
+        return []
     tuned_base = next(
         (
             c
             for c in study.compared
-            if base is not None and c != base and without_settings_file(case.methods[c]) == case.methods[base]
+            if c != base and without_settings_file(case.methods[c]) == case.methods[base]
         ),
         None,
     )
