@@ -298,6 +298,7 @@ def test_hyperparam_files_match_the_defaults():
     from sb3_twinning.common import defaults
     from sb3_twinning.common.noise import NOISE_STD
     from sb3_twinning.common.referee import RefereeConfig
+    from sb3_twinning.hyperparams.reader import parse_policy_kwargs
 
     root = Path(__file__).resolve().parents[1] / "hyperparams"
     files = {
@@ -307,7 +308,7 @@ def test_hyperparam_files_match_the_defaults():
         assert {
             k: tuple(h[k]) if isinstance(h[k], list) else h[k] for k in defaults.DDPG_KWARGS
         } == defaults.DDPG_KWARGS
-        assert eval(h["policy_kwargs"]) == defaults.policy_kwargs()
+        assert parse_policy_kwargs(h["policy_kwargs"]) == defaults.policy_kwargs()
         assert h["noise_std"] == NOISE_STD and h["n_timesteps"] == defaults.N_EPISODES * 30
     # Table 1's referee, every field of the paper's written out (trust_tol is not the paper's: its default, off)
     assert files["rtddpg"]["referee"] == {
