@@ -200,5 +200,6 @@ def test_the_extra_baselines_are_next_to_ddpg_in_the_reward_figures(tmp_path, mo
             "model_free_tuned",
             "rt_max_variance",
             "rt_max_variance_own_tuned",
+            "rt_max_variance_own_tuned_paper_twin_fit",
         ],
     }

@@ -14,7 +14,14 @@ from test_experiments_cases import case_results
 from sb3_twinning.algorithms import RT_SEARCH_SPACE
 from sb3_twinning.common.model_based import ModelBasedConfig
 from sb3_twinning.common.referee import RefereeConfig
-from sb3_twinning.experiments.paper import CASES, RT_TUNED_SETTINGS, TUNED_SETTINGS, own_tuned
+from sb3_twinning.experiments.paper import (
+    CASES,
+    RT_TUNED_SETTINGS,
+    RT_TUNED_SETTINGS_PAPER_TWIN_FIT,
+    TUNED_SETTINGS,
+    TWIN_FIT_SETTINGS,
+    own_tuned,
+)
 from sb3_twinning.experiments.report import OWN_TUNED_EPISODE_90, case_rows, own_tuned_check, retuned_pairs
 from sb3_twinning.experiments.study import build_model
 from sb3_twinning.hyperparams import default_path
@@ -22,7 +29,15 @@ from sb3_twinning.hyperparams.reader import load_hyperparams
 from sb3_twinning.zoo import convert_params
 
 ROOT = Path(__file__).resolve().parents[1]
-PAIRS = {"case1": {"rt_own_tuned": "rt"}, "case2": {"rt_max_variance_own_tuned": "rt_max_variance"}}
+PAIRS = {
+    "case1": {"rt_own_tuned": "rt"},
+    "case2": {
+        "rt_max_variance_own_tuned": "rt_max_variance",
+        "rt_max_variance_own_tuned_paper_twin_fit": "rt_max_variance",
+    },
+}
+#: The methods with a part of the tuned settings (the rest: all of them).
+PARTLY_TUNED = {"rt_max_variance_own_tuned_paper_twin_fit": RT_TUNED_SETTINGS_PAPER_TWIN_FIT}
 BASELINES = {"case1": ("ddpg", "ddpg_tuned"), "case2": ("model_free", "model_free_tuned")}
 
 
@@ -43,7 +58,7 @@ def test_the_own_tuned_methods_are_the_cases_rt_with_the_tuned_file(case):
     assert side.compared == (*PAIRS[case].values(), *BASELINES[case])
     for method, default in PAIRS[case].items():
         spec = CASES[case].methods[method]
-        assert spec.hyperparams_file == RT_TUNED_SETTINGS
+        assert spec.hyperparams_file == PARTLY_TUNED.get(method, RT_TUNED_SETTINGS)
         assert dataclasses.replace(spec, hyperparams_file=None) == CASES[case].methods[default]
     assert CASES[case].methods[BASELINES[case][1]].hyperparams_file == TUNED_SETTINGS
     assert not set(PAIRS[case]) & set(CASES[case].paper_methods())
@@ -85,6 +100,25 @@ def test_the_tuned_settings_reach_the_model():
     assert set(RT_SEARCH_SPACE) <= set(RT_TUNED_SETTINGS.keys)
     with pytest.raises(ValueError, match="RT's tuned settings are RTDDPG's, got algorithm 'ddpg'"):
         own_tuned(CASES["case1"].methods["ddpg"], "ddpg")
+
+
+def test_the_paper_twin_fit_variant_keeps_only_the_twin_fit_of_the_paper():
+    """Case 2's variant: every tuned setting but n_G and the twin fit's rate, which stay the paper's."""
+    tuned = build_model(CASES["case2"].methods["rt_max_variance_own_tuned"], 0)
+    variant = build_model(CASES["case2"].methods["rt_max_variance_own_tuned_paper_twin_fit"], 0)
+    paper = build_model(CASES["case2"].methods["rt_max_variance"], 0)
+    assert set(TWIN_FIT_SETTINGS) == set(RT_TUNED_SETTINGS.keys) - set(RT_TUNED_SETTINGS_PAPER_TWIN_FIT.keys)
+    assert (
+        (variant.n_twin_iterations, variant.twin.lr) == (paper.n_twin_iterations, paper.twin.lr) == (50, 0.02)
+    )
+    assert (tuned.n_twin_iterations, tuned.twin.lr) != (50, 0.02)
+    assert (variant.twin.policy_lr, variant.n_mb_iterations, variant.batch_size, variant.gradient_steps) == (
+        tuned.twin.policy_lr,
+        tuned.n_mb_iterations,
+        tuned.batch_size,
+        tuned.gradient_steps,
+    )
+    assert variant.model_based == tuned.model_based and variant.referee.config == tuned.referee.config
 
 
 def test_the_own_tuned_check_follows_the_data():

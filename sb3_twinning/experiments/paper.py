@@ -194,38 +194,55 @@ def tuned_study(pairs: dict[str, str]) -> SideStudy:
 #: (:data:`~sb3_twinning.algorithms.RT_SEARCH_SPACE`: the model-based options, n_G, n_mb, the twin's rates, the
 #: referee's thresholds), nothing else of the file (the twin start and the buffer rule stay the case's).
 RT_TUNED_SETTINGS = HyperparamsFile("rtddpg_tuned", keys=(*DDPG_SETTINGS, *RT_SEARCH_SPACE))
+#: The twin fit's settings among RT's tuned ones: n_G and the fit's ADAM rate (eq. 5's optimiser).
+TWIN_FIT_SETTINGS: tuple[str, ...] = ("n_twin_iterations", "twin_lr")
+#: :data:`RT_TUNED_SETTINGS` but the twin fit's (n_G = 50 and the rate 0.02 stay the paper's). The study tuned
+#: them on case 1, whose twin starts calibrated offline: it never saw a twin fitted online from a near-zero
+#: start, as case 2's is (trial 16's rate is 1.3e-3, 15 × below the paper's).
+RT_TUNED_SETTINGS_PAPER_TWIN_FIT = HyperparamsFile(
+    "rtddpg_tuned", keys=tuple(k for k in RT_TUNED_SETTINGS.keys or () if k not in TWIN_FIT_SETTINGS)
+)
 
 
-def own_tuned(method: Method, name: str) -> Method:
+def own_tuned(method: Method, name: str, settings: HyperparamsFile = RT_TUNED_SETTINGS) -> Method:
     """``method`` (an RT method) with RT's own tuned settings (:data:`RT_TUNED_SETTINGS`).
 
     :param method: an RTDDPG method.
     :param name: the method's name, for the description.
+    :param settings: the tuned file and which of its settings to take
+        (:data:`RT_TUNED_SETTINGS_PAPER_TWIN_FIT`: all but the twin fit's).
     """
     if method.algorithm != "rtddpg":
         raise ValueError(f"RT's tuned settings are RTDDPG's, got algorithm {method.algorithm!r}")
+    fit = (
+        "the twin's ADAM rates"
+        if settings == RT_TUNED_SETTINGS
+        else "the model-based policy's ADAM rate; the twin fit's n_G and rate stay the paper's"
+    )
     return dataclasses.replace(
         method,
-        hyperparams_file=RT_TUNED_SETTINGS,
-        description=f"with RT's own settings tuned on FWMAV-v0 ({RT_TUNED_SETTINGS.name}.yml: the DDPG settings "
-        f"of its model-free branch, the model-based options, n_G, n_mb, the twin's ADAM rates and the referee's "
+        hyperparams_file=settings,
+        description=f"with RT's own settings tuned on FWMAV-v0 ({settings.name}.yml: the DDPG settings "
+        f"of its model-free branch, the model-based options, n_mb, {fit}, and the referee's "
         f"thresholds) instead of the paper's; everything else as {name}.",
     )
 
 
-def own_tuned_study(pairs: dict[str, str], baselines: tuple[str, str]) -> SideStudy:
+def own_tuned_study(pairs: dict[str, str], baselines: tuple[str, str], question: str = "") -> SideStudy:
     """The side study of cases 1 and 2: RT with its own tuned settings against the DDPG baseline with its
     own (the tuned-DDPG study's), the paper-settings rows beside them.
 
     :param pairs: RT method with its tuned settings → the case's RT method it retunes.
     :param baselines: the case's DDPG baseline and the same with the tuned DDPG settings.
+    :param question: the case's own question after the common one (e.g. about a variant of the settings).
     """
     return SideStudy(
         methods=tuple(pairs),
         compared=(*pairs.values(), *baselines),
         question="Each side tuned by the same engine, protocol and budget (26 finished Optuna trials, the top 3 "
         "re-validated on 5 unseen seeds; docs/tuning.md): does RT with its own tuned settings end at or above "
-        f"the DDPG baseline with its own, while keeping its 90 % point by episode {OWN_TUNED_EPISODE_90}?",
+        f"the DDPG baseline with its own, while keeping its 90 % point by episode {OWN_TUNED_EPISODE_90}?"
+        + (f" {question}" if question else ""),
         check=own_tuned_check,
         figures=("rewards",),
         title="RT and DDPG each with its own tuned settings",
@@ -413,6 +430,11 @@ CASES: dict[str, Case] = {
                     "rt_max_variance_own_tuned": own_tuned(
                         rt(assimilation_strategy="max_variance"), "rt_max_variance"
                     ),
+                    "rt_max_variance_own_tuned_paper_twin_fit": own_tuned(
+                        rt(assimilation_strategy="max_variance"),
+                        "rt_max_variance",
+                        RT_TUNED_SETTINGS_PAPER_TWIN_FIT,
+                    ),
                 },
             ),
             paper="Model-based alone is worst; model-free beats it; both RT variants beat both and overtake "
@@ -454,7 +476,15 @@ CASES: dict[str, Case] = {
                     }
                 ),
                 own_tuned_study(
-                    {"rt_max_variance_own_tuned": "rt_max_variance"}, ("model_free", "model_free_tuned")
+                    {
+                        "rt_max_variance_own_tuned": "rt_max_variance",
+                        "rt_max_variance_own_tuned_paper_twin_fit": "rt_max_variance",
+                    },
+                    ("model_free", "model_free_tuned"),
+                    question="The settings were tuned on case 1, whose twin starts calibrated offline; here the twin "
+                    "is fitted online from a near-zero start. rt_max_variance_own_tuned_paper_twin_fit keeps the "
+                    "twin fit's n_G and ADAM rate at the paper's (50, 0.02; the tuned ones 29 and 1.3e-3): is "
+                    "it the tuned twin fit that holds tuned RT back in case 2?",
                 ),
             ),
         ),
