@@ -16,7 +16,13 @@ from sb3_twinning.common.trajectories import Trajectories
 from sb3_twinning.common.twin_policies import LinearTanhPolicy, SquashedMLP
 from sb3_twinning.envs.fwmav.config import FWMAVConfig
 from sb3_twinning.envs.fwmav.twin import FWMAVTwin
-from sb3_twinning.twins.box import PENDULUM_ODE, box_twin, closure_weights, least_squares_weights
+from sb3_twinning.twins.box import (
+    GENERIC_REWARD_RIDGE,
+    PENDULUM_ODE,
+    box_twin,
+    closure_weights,
+    least_squares_weights,
+)
 from sb3_twinning.twins.reward import PolynomialReward, monomials, pendulum_reward, user_reward
 
 CFG = FWMAVConfig()
@@ -207,6 +213,23 @@ def test_polynomial_reward_model_recovers_a_polynomial_reward():
         model.features(y, a, y1) @ fitted.params[: len(model.exponents)], rewards, atol=1e-6
     )
     assert len(monomials(7, 2, constant=True)) == len(model.exponents) == 36
+
+
+def test_the_ridge_does_not_shrink_the_mean_reward():
+    """A constant reward (InvertedPendulum-v5's +1 per step while the pole stands) is fitted as that constant
+    with the generic ridge, whose weight (relative to the mean squared feature) is many times the constant
+    feature's: the intercept is not penalised, only the other coefficients are shrunk."""
+    rng = np.random.default_rng(1)
+    y, a, y1 = 3.0 * rng.normal(size=(40, 4)), rng.normal(size=(40, 1)), 3.0 * rng.normal(size=(40, 4))
+    model = PolynomialReward(np.ones(4), np.ones(1), degree=2, ridge=GENERIC_REWARD_RIDGE)
+    fitted = model.fit(y, a, y1, np.ones(40))
+    np.testing.assert_allclose(
+        model.features(y, a, y1) @ fitted.params[: len(model.exponents)], 1.0, atol=1e-9
+    )
+    target = 1.0 + y[:, 0]  # the state's term is shrunk; the mean residual stays 0 (the intercept's equation)
+    predicted = model.features(y, a, y1) @ model.fit(y, a, y1, target).params[: len(model.exponents)]
+    assert predicted.mean() == pytest.approx(target.mean(), abs=1e-9)
+    assert not np.allclose(predicted, target, atol=1e-3)
 
 
 def test_fit_learns_the_reward_model_and_the_start_states():

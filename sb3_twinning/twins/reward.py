@@ -202,7 +202,9 @@ class PolynomialReward:
     :param state_scale: y_ref, one positive number per state entry.
     :param action_scale: a_ref, one per action entry.
     :param degree: D.
-    :param ridge: Tikhonov weight of the fit (relative to the mean squared feature).
+    :param ridge: Tikhonov weight of the fit (relative to the mean squared feature) on every coefficient but
+        the constant's: an intercept shrunk towards 0 would bias every prediction by a share of the mean
+        reward (InvertedPendulum-v5's +1 per step, fitted with the generic ridge 1: 0.02 per step).
     """
 
     def __init__(
@@ -262,7 +264,9 @@ class PolynomialReward:
         phi = self.features(y, a, y_next)
         gram = phi.T @ phi
         lam = self.ridge * max(float(np.trace(gram)) / max(len(gram), 1), 1e-12)
-        coef = np.linalg.solve(gram + lam * np.eye(len(gram)), phi.T @ np.asarray(rewards, dtype=np.float64))
+        penalty = np.ones(len(gram))
+        penalty[0] = 0.0  # the constant monomial, first (monomials(constant=True)): an unpenalised intercept
+        coef = np.linalg.solve(gram + lam * np.diag(penalty), phi.T @ np.asarray(rewards, dtype=np.float64))
         return self.with_coefficients(coef)
 
     def with_coefficients(self, coef: np.ndarray) -> SymbolicReward:
