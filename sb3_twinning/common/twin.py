@@ -121,6 +121,15 @@ class DigitalTwin(ABC):
         :param policy: the policy to evaluate.
         """
 
+    def observe_step(self, state: np.ndarray, terminated: bool) -> None:  # noqa: B027 (an optional hook)
+        """Count a state a real episode reached after a step, and whether the env ended the episode there: what
+        a twin that learns the env's termination needs (RT calls it for every stored transition). The
+        default ignores it.
+
+        :param state: the reported state after the step.
+        :param terminated: the env ended the episode there (not a time limit's truncation).
+        """
+
     def predict_episode_cost(self, policy: TwinPolicy, episode: Trajectories) -> float:
         """J_a the twin predicts for a real episode that ``policy`` flew: the paired cost of RVET (eq. 15).
 

@@ -493,7 +493,8 @@ class RTAlgorithm(OffPolicyAlgorithm):
         dones: np.ndarray,
         infos: list[dict[str, Any]],
     ) -> None:
-        """SB3's ``_store_transition`` for a finite transition, and the step recorded for the twin; a transition
+        """SB3's ``_store_transition`` for a finite transition, and the step recorded for the twin (and counted
+        for a twin that learns the env's termination, ``DigitalTwin.observe_step``); a transition
         with non-finite data raises or, with ``non_finite="skip"``, is left out of the replay buffer: after a
         non-finite reward or state the episode goes on, after a non-finite observation (the env did not end
         the episode) it ends there (:meth:`_end_episode_early`; ``dones`` is set, in place, so that SB3's
@@ -524,6 +525,8 @@ class RTAlgorithm(OffPolicyAlgorithm):
                 self._end_episode_early(new_obs, dones, infos)
             self._skip_transition(new_obs, dones, ended_by_env=ended_by_env)
             return
+        assert self.twin is not None
+        self.twin.observe_step(state_after, bool(dones[0]) and not info.get("TimeLimit.truncated", False))
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
         if dones[0]:
             self._finish_episode(new_obs)

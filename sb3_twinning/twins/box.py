@@ -36,6 +36,7 @@ from sb3_twinning.twins.reward import (
     user_reward,
 )
 from sb3_twinning.twins.system import PolynomialSystem
+from sb3_twinning.twins.termination import LEARNED
 
 #: ``(s, c) -> [known_0, …]``: known terms of dy/dt in sympy (e.g. a gravity term); default none.
 KnownTerms = Callable[[Any, Any], Sequence[Any]]
@@ -173,7 +174,7 @@ def box_twin(
     max_abs_state: float = 1e3,
     warm_start: bool = True,
     clipped: Sequence[int] = (),
-    termination: SymbolicTermination | None = None,
+    termination: SymbolicTermination | str | None = None,
     **kwargs: Any,
 ) -> BoxTwin:
     """A :class:`PolynomialTwin` for an env with these spaces (see the module docstring).
@@ -193,8 +194,10 @@ def box_twin(
     :param clipped: observation entries the env clips at the Box bounds (Pendulum-v1: ``(2,)``, θ̇ at ±8):
         trajectory windows in which they reach the bound are left out of the fit
         (:class:`PolynomialTwin` ``clip_bounds``).
-    :param termination: the env's termination condition on the observation; None: the twin's episodes last
-        the horizon (an env whose episodes end on a state condition then looks better in the twin than it is).
+    :param termination: the env's termination condition on the observation, or ``"learned"``: the box of the
+        states real episodes survived (:mod:`~sb3_twinning.twins.termination`); None: the twin's episodes
+        last the horizon (an env whose episodes end on a state condition then looks better in the twin than
+        it is).
     :param kwargs: further :class:`PolynomialTwin` options (``substeps``, ``lr``, ``policy_lr``, ``alpha_p``,
         ``weights``, ``init_scale``, ``seed``, ``state_weights``).
     """
@@ -320,7 +323,7 @@ def box_twin_factory(
     seed: int | None = None,
     episode_length: int | None = None,
     reward: str | SymbolicReward | None = None,
-    termination: str | SymbolicTermination | None = None,
+    termination: str | SymbolicTermination | None = LEARNED,
     observation_space: spaces.Box | None = None,
     action_space: spaces.Box | None = None,
     clipped: Sequence[int] | str = "auto",
@@ -330,15 +333,20 @@ def box_twin_factory(
     spaces the agent sees, Δt = ``env.unwrapped.dt`` (else 1), horizon H = min(50, episode length), degree 2,
     windows of 10 steps for J_p, the model-based ADAM rate :data:`GENERIC_POLICY_LR`, the fitted polynomial
     reward (Tikhonov weight :data:`GENERIC_REWARD_RIDGE`) unless ``reward`` names one of
-    :data:`KNOWN_REWARDS` or is a :class:`SymbolicReward`, and no termination unless ``termination`` names
-    one of :data:`KNOWN_TERMINATIONS` or is a :class:`SymbolicTermination`; every observation entry with
-    finite Box bounds is treated as one the env may clip there (``clipped="auto"``).
+    :data:`KNOWN_REWARDS` or is a :class:`SymbolicReward`, the learned termination
+    (:mod:`~sb3_twinning.twins.termination`) unless ``termination`` names one of :data:`KNOWN_TERMINATIONS`,
+    is a :class:`SymbolicTermination` or is None (none); every observation entry with finite Box bounds is
+    treated as one the env may clip there (``clipped="auto"``).
 
     :param env: the (unwrapped or wrapped) gymnasium env.
     :param seed: seed of the near-zero initial weights.
     :param episode_length: steps of the env's episodes (the default horizon is at most this), if known.
     :param reward: None, a name in :data:`KNOWN_REWARDS`, or a reward expression.
-    :param termination: None, a name in :data:`KNOWN_TERMINATIONS`, or a termination condition.
+    :param termination: ``"learned"`` (the default), a name in :data:`KNOWN_TERMINATIONS`, a termination
+        condition, or None: the twin's episodes last the horizon. InvertedPendulum-v5 (RTDDPG, seed 1, 12 000
+        steps): without a termination every twin episode earned ≈ +1 per step whatever the policy did (J ≈
+        −49.5 for both actors at H = 50) and the pole stood in no real episode; with |θ| > 0.2 given, 1000
+        from 4 500 steps on.
     :param observation_space: the observation space the agent sees (default ``env.observation_space``: give
         the wrapped one when wrappers such as ``FlattenObservation`` change it).
     :param action_space: the action space the agent sees (default ``env.action_space``).
@@ -354,9 +362,11 @@ def box_twin_factory(
         if reward not in KNOWN_REWARDS:
             raise ValueError(f"unknown twin reward {reward!r}; known: {sorted(KNOWN_REWARDS)}")
         reward = user_reward(reward, KNOWN_REWARDS[reward])
-    if isinstance(termination, str):
+    if isinstance(termination, str) and termination != LEARNED:
         if termination not in KNOWN_TERMINATIONS:
-            raise ValueError(f"unknown twin termination {termination!r}; known: {sorted(KNOWN_TERMINATIONS)}")
+            raise ValueError(
+                f"unknown twin termination {termination!r}; known: {sorted(KNOWN_TERMINATIONS)} or {LEARNED!r}"
+            )
         termination = SymbolicTermination(termination, KNOWN_TERMINATIONS[termination])
     space = env.observation_space if observation_space is None else observation_space
     if isinstance(clipped, str):

@@ -44,6 +44,7 @@ from sb3_twinning.common.atomic import atomic_write_text
 from sb3_twinning.twins.library import ClosureModel
 from sb3_twinning.twins.reward import SymbolicReward, SymbolicTermination
 from sb3_twinning.twins.system import PolynomialSystem
+from sb3_twinning.twins.termination import LearnedTermination
 
 if TYPE_CHECKING:  # sympy is imported only when a module has to be generated (see compiled)
     import sympy as sp
@@ -171,13 +172,24 @@ NEVER_TERMINATES = (
 )
 
 
-def termination_source(termination: SymbolicTermination | None) -> str:
-    """``terminated(y, c)``: :data:`NEVER_TERMINATES`, or printed from the condition's sympy expression.
+def termination_source(termination: SymbolicTermination | LearnedTermination | None) -> str:
+    """``terminated(y, c)``: :data:`NEVER_TERMINATES`, the learned box's test of its bounds in c (their offset
+    the only number printed), or printed from the condition's sympy expression.
 
-    :param termination: the condition, or None.
+    :param termination: the condition, the learned one, or None.
     """
     if termination is None:
         return NEVER_TERMINATES
+    if isinstance(termination, LearnedTermination):
+        at = int(termination.offset)
+        return (
+            f"{_KERNEL_DECORATOR}def terminated(y, c):\n"
+            "    n = y.shape[0]\n"
+            "    for i in range(n):\n"
+            f"        if y[i] < c[{at} + i] or y[i] > c[{at} + n + i]:\n"
+            "            return True\n"
+            "    return False\n"
+        )
     from sympy.printing.pycode import PythonCodePrinter
 
     printer = PythonCodePrinter({"fully_qualified_modules": True, "standard": "python3"})
@@ -240,7 +252,9 @@ def known_source(system: PolynomialSystem) -> str:
 
 
 def generic_module_source(
-    system: PolynomialSystem, reward: SymbolicReward | None, termination: SymbolicTermination | None = None
+    system: PolynomialSystem,
+    reward: SymbolicReward | None,
+    termination: SymbolicTermination | LearnedTermination | None = None,
 ) -> str:
     """The module of the generic kernels (:mod:`~sb3_twinning.twins.monomial_kernels`): the closure from
     tables, the known terms (zero or generated), the reward (the fitted polynomial from tables when
@@ -269,7 +283,9 @@ def generic_module_source(
 
 @functools.cache
 def generic_kernels(
-    system: PolynomialSystem, reward: SymbolicReward | None, termination: SymbolicTermination | None = None
+    system: PolynomialSystem,
+    reward: SymbolicReward | None,
+    termination: SymbolicTermination | LearnedTermination | None = None,
 ) -> ModuleType:
     """Import (writing it first if needed) the generic kernel module of a system; functions compile lazily.
 

@@ -37,6 +37,7 @@ from sb3_twinning.twins.library import ClosureModel
 from sb3_twinning.twins.monomial_tables import MonomialTree, pack_constants
 from sb3_twinning.twins.reward import PolynomialReward, SymbolicReward, SymbolicTermination, tracking_reward
 from sb3_twinning.twins.system import PolynomialSystem
+from sb3_twinning.twins.termination import LEARNED, LearnedTermination, TerminationBox
 
 #: How a step's reported state is formed from the sub-step nodes.
 REPORTED = ("average", "end")
@@ -106,7 +107,9 @@ class PolynomialTwin(DigitalTwin):
         its recorded start (:meth:`Trajectories.windows`; multiple shooting, for long or chaotic episodes);
         None replays whole episodes (the paper's eq. 10).
     :param termination: a condition on the reported state that ends the twin's episodes (the env's
-        ``terminated``; generic systems only); None: they last the horizon (or the real episode's length).
+        ``terminated``; generic systems only), or ``"learned"``: the box of the states real episodes survived,
+        learned from the transitions given to :meth:`observe_step`
+        (:mod:`~sb3_twinning.twins.termination`); None: they last the horizon (or the real episode's length).
     :param clip_bounds: per reported state entry, the magnitude at which the real env clips it (inf: never;
         Pendulum-v1 clips θ̇ at 8). A clipped trajectory is not the ODE's, so J_p leaves out every window
         (or episode) in which a clipped entry reaches its bound; if all of them do, it keeps them all.
@@ -137,7 +140,7 @@ class PolynomialTwin(DigitalTwin):
         start_states: str = "initial",
         fit_window: int | None = None,
         clip_bounds: np.ndarray | None = None,
-        termination: SymbolicTermination | None = None,
+        termination: SymbolicTermination | str | None = None,
     ) -> None:
         self.system, self.model = system, model
         d = system.state_dim
@@ -205,7 +208,13 @@ class PolynomialTwin(DigitalTwin):
             raise ValueError(
                 f"a termination condition needs a generic system (a box twin), got {system.name!r}"
             )
+        if isinstance(termination, str) and termination != LEARNED:
+            raise ValueError(
+                f"termination must be a SymbolicTermination, {LEARNED!r} or None, got {termination!r}"
+            )
         self.termination = termination
+        #: The learned condition's statistics (``termination="learned"``), else None.
+        self.termination_box = TerminationBox(system.state_dim) if termination == LEARNED else None
         self._kernels, self._constants = self._compile()
         if weights is None:
             if not (math.isfinite(init_scale) and init_scale >= 0):
@@ -229,9 +238,16 @@ class PolynomialTwin(DigitalTwin):
             return compiled(self.system, self.model, self._reward), self.system_constants
         d, m = self.state_dim, self.action_dim
         fitted = self._reward_model
-        module = generic_kernels(self.system, None if fitted is not None else self._reward, self.termination)
+        termination: SymbolicTermination | LearnedTermination | None
+        base = self.system_constants
+        if self.termination_box is not None:  # its bounds (l, u) after the system's constants
+            termination = LearnedTermination(self.system.n_constants)
+            base = np.concatenate([base, *self.termination_box.bounds()])
+        else:
+            termination = self.termination  # type: ignore[assignment]
+        module = generic_kernels(self.system, None if fitted is not None else self._reward, termination)
         constants = pack_constants(
-            self.system_constants,
+            base,
             d,
             m,
             slice(0, d + m),
@@ -291,11 +307,29 @@ class PolynomialTwin(DigitalTwin):
         """
         self._weights = self._check_weights(weights)
 
+    def observe_step(self, state: np.ndarray, terminated: bool) -> None:
+        """Count a state a real episode reached after a step for the learned termination (a no-op without
+        ``termination="learned"``); the kernels see its new bounds at once.
+
+        :param state: the reported state after the step.
+        :param terminated: the env ended the episode there (not a time limit's truncation).
+        """
+        if self.termination_box is not None and self.termination_box.observe(state, terminated):
+            self._write_termination_bounds()
+
+    def _write_termination_bounds(self) -> None:
+        """Copy the learned bounds (l, u) into the kernels' constants, after the system's."""
+        assert self.termination_box is not None
+        at, d = self.system.n_constants, self.state_dim
+        lower, upper = self.termination_box.bounds()
+        self._constants[at : at + d] = lower
+        self._constants[at + d : at + 2 * d] = upper
+
     def get_state(self) -> dict:
         """Model name, weights, the ADAM state of :meth:`fit`, the model-based rate ``policy_lr``, the reward
-        parameters and the recorded start states (picklable)."""
+        parameters, the recorded start states and the learned termination's statistics (picklable)."""
         starts = None if self._recorded_starts is None else self._recorded_starts.copy()
-        return {
+        state = {
             "model": self.model.name,
             "weights": self.get_weights(),
             "adam": self._adam.state_dict(),
@@ -303,6 +337,9 @@ class PolynomialTwin(DigitalTwin):
             "reward_params": self._reward.params.copy(),
             "recorded_starts": starts,
         }
+        if self.termination_box is not None:
+            state["termination"] = self.termination_box.get_state()
+        return state
 
     def set_state(self, state: dict) -> None:
         """Restore :meth:`get_state`.
@@ -324,6 +361,11 @@ class PolynomialTwin(DigitalTwin):
         self._reward = SymbolicReward(self._reward.name, self._reward.builder, params, self._reward.identity)
         starts = state.get("recorded_starts")
         self._recorded_starts = None if starts is None else np.array(starts, dtype=np.float64)
+        if (
+            self.termination_box is not None and "termination" in state
+        ):  # a state of 0.2.0 before it: none yet
+            self.termination_box.set_state(state["termination"])
+            self._write_termination_bounds()
 
     # open loop: J_p -------------------------------------------------------------------------------
     def _check_data(self, data: Trajectories) -> None:
