@@ -141,3 +141,12 @@ def test_the_factory_names_the_learned_termination_among_the_known():
         box_twin_factory(env, termination="upright")
     with pytest.raises(ValueError, match="'learned' or None"):
         box_twin(env.observation_space, env.action_space, termination="upright")
+
+
+def test_one_learned_termination_module_serves_every_size():
+    """The bounds are data: twins of any (d, m) with the learned termination share one compiled module, as
+    those without a termination share theirs."""
+    sizes = [(2, 1), (3, 1), (4, 2)]
+    learned = {box_twin_factory(LinearBoxEnv(d, m))()._kernels.__name__ for d, m in sizes}
+    never = {box_twin_factory(LinearBoxEnv(d, m), termination=None)()._kernels.__name__ for d, m in sizes}
+    assert len(learned) == len(never) == 1 and learned != never

@@ -172,24 +172,32 @@ NEVER_TERMINATES = (
 )
 
 
+#: ``terminated(y, c)`` of the learned box (:class:`~sb3_twinning.twins.termination.LearnedTermination`): its
+#: bounds l, u are the 2d constants just before the tables, which start at ``int(c[-1])``; fixed text, so one
+#: module serves every dimension.
+LEARNED_TERMINATION = (
+    _KERNEL_DECORATOR
+    + """def terminated(y, c):
+    n = y.shape[0]
+    at = int(c[c.shape[0] - 1]) - 2 * n
+    for i in range(n):
+        if y[i] < c[at + i] or y[i] > c[at + n + i]:
+            return True
+    return False
+"""
+)
+
+
 def termination_source(termination: SymbolicTermination | LearnedTermination | None) -> str:
-    """``terminated(y, c)``: :data:`NEVER_TERMINATES`, the learned box's test of its bounds in c (their offset
-    the only number printed), or printed from the condition's sympy expression.
+    """``terminated(y, c)``: :data:`NEVER_TERMINATES`, :data:`LEARNED_TERMINATION`, or printed from the
+    condition's sympy expression.
 
     :param termination: the condition, the learned one, or None.
     """
     if termination is None:
         return NEVER_TERMINATES
     if isinstance(termination, LearnedTermination):
-        at = int(termination.offset)
-        return (
-            f"{_KERNEL_DECORATOR}def terminated(y, c):\n"
-            "    n = y.shape[0]\n"
-            "    for i in range(n):\n"
-            f"        if y[i] < c[{at} + i] or y[i] > c[{at} + n + i]:\n"
-            "            return True\n"
-            "    return False\n"
-        )
+        return LEARNED_TERMINATION
     from sympy.printing.pycode import PythonCodePrinter
 
     printer = PythonCodePrinter({"fully_qualified_modules": True, "standard": "python3"})

@@ -240,8 +240,10 @@ class PolynomialTwin(DigitalTwin):
         fitted = self._reward_model
         termination: SymbolicTermination | LearnedTermination | None
         base = self.system_constants
-        if self.termination_box is not None:  # its bounds (l, u) after the system's constants
-            termination = LearnedTermination(self.system.n_constants)
+        if (
+            self.termination_box is not None
+        ):  # its bounds (l, u) after the system's constants, before the tables
+            termination = LearnedTermination()
             base = np.concatenate([base, *self.termination_box.bounds()])
         else:
             termination = self.termination  # type: ignore[assignment]

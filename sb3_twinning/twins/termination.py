@@ -37,13 +37,8 @@ LEARNED = "learned"
 
 @dataclass(frozen=True)
 class LearnedTermination:
-    """The learned condition as the kernels see it: ȳ_i < c[offset + i] or ȳ_i > c[offset + d + i] for any
-    entry i (the lower bounds l then the upper bounds u, d each, in the twin's constants c).
-
-    :param offset: where the 2d bounds start in c.
-    """
-
-    offset: int
+    """The learned condition as the kernels see it: ȳ_i < l_i or ȳ_i > u_i for any entry i, with l then u
+    (d each) the last constants before the kernels' tables in c (``PolynomialTwin`` writes them there)."""
 
 
 class TerminationBox:
