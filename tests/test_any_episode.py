@@ -50,7 +50,7 @@ def test_the_twin_is_built_on_the_spaces_the_agent_sees():
 
 def test_early_ending_episodes_are_assimilated_and_the_model_based_branch_runs():
     """An env whose episodes end after a few steps: every episode reaches D_A, and with the env's termination
-    condition in the twin (given here; the default learns it, tests/test_learned_termination.py; without one
+    condition in the twin (given here; termination="learned" learns it, tests/test_learned_termination.py; without one
     the twin's H-step episodes of this unstable system diverge: a model failure every episode, and RT warns)
     the model-based update runs."""
     import sympy

@@ -1,5 +1,5 @@
-"""The termination a generic twin learns from the real episodes (``twins.termination``): the box of the
-states they survived, on the sides terminal states crossed; the generic default."""
+"""The termination a generic twin learns from the real episodes (``twins.termination``,
+``termination="learned"``): the box of the states they survived, on the sides terminal states crossed."""
 
 from __future__ import annotations
 
@@ -105,11 +105,11 @@ def test_the_learned_termination_is_part_of_the_twins_state():
     assert older.termination_box.n_terminal == 0
 
 
-def test_rt_learns_the_envs_termination_by_default_and_a_time_limit_is_not_one(tmp_path):
-    """DriftingEnv ends every episode past |x| > 0.6: the default twin learns bounds inside it, its own
+def test_rt_learns_the_envs_termination_and_a_time_limit_is_not_one(tmp_path):
+    """DriftingEnv ends every episode past |x| > 0.6: the twin learns bounds inside it, its own
     episodes stop there and the model-based update runs (without a termination this unstable twin's 50-step
     episodes diverge in every episode); its save keeps them. A TimeLimit's truncation is not a termination."""
-    model = RTDDPG(DriftingEnv(), seed=0, **FAST)
+    model = RTDDPG(DriftingEnv(), twin_kwargs={"termination": "learned"}, seed=0, **FAST)
     rows = Rows()
     from stable_baselines3.common.logger import Logger
 
@@ -127,7 +127,9 @@ def test_rt_learns_the_envs_termination_by_default_and_a_time_limit_is_not_one(t
     assert all(
         np.array_equal(a, b) for a, b in zip(loaded.twin.termination_box.bounds(), box.bounds(), strict=True)
     )
-    limited = RTDDPG(TimeLimit(LinearBoxEnv(2, 1), 12), seed=0, **FAST)
+    limited = RTDDPG(
+        TimeLimit(LinearBoxEnv(2, 1), 12), twin_kwargs={"termination": "learned"}, seed=0, **FAST
+    )
     limited.learn(4 * 12)
     assert limited.twin.termination_box.n_terminal == 0
     assert [b.tolist() for b in limited.twin.termination_box.bounds()] == [[-np.inf] * 2, [np.inf] * 2]
@@ -135,8 +137,8 @@ def test_rt_learns_the_envs_termination_by_default_and_a_time_limit_is_not_one(t
 
 def test_the_factory_names_the_learned_termination_among_the_known():
     env = LinearBoxEnv(2, 1)
-    assert box_twin_factory(env)().termination_box is not None
-    assert box_twin_factory(env, termination=None)().termination_box is None
+    assert box_twin_factory(env, termination="learned")().termination_box is not None
+    assert box_twin_factory(env)().termination_box is None  # not the default (docs/any-env.md)
     with pytest.raises(ValueError, match="known: \\['inverted_pendulum'\\] or 'learned'"):
         box_twin_factory(env, termination="upright")
     with pytest.raises(ValueError, match="'learned' or None"):
@@ -147,6 +149,8 @@ def test_one_learned_termination_module_serves_every_size():
     """The bounds are data: twins of any (d, m) with the learned termination share one compiled module, as
     those without a termination share theirs."""
     sizes = [(2, 1), (3, 1), (4, 2)]
-    learned = {box_twin_factory(LinearBoxEnv(d, m))()._kernels.__name__ for d, m in sizes}
-    never = {box_twin_factory(LinearBoxEnv(d, m), termination=None)()._kernels.__name__ for d, m in sizes}
+    learned = {
+        box_twin_factory(LinearBoxEnv(d, m), termination="learned")()._kernels.__name__ for d, m in sizes
+    }
+    never = {box_twin_factory(LinearBoxEnv(d, m))()._kernels.__name__ for d, m in sizes}
     assert len(learned) == len(never) == 1 and learned != never

@@ -323,7 +323,7 @@ def box_twin_factory(
     seed: int | None = None,
     episode_length: int | None = None,
     reward: str | SymbolicReward | None = None,
-    termination: str | SymbolicTermination | None = LEARNED,
+    termination: str | SymbolicTermination | None = None,
     observation_space: spaces.Box | None = None,
     action_space: spaces.Box | None = None,
     clipped: Sequence[int] | str = "auto",
@@ -333,20 +333,19 @@ def box_twin_factory(
     spaces the agent sees, Δt = ``env.unwrapped.dt`` (else 1), horizon H = min(50, episode length), degree 2,
     windows of 10 steps for J_p, the model-based ADAM rate :data:`GENERIC_POLICY_LR`, the fitted polynomial
     reward (Tikhonov weight :data:`GENERIC_REWARD_RIDGE`) unless ``reward`` names one of
-    :data:`KNOWN_REWARDS` or is a :class:`SymbolicReward`, the learned termination
-    (:mod:`~sb3_twinning.twins.termination`) unless ``termination`` names one of :data:`KNOWN_TERMINATIONS`,
-    is a :class:`SymbolicTermination` or is None (none); every observation entry with finite Box bounds is
-    treated as one the env may clip there (``clipped="auto"``).
+    :data:`KNOWN_REWARDS` or is a :class:`SymbolicReward`, and no termination unless ``termination`` is
+    ``"learned"`` (:mod:`~sb3_twinning.twins.termination`), names one of :data:`KNOWN_TERMINATIONS` or is a
+    :class:`SymbolicTermination`; every observation entry with finite Box bounds is treated as one the env
+    may clip there (``clipped="auto"``).
 
     :param env: the (unwrapped or wrapped) gymnasium env.
     :param seed: seed of the near-zero initial weights.
     :param episode_length: steps of the env's episodes (the default horizon is at most this), if known.
     :param reward: None, a name in :data:`KNOWN_REWARDS`, or a reward expression.
-    :param termination: ``"learned"`` (the default), a name in :data:`KNOWN_TERMINATIONS`, a termination
-        condition, or None: the twin's episodes last the horizon. InvertedPendulum-v5 (RTDDPG, seed 1, 12 000
-        steps): without a termination every twin episode earned ≈ +1 per step whatever the policy did (J ≈
-        −49.5 for both actors at H = 50) and the pole stood in no real episode; with |θ| > 0.2 given, 1000
-        from 4 500 steps on.
+    :param termination: None (the twin's episodes last the horizon), ``"learned"`` (the box of the states
+        real episodes survived), a name in :data:`KNOWN_TERMINATIONS`, or a termination condition. Not the
+        default: on InvertedPendulum-v5 the learned one made RTDDPG's seed 0 end on 205 instead of 1000
+        (docs/any-env.md, "Termination").
     :param observation_space: the observation space the agent sees (default ``env.observation_space``: give
         the wrapped one when wrappers such as ``FlattenObservation`` change it).
     :param action_space: the action space the agent sees (default ``env.action_space``).

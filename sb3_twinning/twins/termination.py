@@ -3,8 +3,9 @@
 An env whose episodes end on a state condition (InvertedPendulum-v5: the pole beyond 0.2 rad;
 MountainCarContinuous-v0: the flag reached) needs the condition in the twin, else the twin's episodes run
 the whole horizon past it and every policy earns the same there (`docs/any-env.md`, "Termination"). When
-the condition is not given (:class:`~sb3_twinning.twins.reward.SymbolicTermination`), the twin learns an
-axis-aligned one from the real transitions:
+the condition is not known (:class:`~sb3_twinning.twins.reward.SymbolicTermination`), ``termination="learned"``
+has the twin learn an axis-aligned one from the real transitions (an option, not the generic default: see
+`docs/any-env.md` for what it measured):
 
 - l_i, u_i: the smallest and largest value of state entry i over the states real episodes reached
   without ending (after a step that was not ``terminated``; a time limit's truncation does not count);
