@@ -99,10 +99,9 @@ def test_the_learned_termination_is_part_of_the_twins_state():
     assert np.array_equal(fresh.rollout(policy).steps, learned.rollout(policy).steps)
     assert fresh.policy_cost(policy) == learned.policy_cost(policy)
     state = learned.get_state()
-    del state["termination"]  # a state of a twin without it (0.2.0 before the learned termination)
-    older = _drifting_twins("learned")[1]
-    older.set_state(state)
-    assert older.termination_box.n_terminal == 0
+    del state["termination"]  # the state of a twin that does not learn it
+    with pytest.raises(ValueError, match="no learned termination"):
+        _drifting_twins("learned")[1].set_state(state)
 
 
 def test_rt_learns_the_envs_termination_and_a_time_limit_is_not_one(tmp_path):

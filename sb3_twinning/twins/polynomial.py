@@ -240,9 +240,8 @@ class PolynomialTwin(DigitalTwin):
         fitted = self._reward_model
         termination: SymbolicTermination | LearnedTermination | None
         base = self.system_constants
-        if (
-            self.termination_box is not None
-        ):  # its bounds (l, u) after the system's constants, before the tables
+        if self.termination_box is not None:
+            # the learned bounds (l, u) after the system's constants, before the tables
             termination = LearnedTermination()
             base = np.concatenate([base, *self.termination_box.bounds()])
         else:
@@ -363,9 +362,9 @@ class PolynomialTwin(DigitalTwin):
         self._reward = SymbolicReward(self._reward.name, self._reward.builder, params, self._reward.identity)
         starts = state.get("recorded_starts")
         self._recorded_starts = None if starts is None else np.array(starts, dtype=np.float64)
-        if (
-            self.termination_box is not None and "termination" in state
-        ):  # a state of 0.2.0 before it: none yet
+        if self.termination_box is not None:
+            if "termination" not in state:
+                raise ValueError("state has no learned termination, and this twin learns one")
             self.termination_box.set_state(state["termination"])
             self._write_termination_bounds()
 
