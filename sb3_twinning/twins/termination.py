@@ -19,9 +19,7 @@ has the twin learn an axis-aligned one from the real transitions (an option, not
 So the learned box is that of the states seen to survive, on the sides that explain the endings: on
 InvertedPendulum-v5 the pole's angle (every fall crosses |θ| > 0.2, and the surviving states' range
 approaches it from inside as the data grow), not the velocities that a fall also makes larger than most
-surviving ones (bounding those too ended the twin's episodes early: the model-based actor, live in 83 % of the
-episodes, held the pole for 40–50 steps from 2 500 to 8 000 env steps, where with the exact condition it
-balanced from 4 500).
+surviving ones (which an early fall's terminal state alone would bound).
 The bounds are data (the twin's constants c, :func:`~sb3_twinning.twins.codegen.termination_source`): one
 compiled kernel serves every value of them.
 """
@@ -32,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: The name that selects the learned termination (``box_twin(termination="learned")``, the generic default).
+#: The name that selects the learned termination (``box_twin(termination="learned")``, ``twin_kwargs``).
 LEARNED = "learned"
 
 
