@@ -214,17 +214,15 @@ def own_tuned(method: Method, name: str, settings: HyperparamsFile = RT_TUNED_SE
     """
     if method.algorithm != "rtddpg":
         raise ValueError(f"RT's tuned settings are RTDDPG's, got algorithm {method.algorithm!r}")
-    fit = (
-        "the twin's ADAM rates"
-        if settings == RT_TUNED_SETTINGS
-        else "the model-based policy's ADAM rate; the twin fit's n_G and rate stay the paper's"
-    )
+    kept = [key for key in RT_TUNED_SETTINGS.keys or () if key not in (settings.keys or ())]
     return dataclasses.replace(
         method,
         hyperparams_file=settings,
         description=f"with RT's own settings tuned on FWMAV-v0 ({settings.name}.yml: the DDPG settings "
-        f"of its model-free branch, the model-based options, n_mb, {fit}, and the referee's "
-        f"thresholds) instead of the paper's; everything else as {name}.",
+        f"of its model-free branch, the model-based options, n_G, n_mb, the twin's ADAM rates and the referee's "
+        f"thresholds) instead of the paper's"
+        + (f", but for {', '.join(kept)}, which stay the paper's" if kept else "")
+        + f"; everything else as {name}.",
     )
 
 

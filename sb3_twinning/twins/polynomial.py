@@ -319,9 +319,11 @@ class PolynomialTwin(DigitalTwin):
             self._write_termination_bounds()
 
     def _write_termination_bounds(self) -> None:
-        """Copy the learned bounds (l, u) into the kernels' constants, after the system's."""
+        """Copy the learned bounds (l, u) into the kernels' constants: the 2d entries before the tables, found
+        as the kernel finds them (``codegen.LEARNED_TERMINATION``)."""
         assert self.termination_box is not None
-        at, d = self.system.n_constants, self.state_dim
+        d = self.state_dim
+        at = int(self._constants[-1]) - 2 * d
         lower, upper = self.termination_box.bounds()
         self._constants[at : at + d] = lower
         self._constants[at + d : at + 2 * d] = upper
